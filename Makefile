@@ -1,0 +1,16 @@
+# The two entry points of the README. Both do the whole set-up first (MuJoCo runtime).
+.PHONY: setup demo test bench
+
+setup:
+	./scripts/setup.sh
+
+# Exp 1 of the paper, 50 s simulated, logged to out/exp1.mcap (open it in Foxglove).
+demo: setup
+	mkdir -p out
+	cargo run --release -- run exp1 --seed 0 --duration 50 --out out/exp1.mcap
+
+test: setup
+	cargo test --no-fail-fast
+
+bench: setup
+	cargo run --release -- bench

@@ -1,0 +1,105 @@
+//! Benchmarks that print their figures (`palpate bench`, `cargo bench`): the controller step
+//! for the 23-DOF robot with 11 contacts, and the real-time factor of Exp 1 with logging.
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::control::{ArmTask, Contact, ControlInput, Controller, Structure};
+use crate::model::{HandKind, LinkPart};
+use crate::scenario::{exp1, RunConfig};
+use crate::sim::Sim;
+
+/// Timing of the controller step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepTiming {
+    /// Robot dofs.
+    pub dof: usize,
+    /// Contacts in the input.
+    pub contacts: usize,
+    /// Desired points not in contact.
+    pub free_desired: usize,
+    /// Steps timed.
+    pub iterations: usize,
+    /// Mean time per step (µs).
+    pub mean_us: f64,
+    /// Median time per step (µs).
+    pub median_us: f64,
+    /// 99th percentile (µs).
+    pub p99_us: f64,
+}
+
+/// A realistic controller input for the Allegro robot at Exp 1's start pose with 11
+/// contacts: six desired finger links, the palm, the four abduction links... as needed.
+pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), String> {
+    let cfg = RunConfig::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let setup = exp1::setup(HandKind::Allegro, 0, &cfg, &mut rng).map_err(|e| e.to_string())?;
+    let robot = setup.world.robot.clone();
+    let model = setup.world.load().map_err(|e| e.to_string())?;
+    let mut sim = Sim::new(model, robot.clone(), cfg.skin.clone()).map_err(|e| e.to_string())?;
+    let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
+    sim.solve_ik(&q0, &setup.start_pos, &setup.start_rot, 200)
+        .map_err(|e| e.to_string())?;
+    sim.step1();
+    // Contacts on six desired links, and on five undesired ones (palm, abduction links, arm).
+    let desired = setup.desired.clone();
+    let mut contact_links: Vec<usize> = desired.iter().copied().take(6).collect();
+    let undesired: Vec<usize> = (0..robot.links.len())
+        .filter(|l| !desired.contains(l))
+        .filter(|&l| {
+            matches!(
+                robot.links[l].part,
+                LinkPart::Palm | LinkPart::Finger { segment: 0, .. } | LinkPart::Arm(6)
+            )
+        })
+        .take(5)
+        .collect();
+    contact_links.extend(undesired);
+    let all: Vec<usize> = (0..robot.links.len()).collect();
+    let kin = sim.control_input(&[], &all);
+    let mut input = sim.control_input(&[], &desired);
+    input.contacts = contact_links
+        .iter()
+        .map(|&l| {
+            let p = kin.points[l].as_ref().expect("kinematics of every link");
+            let n = Vector3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), -1.0).normalize();
+            Contact {
+                link: l,
+                pos: p.pos,
+                normal: n,
+                force: 0.5,
+                jac: p.jac.clone(),
+            }
+        })
+        .collect();
+    Ok((Structure::new(&robot), setup.task, input))
+}
+
+/// Times `iterations` controller steps on [`eleven_contact_input`].
+pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
+    let (structure, task, mut input) = eleven_contact_input()?;
+    let cfg = RunConfig::default();
+    let mut ctrl = Controller::new(structure, cfg.controller(), task).map_err(|e| e.to_string())?;
+    let free = input.desired.iter().filter(|d| !input.contacts.iter().any(|c| c.link == **d)).count();
+    let mut times = Vec::with_capacity(iterations);
+    for k in 0..iterations.max(1) {
+        input.t = k as f64 * 1e-3;
+        let t0 = Instant::now();
+        let out = ctrl.step(&input).map_err(|e| e.to_string())?;
+        times.push(t0.elapsed().as_secs_f64() * 1e6);
+        std::hint::black_box(out);
+    }
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    times.sort_by(f64::total_cmp);
+    Ok(StepTiming {
+        dof: input.q.len(),
+        contacts: input.contacts.len(),
+        free_desired: free,
+        iterations: times.len(),
+        mean_us: mean,
+        median_us: times[times.len() / 2],
+        p99_us: times[(times.len() * 99) / 100],
+    })
+}

@@ -1,0 +1,51 @@
+//! `palpate run`: simulate a scenario, log it, print its summary.
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use palpate::model::HandKind;
+use palpate::scenario::{run as run_scenario, RunConfig, RunRequest, Scenario};
+
+use super::CliError;
+
+/// Arguments of `palpate run`.
+pub struct RunArgs {
+    pub scenario: String,
+    pub seed: u64,
+    pub duration: f64,
+    pub hand: String,
+    pub config: Option<PathBuf>,
+    pub log_dynamics: bool,
+    pub out: PathBuf,
+    pub json: bool,
+    pub quiet: bool,
+}
+
+pub fn run(a: RunArgs) -> Result<(), CliError> {
+    let scenario: Scenario = a.scenario.parse().map_err(|e| CliError::from_err(&e))?;
+    let hand: HandKind = a.hand.parse().map_err(|e| CliError::from_err(&e))?;
+    let mut config = match &a.config {
+        Some(p) => RunConfig::from_file(p).map_err(|e| CliError::from_err(&e))?,
+        None => RunConfig::default(),
+    };
+    if a.log_dynamics {
+        config.log.log_dynamics = true;
+    }
+    let req = RunRequest {
+        scenario,
+        seed: a.seed,
+        duration: a.duration,
+        hand,
+        config,
+        out: a.out.clone(),
+        progress: !a.quiet && std::io::stderr().is_terminal(),
+    };
+    let result = run_scenario(&req).map_err(|e| CliError::from_err(&e))?;
+    let summary = result.summary;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary).expect("summary serialises"));
+    } else {
+        println!("{}", summary.to_text());
+        println!("log written to {}", a.out.display());
+    }
+    Ok(())
+}

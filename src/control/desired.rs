@@ -1,0 +1,126 @@
+//! Desired contact points not yet in contact (j ∈ D\C): their integrated references
+//! (Eq. 17), the exploration velocity v^j (Eq. 18 with footnote 9) and the impedance torque
+//! τ_d (Eqs. 15–16).
+use nalgebra::{DVector, Vector3};
+
+use super::{Contact, ContactOptions, PointKinematics};
+
+/// The integrated reference of one desired point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DesiredReference {
+    /// p_init^j: where the reference started (m).
+    pub p_init: Vector3<f64>,
+    /// t_init^j (s).
+    pub t_init: f64,
+    /// p_r^j (m).
+    pub reference: Vector3<f64>,
+}
+
+/// One desired point of the current step, for logging.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DesiredPoint {
+    /// Link index.
+    pub link: usize,
+    /// p^j (m).
+    pub pos: Vector3<f64>,
+    /// p_r^j (m).
+    pub reference: Vector3<f64>,
+    /// v^j (m/s); zero when no contact guides it.
+    pub velocity: Vector3<f64>,
+}
+
+/// v^j of Eq. 18: towards the closest contact i*, mixing its normal with the direction to
+/// it. The normal points into the environment, so both terms move p^j towards the surface.
+/// With `validity`, contacts whose surface faces away from p^j are skipped (footnote 9:
+/// with our sign, valid when nᵢ·(p_cⁱ − p^j) > 0). `None` when no contact is usable.
+pub fn exploration_velocity(
+    p: &Vector3<f64>,
+    contacts: &[Contact],
+    speed: f64,
+    validity: bool,
+) -> Option<Vector3<f64>> {
+    let closest = contacts
+        .iter()
+        .filter(|c| !validity || c.normal.dot(&(c.pos - p)) > 0.0)
+        .min_by(|a, b| {
+            let da = (a.pos - p).norm_squared();
+            let db = (b.pos - p).norm_squared();
+            da.total_cmp(&db).then(a.link.cmp(&b.link))
+        })?;
+    let w = closest.normal + (closest.pos - p);
+    let norm = w.norm();
+    if norm > 1e-12 {
+        Some(w * (speed / norm))
+    } else {
+        None
+    }
+}
+
+/// Updates the references of the desired points in D\C and returns τ_d with the points.
+///
+/// A reference is (re)initialised at the point's current position when the point enters
+/// D\C (a contact was lost, or the link became desired) and whenever the set D changed.
+/// While no contact guides it, its reference follows the point and it exerts no torque.
+#[allow(clippy::too_many_arguments)]
+pub fn desired_torque(
+    refs: &mut [Option<DesiredReference>],
+    d_minus_c: &[usize],
+    reset_all: bool,
+    points: &[Option<PointKinematics>],
+    contacts: &[Contact],
+    qd: &DVector<f64>,
+    t: f64,
+    dt: f64,
+    opts: &ContactOptions,
+) -> (DVector<f64>, Vec<DesiredPoint>) {
+    let dof = qd.len();
+    let mut tau = DVector::zeros(dof);
+    let mut out = Vec::with_capacity(d_minus_c.len());
+    // Links that left D\C forget their reference.
+    for (l, r) in refs.iter_mut().enumerate() {
+        if !d_minus_c.contains(&l) {
+            *r = None;
+        }
+    }
+    for &j in d_minus_c {
+        let Some(pk) = points.get(j).and_then(|p| p.as_ref()) else {
+            continue;
+        };
+        let fresh = DesiredReference {
+            p_init: pk.pos,
+            t_init: t,
+            reference: pk.pos,
+        };
+        let r = refs[j].get_or_insert(fresh);
+        if reset_all {
+            *r = fresh;
+        }
+        let v = exploration_velocity(&pk.pos, contacts, opts.desired_speed, opts.validity_check);
+        let velocity = match v {
+            Some(v) => {
+                r.reference += v * dt;
+                let gap = r.reference - pk.pos;
+                let g = gap.norm();
+                if g > opts.max_gap {
+                    r.reference = pk.pos + gap * (opts.max_gap / g);
+                }
+                let x_e = r.reference - pk.pos;
+                let xd_e = v - &pk.jac * qd;
+                let force = x_e * opts.desired_stiffness + xd_e * opts.desired_damping;
+                tau += pk.jac.tr_mul(&force);
+                v
+            }
+            None => {
+                *r = fresh;
+                Vector3::zeros()
+            }
+        };
+        out.push(DesiredPoint {
+            link: j,
+            pos: pk.pos,
+            reference: r.reference,
+            velocity,
+        });
+    }
+    (tau, out)
+}

@@ -1,0 +1,238 @@
+//! The exploration task of Appendix A: the arm's Cartesian impedance that keeps the palm
+//! facing the surface (median normal, Eqs. A.1–A.3) and slides the hand tangentially
+//! towards a sequence of waypoints (Eqs. A.4–A.6), with zero stiffness along the
+//! dorso-palmar axis (Eqs. A.7–A.11). A higher-level approach phase brings the hand into
+//! contact first, and a recovery phase moves back along the last normal when every contact
+//! was lost.
+use nalgebra::{DVector, Matrix3, Rotation3, Vector3, Vector6};
+
+use super::{Contact, EndEffector, ExplorationOptions};
+
+/// Phase of the higher-level exploration controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// No contact yet: move towards the approach target with the start orientation.
+    Approach,
+    /// In contact: Appendix A.
+    Explore,
+    /// Contact lost: move along the last median normal.
+    Recover,
+}
+
+impl Phase {
+    /// Name used in logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Approach => "approach",
+            Phase::Explore => "explore",
+            Phase::Recover => "recover",
+        }
+    }
+}
+
+/// What the exploration task is asked to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExploreTask {
+    /// Where the hand heads before the first contact (usually the object's estimated centre).
+    pub approach_target: Vector3<f64>,
+    /// The final positions p_f, tracked in turn (cyclically).
+    pub waypoints: Vec<Vector3<f64>>,
+}
+
+/// State of the exploration task carried from step to step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExplorationState {
+    /// Current phase.
+    pub phase: Phase,
+    /// Index of the waypoint being tracked.
+    pub waypoint: usize,
+    /// Time since which the current waypoint is tracked (s).
+    pub waypoint_since: Option<f64>,
+    /// Last median normal.
+    pub last_normal: Option<Vector3<f64>>,
+    /// Last orientation reference.
+    pub last_rot: Option<Matrix3<f64>>,
+}
+
+impl Default for ExplorationState {
+    fn default() -> Self {
+        Self {
+            phase: Phase::Approach,
+            waypoint: 0,
+            waypoint_since: None,
+            last_normal: None,
+            last_rot: None,
+        }
+    }
+}
+
+/// Output of one exploration step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExplorationOutput {
+    /// τ_e (N·m).
+    pub tau: DVector<f64>,
+    /// Reference position p_r.
+    pub ref_pos: Vector3<f64>,
+    /// Reference orientation R_r.
+    pub ref_rot: Matrix3<f64>,
+    /// Median normal n_m, if any.
+    pub median_normal: Option<Vector3<f64>>,
+}
+
+/// The median normal of Eq. A.1: the normalised mean of the two most different contact
+/// normals (the first normal alone when they cancel or there is one contact).
+pub fn median_normal(contacts: &[Contact]) -> Option<Vector3<f64>> {
+    let first = contacts.first()?;
+    let (mut bi, mut bj, mut best) = (0, 0, f64::INFINITY);
+    for i in 0..contacts.len() {
+        for j in (i + 1)..contacts.len() {
+            let d = contacts[i].normal.dot(&contacts[j].normal);
+            if d < best {
+                (bi, bj, best) = (i, j, d);
+            }
+        }
+    }
+    if bi == bj {
+        return Some(first.normal.normalize());
+    }
+    let s = contacts[bi].normal + contacts[bj].normal;
+    if s.norm() > 1e-9 {
+        Some(s.normalize())
+    } else {
+        Some(contacts[bi].normal.normalize())
+    }
+}
+
+/// The hand frame of Eqs. A.2–A.3: x along n_m, y the proximo-distal direction r_x
+/// projected on the plane normal to n_m.
+pub fn hand_frame(n_m: &Vector3<f64>, current: &Matrix3<f64>) -> Matrix3<f64> {
+    let r_x: Vector3<f64> = current.column(1).into();
+    let mut y = r_x - n_m * r_x.dot(n_m);
+    if y.norm() < 1e-6 {
+        let alt: Vector3<f64> = current.column(2).into();
+        y = alt - n_m * alt.dot(n_m);
+    }
+    let y = y.normalize();
+    Matrix3::from_columns(&[*n_m, y, n_m.cross(&y)])
+}
+
+/// The tangential position reference of Eqs. A.4–A.6; returns p_r and ‖p'_e‖.
+pub fn tangential_reference(
+    p: &Vector3<f64>,
+    p_f: &Vector3<f64>,
+    n_m: &Vector3<f64>,
+    gain: f64,
+    saturation: f64,
+) -> (Vector3<f64>, f64) {
+    let p_e = p_f - p;
+    let p_t = p_e - n_m * p_e.dot(n_m);
+    let norm = p_t.norm();
+    let p_r = if norm > saturation {
+        p + p_t * (gain / norm)
+    } else {
+        p + p_t * (gain / saturation)
+    };
+    (p_r, norm)
+}
+
+/// Cartesian impedance wrench (Eqs. A.7–A.9): stiffness given in the end-effector frame by
+/// its diagonal, isotropic damping, zero reference velocity.
+fn impedance_wrench(
+    ee: &EndEffector,
+    velocity: &Vector6<f64>,
+    ref_pos: &Vector3<f64>,
+    ref_rot: &Matrix3<f64>,
+    kp_local: Vector3<f64>,
+    kr_local: Vector3<f64>,
+    dp: f64,
+    dr: f64,
+) -> Vector6<f64> {
+    let r = &ee.rot;
+    let p_err_local = r.transpose() * (ref_pos - ee.pos);
+    let force = r * p_err_local.component_mul(&kp_local) - velocity.fixed_rows::<3>(0) * dp;
+    let rel = Rotation3::from_matrix_unchecked(r.transpose() * ref_rot);
+    let psi = rel.scaled_axis();
+    let torque = r * psi.component_mul(&kr_local) - velocity.fixed_rows::<3>(3) * dr;
+    let mut w = Vector6::zeros();
+    w.fixed_rows_mut::<3>(0).copy_from(&force);
+    w.fixed_rows_mut::<3>(3).copy_from(&torque);
+    w
+}
+
+/// One step of the exploration task.
+pub fn exploration_step(
+    state: &mut ExplorationState,
+    t: f64,
+    task: &ExploreTask,
+    ee: &EndEffector,
+    qd: &DVector<f64>,
+    contacts: &[Contact],
+    opts: &ExplorationOptions,
+) -> ExplorationOutput {
+    let v6 = &ee.jac * qd;
+    let velocity = Vector6::from_iterator(v6.iter().cloned());
+    let n_m = median_normal(contacts);
+    if state.last_rot.is_none() {
+        state.last_rot = Some(ee.rot);
+    }
+    state.phase = match (n_m.is_some(), state.phase) {
+        (true, _) => Phase::Explore,
+        (false, Phase::Approach) => Phase::Approach,
+        (false, _) => Phase::Recover,
+    };
+    let full = Vector3::repeat(1.0);
+    let (ref_pos, ref_rot, kp_local, kr_local) = match state.phase {
+        Phase::Approach => {
+            let to = task.approach_target - ee.pos;
+            let d = to.norm();
+            let step = if d > opts.approach_gain {
+                to * (opts.approach_gain / d)
+            } else {
+                to
+            };
+            let rot = state.last_rot.unwrap_or(ee.rot);
+            (ee.pos + step, rot, full * opts.approach_kp, full * opts.kr)
+        }
+        Phase::Explore => {
+            let n = n_m.unwrap_or_else(Vector3::x);
+            let rot = hand_frame(&n, &ee.rot);
+            let (ref_pos, tangential) = if task.waypoints.is_empty() {
+                (ee.pos, 0.0)
+            } else {
+                let p_f = task.waypoints[state.waypoint % task.waypoints.len()];
+                tangential_reference(&ee.pos, &p_f, &n, opts.gain, opts.saturation)
+            };
+            let since = *state.waypoint_since.get_or_insert(t);
+            let reached = tangential < opts.waypoint_tolerance;
+            let timed_out = t - since > opts.waypoint_timeout;
+            if !task.waypoints.is_empty() && (reached || timed_out) {
+                state.waypoint = (state.waypoint + 1) % task.waypoints.len();
+                state.waypoint_since = Some(t);
+            }
+            state.last_normal = Some(n);
+            state.last_rot = Some(rot);
+            let stiff = Vector3::new(0.0, 1.0, 1.0);
+            (ref_pos, rot, stiff * opts.kp, stiff * opts.kr)
+        }
+        Phase::Recover => {
+            let n = state.last_normal.unwrap_or_else(Vector3::x);
+            let rot = state.last_rot.unwrap_or(ee.rot);
+            (
+                ee.pos + n * opts.recover_gain,
+                rot,
+                full * opts.approach_kp,
+                Vector3::new(0.0, 1.0, 1.0) * opts.kr,
+            )
+        }
+    };
+    let wrench = impedance_wrench(
+        ee, &velocity, &ref_pos, &ref_rot, kp_local, kr_local, opts.dp, opts.dr,
+    );
+    let tau = ee.jac.tr_mul(&DVector::from_column_slice(wrench.as_slice()));
+    ExplorationOutput {
+        tau,
+        ref_pos,
+        ref_rot,
+        median_normal: n_m,
+    }
+}

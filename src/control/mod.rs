@@ -1,0 +1,31 @@
+//! The paper's multi-contact controller as a pure function of its inputs.
+//!
+//! [`Controller::step`] maps a [`ControlInput`] (joint state, inertia, bias torques, tactile
+//! contacts with their Jacobians, desired-point and end-effector kinematics) to joint
+//! torques. Nothing here touches MuJoCo, files or the clock: the simulator, a hardware
+//! bridge and the replay all feed the same code.
+//!
+//! Conventions: contact normals point from the link into the environment, so the contact
+//! Jacobian of Eq. 2 is `nᵀJ`, τ_c = Σ Jᵀn f_n presses, and Eq. 9's "≤ 0" means the projected
+//! torques never push an undesired contact further into the surface.
+mod controller;
+mod desired;
+mod error;
+mod exploration;
+mod input;
+pub mod nullspace;
+mod options;
+mod sets;
+mod structure;
+
+pub use controller::{ArmTask, ControlOutput, Controller, ControllerState};
+pub use desired::{exploration_velocity, DesiredPoint, DesiredReference};
+pub use error::ControlError;
+pub use exploration::{
+    exploration_step, hand_frame, median_normal, tangential_reference, ExplorationState,
+    ExploreTask, Phase,
+};
+pub use input::{Contact, ControlInput, EndEffector, PointKinematics};
+pub use options::{ContactOptions, ControllerOptions, ExplorationOptions};
+pub use sets::ContactSets;
+pub use structure::Structure;

@@ -1,0 +1,184 @@
+//! Dynamically consistent null-space projection (Eqs. 8–11), the modified Jacobian of
+//! Algorithm 1, and the priority levels of Algorithm 2.
+//!
+//! For a task Jacobian J (m×N) and inertia M, the dynamically consistent inverse is
+//! `J̄ = M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁺` and the projector `N = I − Jᵀ J̄ᵀ`, so that `J M⁻¹ N = 0`: torques
+//! projected through N cause no task-space acceleration. The pseudo-inverse is taken on the
+//! eigen-decomposition of the symmetric `J M⁻¹ Jᵀ`, dropping eigenvalues below a relative
+//! tolerance: redundant rows (two contacts with the same Jacobian), zero rows (a contact on
+//! the fixed base) and rank-deficient configurations give a finite projector onto the
+//! remaining task space instead of NaN.
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SymmetricEigen};
+
+/// The inertia matrix factorised once per step, used for every M⁻¹ product.
+#[derive(Debug, Clone)]
+pub struct Inertia {
+    chol: Cholesky<f64, Dyn>,
+}
+
+impl Inertia {
+    /// Factorises M; `None` when it is not symmetric positive definite.
+    pub fn new(mass: &DMatrix<f64>) -> Option<Self> {
+        Cholesky::new(mass.clone()).map(|chol| Self { chol })
+    }
+
+    /// M⁻¹ v.
+    pub fn solve_vec(&self, v: &DVector<f64>) -> DVector<f64> {
+        self.chol.solve(v)
+    }
+
+    /// M⁻¹ Jᵀ for a task Jacobian J (m×N); returns N×m.
+    pub fn solve_jt(&self, jac: &DMatrix<f64>) -> DMatrix<f64> {
+        self.chol.solve(&jac.transpose())
+    }
+}
+
+/// A task's projector in factored form: `N τ = τ − Jᵀ A⁺ J M⁻¹ τ` with `A = J M⁻¹ Jᵀ`.
+#[derive(Debug, Clone)]
+pub struct Projector {
+    jac: DMatrix<f64>,
+    /// M⁻¹ Jᵀ (N×m).
+    minv_jt: DMatrix<f64>,
+    /// A⁺ (m×m).
+    a_pinv: DMatrix<f64>,
+}
+
+impl Projector {
+    /// The projector of an empty task: the identity.
+    pub fn identity(dof: usize) -> Self {
+        Self {
+            jac: DMatrix::zeros(0, dof),
+            minv_jt: DMatrix::zeros(dof, 0),
+            a_pinv: DMatrix::zeros(0, 0),
+        }
+    }
+
+    /// The projector of task Jacobian `jac` (m×N).
+    pub fn new(jac: DMatrix<f64>, inertia: &Inertia, tolerance: f64) -> Self {
+        if jac.nrows() == 0 {
+            return Self::identity(jac.ncols());
+        }
+        let minv_jt = inertia.solve_jt(&jac);
+        let a = &jac * &minv_jt;
+        let a_pinv = symmetric_pinv(&a, tolerance);
+        Self {
+            jac,
+            minv_jt,
+            a_pinv,
+        }
+    }
+
+    /// Number of task rows.
+    pub fn rows(&self) -> usize {
+        self.jac.nrows()
+    }
+
+    /// N τ = τ − Jᵀ (A⁺ (J M⁻¹ τ)); J M⁻¹ τ = (M⁻¹ Jᵀ)ᵀ τ since M is symmetric.
+    pub fn apply(&self, tau: &DVector<f64>) -> DVector<f64> {
+        if self.rows() == 0 {
+            return tau.clone();
+        }
+        let task_acc = self.minv_jt.tr_mul(tau);
+        let lambda = &self.a_pinv * task_acc;
+        tau - self.jac.tr_mul(&lambda)
+    }
+
+    /// The full N×N matrix N = I − Jᵀ A⁺ J M⁻¹ (for logging and verification).
+    pub fn matrix(&self) -> DMatrix<f64> {
+        let n = self.jac.ncols();
+        if self.rows() == 0 {
+            return DMatrix::identity(n, n);
+        }
+        let jbar_t = &self.a_pinv * self.minv_jt.transpose();
+        DMatrix::identity(n, n) - self.jac.tr_mul(&jbar_t)
+    }
+}
+
+/// Pseudo-inverse of a symmetric positive semi-definite matrix, dropping eigenvalues below
+/// `tolerance × λ_max` (and every eigenvalue when λ_max is not positive).
+pub fn symmetric_pinv(a: &DMatrix<f64>, tolerance: f64) -> DMatrix<f64> {
+    let m = a.nrows();
+    // Symmetrise against round-off before the decomposition.
+    let sym = (a + a.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(sym);
+    let lmax = eig.eigenvalues.iter().cloned().fold(0.0_f64, f64::max);
+    let mut out = DMatrix::zeros(m, m);
+    if !(lmax > 0.0) || !lmax.is_finite() {
+        return out;
+    }
+    let cut = tolerance * lmax;
+    for k in 0..m {
+        let l = eig.eigenvalues[k];
+        if l > cut {
+            let v = eig.eigenvectors.column(k);
+            out += (v * v.transpose()) / l;
+        }
+    }
+    out
+}
+
+/// Result of Algorithm 1: the rows of the modified Jacobian J_τ0 and its projector.
+#[derive(Debug, Clone)]
+pub struct ContactProjection {
+    /// The projector N_τ0.
+    pub projector: Projector,
+    /// Indices (into the list of undesired contacts) whose rows were added to J_τ0.
+    pub blocking: Vec<usize>,
+    /// N_τ0 τ_0.
+    pub projected: DVector<f64>,
+}
+
+/// Algorithm 1. `desired_rows` are the contact Jacobians nᵢᵀJⁱ of C∩D (one row each),
+/// `undesired_rows` those of C\D. An undesired row joins J_τ0 when the torques would
+/// accelerate its contact point into the surface (`Jⁱ M⁻¹ τ > 0`). With `iterate`, the test
+/// is repeated on the projected torques until none is pushed, which makes Eq. 9 hold for
+/// the torques actually applied.
+pub fn contact_projection(
+    desired_rows: &[DVector<f64>],
+    undesired_rows: &[DVector<f64>],
+    tau0: &DVector<f64>,
+    inertia: &Inertia,
+    tolerance: f64,
+    iterate: bool,
+) -> ContactProjection {
+    let dof = tau0.len();
+    let minv_tau0 = inertia.solve_vec(tau0);
+    let mut blocking: Vec<usize> = (0..undesired_rows.len())
+        .filter(|&i| undesired_rows[i].dot(&minv_tau0) > 0.0)
+        .collect();
+    loop {
+        let rows: Vec<&DVector<f64>> = desired_rows
+            .iter()
+            .chain(blocking.iter().map(|&i| &undesired_rows[i]))
+            .collect();
+        let mut jac = DMatrix::zeros(rows.len(), dof);
+        for (r, row) in rows.iter().enumerate() {
+            jac.row_mut(r).copy_from(&row.transpose());
+        }
+        let projector = Projector::new(jac, inertia, tolerance);
+        let projected = projector.apply(tau0);
+        if !iterate {
+            return ContactProjection {
+                projector,
+                blocking,
+                projected,
+            };
+        }
+        let minv_proj = inertia.solve_vec(&projected);
+        // A small positive slack keeps round-off from re-adding rows forever.
+        let scale = minv_proj.amax().max(f64::MIN_POSITIVE);
+        let newly: Vec<usize> = (0..undesired_rows.len())
+            .filter(|i| !blocking.contains(i))
+            .filter(|&i| undesired_rows[i].dot(&minv_proj) > 1e-12 * scale * undesired_rows[i].amax())
+            .collect();
+        if newly.is_empty() {
+            return ContactProjection {
+                projector,
+                blocking,
+                projected,
+            };
+        }
+        blocking.extend(newly);
+        blocking.sort_unstable();
+    }
+}

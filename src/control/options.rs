@@ -1,0 +1,180 @@
+//! Every gain and threshold of the controller, with the paper's values as defaults.
+//!
+//! The options serialise to TOML with one table per part (`[control]`, `[exploration]`),
+//! the format `palpate run --config FILE` reads and every log stores.
+use serde::{Deserialize, Serialize};
+
+use super::ControlError;
+
+/// Options of the multi-contact controller (sections 3 and 4 of the paper).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContactOptions {
+    /// f_n: normal force applied at every desired contact in contact (N). Paper: 0.5 N (Eq. 14).
+    pub contact_force: f64,
+    /// k_d: stiffness of the desired-point impedance (N/m). Paper: 5 N/m (Eq. 15).
+    pub desired_stiffness: f64,
+    /// d_d: damping of the desired-point impedance (N·s/m). Paper: 1 N·s/m (Eq. 15).
+    pub desired_damping: f64,
+    /// λ: speed of the desired points' references (m/s) in Eq. 18. The paper gives no value;
+    /// 0.05 m/s matches the 5 cm/s it uses for grasping.
+    pub desired_speed: f64,
+    /// Largest distance between a desired point and its reference (m); the integrated
+    /// reference is clamped to it. The authors' code used 0.05 m.
+    pub max_gap: f64,
+    /// Rest-posture PD gain for hand joints in K (N·m/rad).
+    pub rest_kp: f64,
+    /// Rest-posture PD damping for hand joints in K (N·m·s/rad).
+    pub rest_kd: f64,
+    /// Rest-posture PD gain for arm joints in K (N·m/rad). Default 0: the arm is driven by
+    /// the exploration task; K only matters for the arm before the first contact.
+    pub arm_rest_kp: f64,
+    /// Rest-posture PD damping for arm joints in K (N·m·s/rad).
+    pub arm_rest_kd: f64,
+    /// Joints closer than this to a limit get a joint-limit task (rad).
+    pub limit_margin: f64,
+    /// Stiffness of the joint-limit task (N·m/rad).
+    pub limit_kp: f64,
+    /// Damping of the joint-limit task (N·m·s/rad).
+    pub limit_kd: f64,
+    /// Relative eigenvalue threshold of the pseudo-inverse of J M⁻¹ Jᵀ: eigenvalues below
+    /// `pinv_tolerance × λ_max` are treated as zero (singular or redundant contact rows).
+    pub pinv_tolerance: f64,
+    /// Repeat Algorithm 1 until no undesired contact is pushed by the projected torques, so
+    /// that Eq. 9 holds for the actual N_τ0 τ_0 (the paper's single pass checks τ_0 only).
+    pub iterate_undesired: bool,
+    /// Use the footnote-9 validity test for the closest contact in Eq. 18.
+    pub validity_check: bool,
+}
+
+impl Default for ContactOptions {
+    fn default() -> Self {
+        Self {
+            contact_force: 0.5,
+            desired_stiffness: 5.0,
+            desired_damping: 1.0,
+            desired_speed: 0.05,
+            max_gap: 0.05,
+            rest_kp: 0.1,
+            rest_kd: 0.005,
+            arm_rest_kp: 0.0,
+            arm_rest_kd: 0.0,
+            limit_margin: 0.1,
+            limit_kp: 2.0,
+            limit_kd: 0.02,
+            pinv_tolerance: 1e-9,
+            iterate_undesired: true,
+            validity_check: true,
+        }
+    }
+}
+
+/// Options of the exploration task of Appendix A (the arm's Cartesian impedance).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExplorationOptions {
+    /// k_p: translational stiffness across the surface (N/m). Paper footnote 10: 300.
+    pub kp: f64,
+    /// d_p: translational damping (N·s/m). Paper: 300.
+    pub dp: f64,
+    /// k_r: rotational stiffness about the non-palmar axes (N·m/rad). Paper: 10.
+    pub kr: f64,
+    /// d_r: rotational damping (N·m·s/rad). Paper: 3.
+    pub dr: f64,
+    /// G: length of the tangential reference step (m), Eq. A.6.
+    pub gain: f64,
+    /// d: saturation distance of Eq. A.6 (m).
+    pub saturation: f64,
+    /// The next waypoint is tracked when the tangential error ‖p'_e‖ is below this (m).
+    pub waypoint_tolerance: f64,
+    /// A waypoint that is not reached within this time is skipped (s); the paper tracks
+    /// each until reached, which stalls on a waypoint the arm cannot reach.
+    pub waypoint_timeout: f64,
+    /// Approach phase (no contact yet): length of the reference step towards the target (m).
+    pub approach_gain: f64,
+    /// Approach phase: translational stiffness along every axis (N/m).
+    pub approach_kp: f64,
+    /// After contact was lost: length of the reference step along the last median normal (m).
+    pub recover_gain: f64,
+}
+
+impl Default for ExplorationOptions {
+    fn default() -> Self {
+        Self {
+            kp: 300.0,
+            dp: 300.0,
+            kr: 10.0,
+            dr: 3.0,
+            gain: 0.02,
+            saturation: 0.05,
+            waypoint_tolerance: 0.02,
+            waypoint_timeout: 8.0,
+            approach_gain: 0.01,
+            approach_kp: 300.0,
+            recover_gain: 0.01,
+        }
+    }
+}
+
+/// All controller options: the `[control]` and `[exploration]` tables.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerOptions {
+    /// The multi-contact controller.
+    pub control: ContactOptions,
+    /// The exploration task.
+    pub exploration: ExplorationOptions,
+}
+
+impl ControllerOptions {
+    /// Checks that every gain is finite and non-negative and tolerances are positive.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let c = &self.control;
+        let e = &self.exploration;
+        let nonneg = [
+            ("control.contact_force", c.contact_force),
+            ("control.desired_stiffness", c.desired_stiffness),
+            ("control.desired_damping", c.desired_damping),
+            ("control.desired_speed", c.desired_speed),
+            ("control.rest_kp", c.rest_kp),
+            ("control.rest_kd", c.rest_kd),
+            ("control.arm_rest_kp", c.arm_rest_kp),
+            ("control.arm_rest_kd", c.arm_rest_kd),
+            ("control.limit_margin", c.limit_margin),
+            ("control.limit_kp", c.limit_kp),
+            ("control.limit_kd", c.limit_kd),
+            ("exploration.kp", e.kp),
+            ("exploration.dp", e.dp),
+            ("exploration.kr", e.kr),
+            ("exploration.dr", e.dr),
+            ("exploration.gain", e.gain),
+            ("exploration.approach_gain", e.approach_gain),
+            ("exploration.approach_kp", e.approach_kp),
+            ("exploration.recover_gain", e.recover_gain),
+        ];
+        for (key, v) in nonneg {
+            if !v.is_finite() || v < 0.0 {
+                return Err(ControlError::InvalidOption {
+                    key: key.into(),
+                    why: format!("must be finite and >= 0, got {v}"),
+                });
+            }
+        }
+        let positive = [
+            ("control.max_gap", c.max_gap),
+            ("control.pinv_tolerance", c.pinv_tolerance),
+            ("exploration.saturation", e.saturation),
+            ("exploration.waypoint_tolerance", e.waypoint_tolerance),
+            ("exploration.waypoint_timeout", e.waypoint_timeout),
+        ];
+        for (key, v) in positive {
+            if !v.is_finite() || v <= 0.0 {
+                return Err(ControlError::InvalidOption {
+                    key: key.into(),
+                    why: format!("must be finite and > 0, got {v}"),
+                });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,57 @@
+//! The contact sets of Table 1 (C∩D, C\D, D\C) and the joint set K of Eq. 13.
+use super::Structure;
+
+/// The sets of one step. Links and joints are listed in increasing index order.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct ContactSets {
+    /// C∩D: links in contact that host a desired contact point.
+    pub c_and_d: Vec<usize>,
+    /// C\D: links in contact that do not accept contacts.
+    pub c_minus_d: Vec<usize>,
+    /// D\C: links with a desired contact point not yet in contact.
+    pub d_minus_c: Vec<usize>,
+    /// K: joints on no chain that carries a contact or a desired contact point (all joints
+    /// when there is no contact), Eq. 13.
+    pub k: Vec<usize>,
+}
+
+impl ContactSets {
+    /// Computes the sets from the links in contact (C) and the desired links (D).
+    pub fn new(structure: &Structure, contact_links: &[usize], desired_links: &[usize]) -> Self {
+        let n_links = structure.links();
+        let mut in_c = vec![false; n_links];
+        let mut in_d = vec![false; n_links];
+        for &l in contact_links {
+            in_c[l] = true;
+        }
+        for &l in desired_links {
+            in_d[l] = true;
+        }
+        let mut sets = ContactSets::default();
+        for l in 0..n_links {
+            match (in_c[l], in_d[l]) {
+                (true, true) => sets.c_and_d.push(l),
+                (true, false) => sets.c_minus_d.push(l),
+                (false, true) => sets.d_minus_c.push(l),
+                (false, false) => {}
+            }
+        }
+        let no_contact = contact_links.is_empty();
+        // Parent joints of the links in C ∪ D.
+        let mut used = vec![false; structure.dof];
+        for l in 0..n_links {
+            if in_c[l] || in_d[l] {
+                if let Some(j) = structure.parent[l] {
+                    used[j] = true;
+                }
+            }
+        }
+        for i in 0..structure.dof {
+            let on_used_chain = (0..structure.dof).any(|j| used[j] && structure.same_chain[i][j]);
+            if no_contact || !on_used_chain {
+                sets.k.push(i);
+            }
+        }
+        sets
+    }
+}

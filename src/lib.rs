@@ -1,0 +1,22 @@
+//! palpate: multi-contact tactile exploration and compliant grasping.
+//!
+//! The crate is organised around a pure, sans-io controller ([`control`]) that maps a
+//! snapshot of the robot's state and its tactile contacts to joint torques. Everything
+//! else is a driver around it:
+//!
+//! - [`model`] writes the MJCF of the arm, the hand variants and the objects, and keeps
+//!   the robot's structure (kinematic chains, limits, desired-contact links) as plain data;
+//! - [`sim`] steps MuJoCo, reads the simulated tactile skin and fills the controller's input;
+//! - [`scenario`] holds the experiments (waypoints, seeds, durations) and the run loop;
+//! - [`log`] writes and reads the MCAP logs (our own JSON channels plus Foxglove schemas);
+//! - [`metrics`] computes per-run figures from a log alone.
+pub mod bench;
+pub mod control;
+pub mod log;
+pub mod metrics;
+pub mod model;
+pub mod scenario;
+pub mod sim;
+
+/// Program version written into every log.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,32 @@
+//! Channel (topic) names and the schema names of palpate's own channels.
+
+/// The [`RunHeader`](super::RunHeader), once, at t = 0.
+pub const HEADER: &str = "/palpate/header";
+/// One [`StepFrame`](super::StepFrame) per control step.
+pub const STEP: &str = "/palpate/step";
+/// One [`DynamicsFrame`](super::DynamicsFrame) per control step, when enabled.
+pub const DYNAMICS: &str = "/palpate/dynamics";
+/// `foxglove.FrameTransforms` from `world` to every body.
+pub const TF: &str = "/tf";
+/// `foxglove.SceneUpdate` with the shapes of every body, once, at t = 0.
+pub const SCENE: &str = "/scene";
+/// `foxglove.PointCloud` of every tactile contact position seen so far (voxel-deduplicated).
+pub const TACTILE_CLOUD: &str = "/tactile/cloud";
+/// `foxglove.SceneUpdate` with one arrow per current contact, along its normal.
+pub const TACTILE_CONTACTS: &str = "/tactile/contacts";
+
+/// Schema name of [`HEADER`].
+pub const HEADER_SCHEMA: &str = "palpate.RunHeader";
+/// Schema name of [`STEP`].
+pub const STEP_SCHEMA: &str = "palpate.StepFrame";
+/// Schema name of [`DYNAMICS`].
+pub const DYNAMICS_SCHEMA: &str = "palpate.DynamicsFrame";
+
+/// Name of the MCAP Metadata record holding the header's fields as strings.
+pub const RUN_METADATA: &str = "palpate.run";
+/// Message encoding of every channel.
+pub const MESSAGE_ENCODING: &str = "json";
+/// Schema encoding of every channel.
+pub const SCHEMA_ENCODING: &str = "jsonschema";
+/// The frame every pose, point and arrow is expressed in.
+pub const WORLD_FRAME: &str = "world";

@@ -1,0 +1,689 @@
+//! [`LogWriter`]: writes a run as a chunked, zstd-compressed MCAP file.
+//!
+//! Layout: the first chunk holds the channel and schema records, the [`RunHeader`] on
+//! [`topic::HEADER`] and the [`SceneUpdate`](super::foxglove::SceneUpdate) on [`topic::SCENE`],
+//! followed by the `palpate.run` Metadata record; then chunks of about
+//! [`WriterOptions::chunk_size`] bytes (uncompressed) of steps, dynamics, transforms, point
+//! clouds and contact arrows; then the summary (schemas, channels, statistics, chunk and
+//! metadata indexes). Every time a chunk is closed the buffered bytes are handed to the
+//! operating system, so a run killed mid-way leaves a file readable up to its last complete
+//! chunk (see [`super::LogReader`]). All timestamps are simulation time in nanoseconds
+//! (`log_time = publish_time`), never the wall clock, so logs are deterministic.
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
+use std::thread::JoinHandle;
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{McapError, WriteOptions};
+use serde::Serialize;
+
+use super::cloud::TactileCloud;
+use super::error::{LogError, LogResult};
+use super::foxglove::{self, ArrowStyle, Time};
+use super::frame::{BodyPose, DynamicsFrame, RunHeader, SceneBody, StepFrame};
+use super::schema;
+use super::topic;
+
+/// Options of [`LogWriter`]. The defaults suit a 1 kHz simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WriterOptions {
+    /// Target uncompressed chunk size (bytes). A chunk is closed, and flushed to the operating
+    /// system, once it holds at least this much; smaller chunks lose less when a run is killed
+    /// and compress a little worse.
+    pub chunk_size: u64,
+    /// zstd level (0: zstd's default, 3; 1, the default here, is about twice as fast and
+    /// barely larger on float-heavy JSON; 19 is smallest).
+    pub compression_level: u32,
+    /// zstd's own worker threads (0: none). Each chunk is compressed as one zstd frame that
+    /// is finished when the chunk closes, so these rarely help; [`Self::queue_len`] is what
+    /// takes compression off the caller's thread.
+    pub compression_threads: u32,
+    /// Minimum simulated time between two messages on [`topic::TACTILE_CLOUD`] and
+    /// [`topic::TACTILE_CONTACTS`] (s). The cloud is only rewritten when it has new points.
+    pub cloud_period_s: f64,
+    /// Edge of the voxels that deduplicate the tactile cloud (m).
+    pub cloud_voxel_m: f64,
+    /// Hard cap on the number of points in the tactile cloud.
+    pub cloud_max_points: usize,
+    /// Looks of the arrows on [`topic::TACTILE_CONTACTS`].
+    pub arrows: ArrowStyle,
+    /// Capacity of the file buffer (bytes).
+    pub buffer_size: usize,
+    /// Messages queued for the writer thread, which owns the MCAP writer and compresses the
+    /// chunks, so that the caller's thread only encodes JSON. When the queue is full the
+    /// caller waits. 0: no thread, everything happens in the caller's thread. A killed
+    /// process loses the queued messages along with the open chunk.
+    pub queue_len: usize,
+}
+
+impl Default for WriterOptions {
+    fn default() -> Self {
+        WriterOptions {
+            chunk_size: 1 << 20,
+            compression_level: 1,
+            compression_threads: 0,
+            cloud_period_s: 0.1,
+            cloud_voxel_m: 0.002,
+            cloud_max_points: 100_000,
+            arrows: ArrowStyle::default(),
+            buffer_size: 1 << 16,
+            queue_len: 256,
+        }
+    }
+}
+
+/// What [`LogWriter::finish`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogStats {
+    /// The log file (or the label given to [`LogWriter::new`]).
+    pub path: PathBuf,
+    /// Messages on [`topic::STEP`].
+    pub steps: u64,
+    /// Messages on [`topic::DYNAMICS`].
+    pub dynamics: u64,
+    /// Messages on [`topic::TF`].
+    pub pose_messages: u64,
+    /// Messages on [`topic::TACTILE_CLOUD`].
+    pub cloud_messages: u64,
+    /// Messages on [`topic::TACTILE_CONTACTS`].
+    pub contact_messages: u64,
+    /// Points in the final tactile cloud.
+    pub cloud_points: usize,
+    /// Contact positions refused because the cloud had reached its cap.
+    pub cloud_points_dropped: u64,
+    /// Scene primitives skipped because of an unknown `kind`.
+    pub skipped_primitives: usize,
+    /// Messages on all channels.
+    pub messages: u64,
+    /// Chunks.
+    pub chunks: u32,
+    /// Size of the file (bytes).
+    pub bytes: u64,
+}
+
+/// A channel id and its next sequence number.
+#[derive(Debug, Clone, Copy)]
+struct Chan {
+    id: u16,
+    seq: u32,
+}
+
+impl Chan {
+    fn header(&mut self, t_ns: u64) -> MessageHeader {
+        let header = MessageHeader {
+            channel_id: self.id,
+            sequence: self.seq,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        header
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Channels {
+    header: Chan,
+    step: Chan,
+    dynamics: Chan,
+    tf: Chan,
+    scene: Chan,
+    cloud: Chan,
+    contacts: Chan,
+}
+
+/// The MCAP writer and the chunking policy.
+struct Sink<W: Write + Seek> {
+    path: PathBuf,
+    mcap: mcap::Writer<W>,
+    chunk_size: u64,
+    chunk_bytes: u64,
+}
+
+/// Bytes a message record adds to a chunk besides its payload: opcode, length, channel id,
+/// sequence, log time, publish time.
+const MESSAGE_OVERHEAD: u64 = 1 + 8 + 2 + 4 + 8 + 8;
+
+impl<W: Write + Seek> Sink<W> {
+    fn err(&self, e: McapError) -> LogError {
+        mcap_error(&self.path, e)
+    }
+
+    fn write(&mut self, header: &MessageHeader, data: &[u8]) -> LogResult<()> {
+        if let Err(e) = self.mcap.write_to_known_channel(header, data) {
+            return Err(self.err(e));
+        }
+        self.chunk_bytes += data.len() as u64 + MESSAGE_OVERHEAD;
+        if self.chunk_bytes >= self.chunk_size {
+            self.close_chunk()?;
+        }
+        Ok(())
+    }
+
+    /// Writes a Metadata record (closing the current chunk) and flushes.
+    fn metadata(&mut self, metadata: &Metadata) -> LogResult<()> {
+        if let Err(e) = self.mcap.write_metadata(metadata) {
+            return Err(self.err(e));
+        }
+        self.close_chunk()
+    }
+
+    /// Closes the current chunk and hands everything written so far to the operating system.
+    fn close_chunk(&mut self) -> LogResult<()> {
+        self.chunk_bytes = 0;
+        self.mcap.flush().map_err(|e| mcap_error(&self.path, e))
+    }
+
+    /// Writes the summary and the footer; returns (messages, chunks) and the stream.
+    fn finish(mut self) -> LogResult<Finished<W>> {
+        let summary = match self.mcap.finish() {
+            Ok(s) => s,
+            Err(e) => return Err(self.err(e)),
+        };
+        let (messages, chunks) = summary
+            .stats
+            .as_ref()
+            .map_or((0, 0), |s| (s.message_count, s.chunk_count));
+        let mut w = self.mcap.into_inner();
+        let io = |source| LogError::Io {
+            path: self.path.clone(),
+            source,
+        };
+        w.flush().map_err(io)?;
+        let bytes = w.seek(SeekFrom::End(0)).map_err(io)?;
+        Ok(Finished {
+            messages,
+            chunks,
+            bytes,
+            w,
+        })
+    }
+}
+
+struct Finished<W> {
+    messages: u64,
+    chunks: u32,
+    bytes: u64,
+    w: W,
+}
+
+fn mcap_error(path: &Path, e: McapError) -> LogError {
+    match e {
+        McapError::Io(source) => LogError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        source => LogError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        },
+    }
+}
+
+/// What the caller's thread asks the writer thread to do.
+enum Command {
+    Message(MessageHeader, Vec<u8>),
+    /// Messages travel in batches to the writer thread, to wake it less often.
+    Batch(Vec<(MessageHeader, Vec<u8>)>),
+    Metadata(Metadata),
+    Flush,
+}
+
+/// Messages per batch sent to the writer thread.
+const BATCH: usize = 16;
+
+/// Where messages go: straight into the MCAP writer, or through a queue to a thread that
+/// owns it.
+enum Backend<W: Write + Seek + Send + 'static> {
+    /// The sink and the buffer of the last message, reused for the next one.
+    Inline(Sink<W>, Vec<u8>),
+    Thread {
+        /// Messages not yet sent to the writer thread.
+        pending: Vec<(MessageHeader, Vec<u8>)>,
+        queue: SyncSender<Command>,
+        /// Buffers coming back from the writer thread, reused for the next messages.
+        spare: Receiver<Vec<u8>>,
+        worker: JoinHandle<LogResult<Finished<W>>>,
+    },
+    /// The writer thread failed and its error has been reported.
+    Failed,
+}
+
+fn writer_thread<W: Write + Seek>(
+    mut sink: Sink<W>,
+    queue: Receiver<Command>,
+    spare: Sender<Vec<u8>>,
+) -> LogResult<Finished<W>> {
+    for command in queue {
+        match command {
+            Command::Message(header, data) => {
+                sink.write(&header, &data)?;
+                // The caller may be gone already; then the buffer is simply freed.
+                let _ = spare.send(data);
+            }
+            Command::Batch(messages) => {
+                for (header, data) in messages {
+                    sink.write(&header, &data)?;
+                    let _ = spare.send(data);
+                }
+            }
+            Command::Metadata(metadata) => sink.metadata(&metadata)?,
+            Command::Flush => sink.close_chunk()?,
+        }
+    }
+    sink.finish()
+}
+
+impl<W: Write + Seek + Send + 'static> Backend<W> {
+    fn start(sink: Sink<W>, opts: &WriterOptions) -> LogResult<Self> {
+        if opts.queue_len == 0 {
+            return Ok(Backend::Inline(sink, Vec::new()));
+        }
+        let path = sink.path.clone();
+        let (queue, commands) = mpsc::sync_channel(opts.queue_len.div_ceil(BATCH));
+        let (give_back, spare) = mpsc::channel();
+        let worker = std::thread::Builder::new()
+            .name("palpate-log".into())
+            .spawn(move || writer_thread(sink, commands, give_back))
+            .map_err(|source| LogError::Io { path, source })?;
+        Ok(Backend::Thread {
+            pending: Vec::with_capacity(BATCH),
+            queue,
+            spare,
+            worker,
+        })
+    }
+
+    /// A buffer for the next message.
+    fn buffer(&mut self) -> Vec<u8> {
+        match self {
+            Backend::Inline(_, spare) => std::mem::take(spare),
+            Backend::Thread { spare, .. } => spare.try_recv().unwrap_or_default(),
+            Backend::Failed => Vec::new(),
+        }
+    }
+
+    fn send(&mut self, path: &Path, command: Command) -> LogResult<()> {
+        match self {
+            Backend::Inline(sink, spare) => match command {
+                Command::Message(header, data) => {
+                    let result = sink.write(&header, &data);
+                    *spare = data;
+                    result
+                }
+                Command::Batch(messages) => {
+                    for (header, data) in messages {
+                        sink.write(&header, &data)?;
+                    }
+                    Ok(())
+                }
+                Command::Metadata(metadata) => sink.metadata(&metadata),
+                Command::Flush => sink.close_chunk(),
+            },
+            Backend::Thread { pending, queue, .. } => {
+                let sent = match command {
+                    Command::Message(header, data) => {
+                        pending.push((header, data));
+                        if pending.len() < BATCH {
+                            return Ok(());
+                        }
+                        let batch = std::mem::replace(pending, Vec::with_capacity(BATCH));
+                        queue.send(Command::Batch(batch))
+                    }
+                    command => {
+                        let batch = std::mem::take(pending);
+                        queue
+                            .send(Command::Batch(batch))
+                            .and_then(|()| queue.send(command))
+                    }
+                };
+                if sent.is_ok() {
+                    return Ok(());
+                }
+                // The writer thread stopped on an error: report it.
+                match self.stop(path) {
+                    Err(e) => Err(e),
+                    Ok(_) => Err(failed(path)),
+                }
+            }
+            Backend::Failed => Err(failed(path)),
+        }
+    }
+
+    /// Writes the summary, waiting for the writer thread to drain its queue.
+    fn stop(&mut self, path: &Path) -> LogResult<Finished<W>> {
+        match std::mem::replace(self, Backend::Failed) {
+            Backend::Inline(sink, _) => sink.finish(),
+            Backend::Thread {
+                pending,
+                queue,
+                worker,
+                ..
+            } => {
+                // If the thread is gone its error is reported by join below.
+                let _ = queue.send(Command::Batch(pending));
+                drop(queue);
+                worker.join().unwrap_or_else(|_| {
+                    Err(LogError::Io {
+                        path: path.to_path_buf(),
+                        source: io::Error::other("the log writer thread panicked"),
+                    })
+                })
+            }
+            Backend::Failed => Err(failed(path)),
+        }
+    }
+}
+
+fn failed(path: &Path) -> LogError {
+    mcap_error(path, McapError::AttemptedWriteAfterFailure)
+}
+
+/// Simulation time (s) to MCAP nanoseconds; negative and non-finite times map to 0.
+pub fn nanos(t: f64) -> u64 {
+    if t.is_finite() && t > 0.0 {
+        (t * 1e9).round() as u64
+    } else {
+        0
+    }
+}
+
+/// Writes a run to an MCAP file: see the [module documentation](self) for the layout and
+/// [`topic`] for the channels.
+///
+/// By default the MCAP writer and its zstd compression run on a thread of their own (see
+/// [`WriterOptions::queue_len`]); the caller's thread only encodes JSON. Dropping the writer
+/// without [`finish`](Self::finish) (for example while unwinding from a panic) still writes
+/// the summary.
+pub struct LogWriter<W: Write + Seek + Send + 'static = BufWriter<File>> {
+    path: PathBuf,
+    backend: Backend<W>,
+    ch: Channels,
+    /// Reused base64 buffer for the point cloud.
+    text: String,
+    cloud: TactileCloud,
+    next_cloud_t: f64,
+    arrows_shown: bool,
+    opts: WriterOptions,
+    stats: LogStats,
+}
+
+impl LogWriter<BufWriter<File>> {
+    /// Creates (or truncates) the log file at `path` and writes the header, the scene and the
+    /// `palpate.run` metadata.
+    pub fn create(
+        path: impl AsRef<Path>,
+        header: &RunHeader,
+        scene: &[SceneBody],
+        opts: WriterOptions,
+    ) -> LogResult<Self> {
+        let path = path.as_ref();
+        let file = File::create(path).map_err(|source| LogError::Create {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let w = BufWriter::with_capacity(opts.buffer_size.max(4096), file);
+        Self::new(w, path, header, scene, opts)
+    }
+}
+
+impl<W: Write + Seek + Send + 'static> LogWriter<W> {
+    /// Writes a log into `w` (a file, a `Cursor<Vec<u8>>`, ...); `label` names it in errors
+    /// and in [`LogStats::path`].
+    pub fn new(
+        w: W,
+        label: impl AsRef<Path>,
+        header: &RunHeader,
+        scene: &[SceneBody],
+        opts: WriterOptions,
+    ) -> LogResult<Self> {
+        let path = label.as_ref().to_path_buf();
+        let mcap_opts = WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(opts.compression_level)
+            .compression_threads(opts.compression_threads)
+            .chunk_size(None) // we close chunks ourselves, see Sink::write
+            .profile("")
+            .library(format!(
+                "palpate/{} {}",
+                crate::VERSION,
+                mcap::LIBRARY_IDENTIFIER
+            ));
+        let mcap = mcap_opts.create(w).map_err(|e| mcap_error(&path, e))?;
+        let mut sink = Sink {
+            path: path.clone(),
+            mcap,
+            chunk_size: opts.chunk_size.max(1),
+            chunk_bytes: 0,
+        };
+        let ch = register_channels(&mut sink)?;
+        let stats = LogStats {
+            path: path.clone(),
+            steps: 0,
+            dynamics: 0,
+            pose_messages: 0,
+            cloud_messages: 0,
+            contact_messages: 0,
+            cloud_points: 0,
+            cloud_points_dropped: 0,
+            skipped_primitives: 0,
+            messages: 0,
+            chunks: 0,
+            bytes: 0,
+        };
+        let mut writer = LogWriter {
+            backend: Backend::start(sink, &opts)?,
+            path,
+            ch,
+            text: String::new(),
+            cloud: TactileCloud::new(opts.cloud_voxel_m, opts.cloud_max_points),
+            next_cloud_t: f64::NEG_INFINITY,
+            arrows_shown: false,
+            opts,
+            stats,
+        };
+        writer.write_start(header, scene)?;
+        Ok(writer)
+    }
+
+    /// Encodes `value` as JSON and queues it on `chan` at `t_ns`.
+    fn put<T: Serialize + ?Sized>(
+        &mut self,
+        channel: &'static str,
+        chan: Chan,
+        t_ns: u64,
+        value: &T,
+    ) -> LogResult<Chan> {
+        let mut data = self.backend.buffer();
+        data.clear();
+        serde_json::to_writer(&mut data, value)
+            .map_err(|source| LogError::Encode { channel, source })?;
+        let mut chan = chan;
+        let header = chan.header(t_ns);
+        self.backend
+            .send(&self.path, Command::Message(header, data))?;
+        Ok(chan)
+    }
+
+    fn write_start(&mut self, header: &RunHeader, scene: &[SceneBody]) -> LogResult<()> {
+        self.ch.header = self.put(topic::HEADER, self.ch.header, 0, header)?;
+        let (update, skipped) = foxglove::scene_update(Time::from_nanos(0), scene);
+        self.stats.skipped_primitives = skipped;
+        self.ch.scene = self.put(topic::SCENE, self.ch.scene, 0, &update)?;
+        // The metadata record closes the first chunk, which is then flushed to the OS, so the
+        // header survives even if the run dies before the first data chunk is full.
+        let metadata = Metadata {
+            name: topic::RUN_METADATA.to_string(),
+            metadata: header_strings(header)?,
+        };
+        self.backend.send(&self.path, Command::Metadata(metadata))
+    }
+
+    /// Writes one control step, and, every [`WriterOptions::cloud_period_s`] of simulated
+    /// time, the tactile cloud (when it has new points) and the current contact arrows.
+    pub fn write_step(&mut self, frame: &StepFrame) -> LogResult<()> {
+        let t_ns = nanos(frame.t);
+        self.ch.step = self.put(topic::STEP, self.ch.step, t_ns, frame)?;
+        self.stats.steps += 1;
+
+        for c in &frame.contacts {
+            self.cloud.insert(c.pos);
+        }
+        if frame.t >= self.next_cloud_t || !frame.t.is_finite() {
+            self.next_cloud_t = frame.t + self.opts.cloud_period_s;
+            let t = Time::from_nanos(t_ns);
+            if self.cloud.take_changed() {
+                let mut text = std::mem::take(&mut self.text);
+                text.clear();
+                foxglove::encode_points(self.cloud.points(), &mut text);
+                let msg = foxglove::point_cloud(t, topic::WORLD_FRAME, &text);
+                let result = self.put(topic::TACTILE_CLOUD, self.ch.cloud, t_ns, &msg);
+                self.text = text;
+                self.ch.cloud = result?;
+                self.stats.cloud_messages += 1;
+            }
+            // An empty update is written once after the last contact, to clear the arrows.
+            if !frame.contacts.is_empty() || self.arrows_shown {
+                let msg = foxglove::contact_arrows(
+                    t,
+                    topic::WORLD_FRAME,
+                    &frame.contacts,
+                    &self.opts.arrows,
+                );
+                self.ch.contacts =
+                    self.put(topic::TACTILE_CONTACTS, self.ch.contacts, t_ns, &msg)?;
+                self.stats.contact_messages += 1;
+                self.arrows_shown = !frame.contacts.is_empty();
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes one [`DynamicsFrame`] on [`topic::DYNAMICS`].
+    pub fn write_dynamics(&mut self, frame: &DynamicsFrame) -> LogResult<()> {
+        self.ch.dynamics = self.put(topic::DYNAMICS, self.ch.dynamics, nanos(frame.t), frame)?;
+        self.stats.dynamics += 1;
+        Ok(())
+    }
+
+    /// Writes the poses of the bodies at time `t` (s) as one `foxglove.FrameTransforms` from
+    /// `world` on [`topic::TF`]. How often is the caller's choice (a visualisation rate).
+    pub fn write_poses(&mut self, t: f64, poses: &[BodyPose]) -> LogResult<()> {
+        let t_ns = nanos(t);
+        let msg = foxglove::frame_transforms(Time::from_nanos(t_ns), topic::WORLD_FRAME, poses);
+        self.ch.tf = self.put(topic::TF, self.ch.tf, t_ns, &msg)?;
+        self.stats.pose_messages += 1;
+        Ok(())
+    }
+
+    /// Closes the current chunk and flushes it to the operating system (the writer does this
+    /// by itself every [`WriterOptions::chunk_size`] bytes). With a writer thread, this
+    /// happens once the thread has written what is queued before it.
+    pub fn flush(&mut self) -> LogResult<()> {
+        self.backend.send(&self.path, Command::Flush)
+    }
+
+    /// Number of steps written so far.
+    pub fn steps_written(&self) -> u64 {
+        self.stats.steps
+    }
+
+    /// Writes the summary and the footer; returns what was written.
+    pub fn finish(self) -> LogResult<LogStats> {
+        self.finish_into_inner().map(|(stats, _)| stats)
+    }
+
+    /// Like [`Self::finish`], also returning the underlying writer.
+    pub fn finish_into_inner(mut self) -> LogResult<(LogStats, W)> {
+        let finished = self.backend.stop(&self.path)?;
+        let mut stats = self.stats.clone();
+        stats.messages = finished.messages;
+        stats.chunks = finished.chunks;
+        stats.bytes = finished.bytes;
+        stats.cloud_points = self.cloud.len();
+        stats.cloud_points_dropped = self.cloud.dropped();
+        Ok((stats, finished.w))
+    }
+}
+
+impl<W: Write + Seek + Send + 'static> Drop for LogWriter<W> {
+    /// Finishes the file if [`LogWriter::finish`] was not called (errors are lost).
+    fn drop(&mut self) {
+        if !matches!(self.backend, Backend::Failed) {
+            let _ = self.backend.stop(&self.path);
+        }
+    }
+}
+
+/// The header's fields as strings, for the `palpate.run` Metadata record: strings as they are,
+/// numbers and arrays as JSON.
+fn header_strings(header: &RunHeader) -> LogResult<BTreeMap<String, String>> {
+    let value = serde_json::to_value(header).map_err(|source| LogError::Encode {
+        channel: topic::HEADER,
+        source,
+    })?;
+    let serde_json::Value::Object(fields) = value else {
+        unreachable!("RunHeader serializes as an object")
+    };
+    Ok(fields
+        .into_iter()
+        .map(|(k, v)| match v {
+            serde_json::Value::String(s) => (k, s),
+            v => (k, v.to_string()),
+        })
+        .collect())
+}
+
+fn register_channels<W: Write + Seek>(sink: &mut Sink<W>) -> LogResult<Channels> {
+    let mut add =
+        |channel: &'static str, schema_name: &str, schema: serde_json::Value| -> LogResult<Chan> {
+            let data = serde_json::to_vec_pretty(&schema)
+                .map_err(|source| LogError::Encode { channel, source })?;
+            let schema_id = sink
+                .mcap
+                .add_schema(schema_name, topic::SCHEMA_ENCODING, &data)
+                .map_err(|e| mcap_error(&sink.path, e))?;
+            let id = sink
+                .mcap
+                .add_channel(
+                    schema_id,
+                    channel,
+                    topic::MESSAGE_ENCODING,
+                    &BTreeMap::new(),
+                )
+                .map_err(|e| mcap_error(&sink.path, e))?;
+            Ok(Chan { id, seq: 0 })
+        };
+    Ok(Channels {
+        header: add(topic::HEADER, topic::HEADER_SCHEMA, schema::run_header())?,
+        step: add(topic::STEP, topic::STEP_SCHEMA, schema::step_frame())?,
+        dynamics: add(
+            topic::DYNAMICS,
+            topic::DYNAMICS_SCHEMA,
+            schema::dynamics_frame(),
+        )?,
+        tf: add(
+            topic::TF,
+            foxglove::FRAME_TRANSFORMS_SCHEMA,
+            foxglove::frame_transforms_schema(),
+        )?,
+        scene: add(
+            topic::SCENE,
+            foxglove::SCENE_UPDATE_SCHEMA,
+            foxglove::scene_update_schema(),
+        )?,
+        cloud: add(
+            topic::TACTILE_CLOUD,
+            foxglove::POINT_CLOUD_SCHEMA,
+            foxglove::point_cloud_schema(),
+        )?,
+        contacts: add(
+            topic::TACTILE_CONTACTS,
+            foxglove::SCENE_UPDATE_SCHEMA,
+            foxglove::scene_update_schema(),
+        )?,
+    })
+}

@@ -1,0 +1,214 @@
+//! Per-run figures computed from a log alone (`palpate summary`): contacts per step and the
+//! maximum and average contact force per step, as in the paper's Figure 5 and Table 3.
+use serde::{Deserialize, Serialize};
+
+use super::stats::{Running, Stats};
+use crate::log::{RunHeader, StepFrame};
+
+/// Contacts per step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactStats {
+    /// Mean over steps.
+    pub mean: f64,
+    /// Standard deviation over steps.
+    pub std: f64,
+    /// Fewest contacts in a step.
+    pub min: f64,
+    /// Most contacts in a step.
+    pub max: f64,
+}
+
+/// Maximum contact force per step (N), over steps with a contact.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MaxForceStats {
+    /// Mean over steps.
+    pub mean: f64,
+    /// Standard deviation.
+    pub std: f64,
+    /// Largest force seen.
+    pub max: f64,
+}
+
+/// Average contact force per step (N), over steps with a contact.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AvgForceStats {
+    /// Mean over steps.
+    pub mean: f64,
+    /// Standard deviation.
+    pub std: f64,
+}
+
+/// The summary of one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Hand controller.
+    pub controller: String,
+    /// Hand variant.
+    pub hand: String,
+    /// Object.
+    pub object: String,
+    /// Seed.
+    pub seed: u64,
+    /// Steps in the log.
+    pub steps: u64,
+    /// Simulated time covered (s).
+    pub sim_time_s: f64,
+    /// Wall-clock time of the run (s), when the log recorded it.
+    pub wall_time_s: Option<f64>,
+    /// sim_time_s / wall_time_s.
+    pub real_time_factor: Option<f64>,
+    /// Contacts per step.
+    pub contacts: ContactStats,
+    /// Desired contacts (C∩D) per step.
+    pub desired_contacts: ContactStats,
+    /// Maximum contact force per step.
+    pub max_force_n: MaxForceStats,
+    /// Average contact force per step.
+    pub avg_force_n: AvgForceStats,
+    /// Steps with at least one contact.
+    pub steps_in_contact: u64,
+    /// Program version that wrote the log.
+    pub version: String,
+    /// Whether the log ended early (truncated or killed run).
+    pub truncated: bool,
+}
+
+/// Accumulates a summary step by step.
+#[derive(Debug, Clone, Default)]
+pub struct SummaryBuilder {
+    steps: u64,
+    contacts: Running,
+    desired: Running,
+    max_force: Running,
+    avg_force: Running,
+}
+
+impl SummaryBuilder {
+    /// An empty builder.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds one step.
+    pub fn push(&mut self, f: &StepFrame) {
+        self.steps += 1;
+        self.contacts.push(f.contacts.len() as f64);
+        self.desired.push(f.c_and_d.len() as f64);
+        if !f.contacts.is_empty() {
+            let max = f.contacts.iter().map(|c| c.force).fold(f64::MIN, f64::max);
+            let avg = f.contacts.iter().map(|c| c.force).sum::<f64>() / f.contacts.len() as f64;
+            self.max_force.push(max);
+            self.avg_force.push(avg);
+        }
+    }
+
+    /// The summary, with the run's header and the wall time if known.
+    pub fn finish(&self, header: &RunHeader, wall_time_s: Option<f64>, truncated: bool) -> Summary {
+        let sim_time_s = if self.steps == 0 {
+            0.0
+        } else {
+            self.steps as f64 * header.dt
+        };
+        let c: Stats = self.contacts.stats();
+        let d: Stats = self.desired.stats();
+        let mf = self.max_force.stats();
+        let af = self.avg_force.stats();
+        Summary {
+            scenario: header.scenario.clone(),
+            controller: header.controller.clone(),
+            hand: header.hand.clone(),
+            object: header.object.clone(),
+            seed: header.seed,
+            steps: self.steps,
+            sim_time_s,
+            wall_time_s,
+            real_time_factor: wall_time_s.filter(|w| *w > 0.0).map(|w| sim_time_s / w),
+            contacts: ContactStats {
+                mean: c.mean,
+                std: c.std,
+                min: c.min,
+                max: c.max,
+            },
+            desired_contacts: ContactStats {
+                mean: d.mean,
+                std: d.std,
+                min: d.min,
+                max: d.max,
+            },
+            max_force_n: MaxForceStats {
+                mean: mf.mean,
+                std: mf.std,
+                max: mf.max,
+            },
+            avg_force_n: AvgForceStats {
+                mean: af.mean,
+                std: af.std,
+            },
+            steps_in_contact: self.max_force.count(),
+            version: header.version.clone(),
+            truncated,
+        }
+    }
+}
+
+impl Summary {
+    /// A human-readable multi-line rendering.
+    pub fn to_text(&self) -> String {
+        let wall = match (self.wall_time_s, self.real_time_factor) {
+            (Some(w), Some(r)) => format!("{w:.2} s wall, {r:.1}x real time"),
+            _ => "wall time not recorded".to_string(),
+        };
+        format!(
+            "{} / {} / {} / {} seed {}: {} steps, {:.2} s simulated, {}{}\n\
+             contacts per step     {:.2} ± {:.2} (range {}–{})\n\
+             max force per step    {:.3} ± {:.3} N (largest {:.3} N)\n\
+             avg force per step    {:.3} ± {:.3} N\n\
+             steps in contact      {} of {}",
+            self.scenario,
+            self.controller,
+            self.hand,
+            self.object,
+            self.seed,
+            self.steps,
+            self.sim_time_s,
+            wall,
+            if self.truncated { " (log truncated)" } else { "" },
+            self.contacts.mean,
+            self.contacts.std,
+            self.contacts.min,
+            self.contacts.max,
+            self.max_force_n.mean,
+            self.max_force_n.std,
+            self.max_force_n.max,
+            self.avg_force_n.mean,
+            self.avg_force_n.std,
+            self.steps_in_contact,
+            self.steps
+        )
+    }
+}
+
+/// Summarises a log file, streaming it. A damaged log is summarised up to the damage and
+/// the damage is returned beside the summary; a log that cannot be opened or has no header
+/// is an error.
+pub fn summarize_log(
+    path: &std::path::Path,
+) -> Result<(Summary, Option<crate::log::LogError>), crate::log::LogError> {
+    let mut reader = crate::log::LogReader::open(path)?;
+    let mut builder = SummaryBuilder::new();
+    let mut damage = None;
+    while let Some(step) = reader.next_step() {
+        match step {
+            Ok(f) => builder.push(&f),
+            Err(e) => {
+                damage = Some(e);
+                break;
+            }
+        }
+    }
+    let wall: Option<f64> = None; // FOOTER-TODO
+    let summary = builder.finish(reader.header(), wall, damage.is_some());
+    Ok((summary, damage))
+}

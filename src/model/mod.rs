@@ -1,0 +1,25 @@
+//! The simulated world: MJCF for the KUKA-LWR-like arm, the Allegro-like hand variants and
+//! the objects, written from published dimensions, plus the robot's structure as plain data
+//! ([`RobotSpec`]) for the controller, which never sees MuJoCo.
+//!
+//! Files, one concept each: [`arm`] and [`hand`] hold the kinematic and inertial tables and
+//! build the robot's body tree (`body.rs`), from which both the MJCF ([`world`]) and the
+//! [`RobotSpec`] ([`robot_spec`]) are derived; [`object`] describes objects as unions of
+//! [`Primitive`]s (`primitive.rs`) with their exact surface as a [`TriMesh`] (`mesh.rs`).
+//! Only [`World::load`] touches MuJoCo; nothing here does file I/O.
+pub mod arm;
+mod body;
+pub mod hand;
+pub mod mesh;
+mod mjcf;
+pub mod object;
+pub mod primitive;
+mod robot;
+pub mod world;
+
+pub use hand::{finger_count, finger_names};
+pub use mesh::TriMesh;
+pub use object::{builtin_object, builtin_object_names, MeshOptions, ObjectSpec};
+pub use primitive::{Primitive, SurfacePoint};
+pub use robot::{robot_spec, HandKind, JointSpec, LinkPart, LinkSpec, ModelError, RobotSpec};
+pub use world::{world_xml, IntoObjectSpec, World};

@@ -1,0 +1,277 @@
+//! Objects to explore and grasp: a union of convex primitives (MuJoCo collides each as
+//! itself, so the union may be concave), its mass properties for the grasp metrics, its
+//! exact surface as a triangle mesh, and area-uniform samples of that surface.
+//!
+//! Add an object with the builder, e.g.
+//! `ObjectSpec::new("pear").sphere([0.0, 0.0, 0.0], 0.05).sphere([0.0, 0.0, 0.06], 0.035)`;
+//! the built-in ones are listed by [`builtin_object_names`].
+//!
+//! The object is a static body in the simulation (welded to the world), so its mass and
+//! centre of mass matter only for the metrics (wrenches about the centre of mass). The
+//! builder starts from [`DEFAULT_OBJECT_MASS`] and the origin and keeps what it is given
+//! with [`ObjectSpec::mass`] / [`ObjectSpec::com`]; [`ObjectSpec::estimated_com`] computes
+//! the uniform-density centroid of the union if needed.
+use super::mesh::TriMesh;
+use super::primitive::{Primitive, SurfacePoint};
+use super::ModelError;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Options of [`ObjectSpec::truth_mesh_with`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MeshOptions {
+    /// Longest triangle edge (m). The default 3 mm gives a sag below 0.06 mm on a 2 cm
+    /// radius, and an area error well below 1 % on the built-in objects.
+    pub max_edge: f64,
+}
+
+impl Default for MeshOptions {
+    fn default() -> Self {
+        MeshOptions { max_edge: 0.003 }
+    }
+}
+
+/// An object: a union of primitives in its own frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObjectSpec {
+    /// Name (used in logs and by the registry).
+    pub name: String,
+    /// The convex pieces; the object is their union.
+    pub primitives: Vec<Primitive>,
+    /// Mass (kg), for the metrics.
+    pub mass: f64,
+    /// Centre of mass in the object frame (m), for the metrics.
+    pub com: [f64; 3],
+}
+
+/// Default mass of a user object (kg).
+pub const DEFAULT_OBJECT_MASS: f64 = 0.3;
+
+impl ObjectSpec {
+    /// An empty object with the default mass and the centre of mass at the origin.
+    pub fn new(name: impl Into<String>) -> Self {
+        ObjectSpec {
+            name: name.into(),
+            primitives: Vec::new(),
+            mass: DEFAULT_OBJECT_MASS,
+            com: [0.0; 3],
+        }
+    }
+
+    /// Adds a primitive.
+    pub fn primitive(mut self, p: Primitive) -> Self {
+        self.primitives.push(p);
+        self
+    }
+
+    /// Adds a sphere.
+    pub fn sphere(self, center: [f64; 3], radius: f64) -> Self {
+        self.primitive(Primitive::Sphere { center, radius })
+    }
+
+    /// Adds a box given its centre, half extents and orientation `(w, x, y, z)`.
+    pub fn boxed(self, center: [f64; 3], half_extents: [f64; 3], quat: [f64; 4]) -> Self {
+        self.primitive(Primitive::Box {
+            center,
+            half_extents,
+            quat,
+        })
+    }
+
+    /// Adds a capsule around the segment `from`–`to`.
+    pub fn capsule(self, from: [f64; 3], to: [f64; 3], radius: f64) -> Self {
+        self.primitive(Primitive::Capsule { from, to, radius })
+    }
+
+    /// Adds a cylinder with caps centred at `from` and `to`.
+    pub fn cylinder(self, from: [f64; 3], to: [f64; 3], radius: f64) -> Self {
+        self.primitive(Primitive::Cylinder { from, to, radius })
+    }
+
+    /// Sets the mass (kg).
+    pub fn mass(mut self, mass: f64) -> Self {
+        self.mass = mass;
+        self
+    }
+
+    /// Sets the centre of mass (object frame).
+    pub fn com(mut self, com: [f64; 3]) -> Self {
+        self.com = com;
+        self
+    }
+
+    /// Whether `p` (object frame) is strictly inside the union.
+    pub fn contains(&self, p: [f64; 3]) -> bool {
+        self.primitives.iter().any(|q| q.contains(p))
+    }
+
+    /// Signed distance to the union's surface: exact outside and on the surface, a lower
+    /// bound on the depth inside (the minimum of the pieces' distances).
+    pub fn signed_distance(&self, p: [f64; 3]) -> f64 {
+        self.primitives
+            .iter()
+            .map(|q| q.signed_distance(p))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Largest distance from `c` to the object (GraspIt's `maxRadius` when `c` is the
+    /// centre of mass).
+    pub fn max_distance_from(&self, c: [f64; 3]) -> f64 {
+        self.primitives
+            .iter()
+            .map(|q| q.max_distance_from(c))
+            .fold(0.0, f64::max)
+    }
+
+    /// The primitives placed in the world at pose `(pos, quat)`.
+    pub fn world_primitives(&self, pos: [f64; 3], quat: [f64; 4]) -> Vec<Primitive> {
+        self.primitives
+            .iter()
+            .map(|p| p.transformed(pos, quat))
+            .collect()
+    }
+
+    /// Axis-aligned bounding box `(min, max)` of the object placed at `(pos, quat)`.
+    pub fn world_aabb(&self, pos: [f64; 3], quat: [f64; 4]) -> ([f64; 3], [f64; 3]) {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in self.world_primitives(pos, quat) {
+            let (a, b) = p.aabb();
+            for k in 0..3 {
+                lo[k] = lo[k].min(a[k]);
+                hi[k] = hi[k].max(b[k]);
+            }
+        }
+        (lo, hi)
+    }
+
+    fn inside_other(&self, skip: usize, p: [f64; 3]) -> bool {
+        self.primitives
+            .iter()
+            .enumerate()
+            .any(|(k, q)| k != skip && q.contains(p))
+    }
+
+    /// The ground-truth surface with the default [`MeshOptions`].
+    pub fn truth_mesh(&self) -> TriMesh {
+        self.truth_mesh_with(&MeshOptions::default())
+    }
+
+    /// The ground-truth surface: each primitive's triangulated surface without the
+    /// triangles whose centroid lies inside another primitive. Vertices lie on the exact
+    /// surface; along the intersection curves the mesh is ragged by up to one triangle.
+    pub fn truth_mesh_with(&self, opts: &MeshOptions) -> TriMesh {
+        let mut out = TriMesh::default();
+        for (k, p) in self.primitives.iter().enumerate() {
+            let mut m = p.triangulate(opts.max_edge);
+            let centroids: Vec<[f64; 3]> = (0..m.faces.len()).map(|i| m.face_centroid(i)).collect();
+            m.retain_faces(|i| !self.inside_other(k, centroids[i]));
+            out.append(&m);
+        }
+        out
+    }
+
+    /// `n` points drawn uniformly by area from the exact union surface, with outward
+    /// normals; deterministic for a given `seed`. Each draw picks a primitive with
+    /// probability proportional to its area, a uniform point on it, and rejects the point if
+    /// it lies inside another primitive.
+    pub fn sample_surface(&self, n: usize, seed: u64) -> Vec<SurfacePoint> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let areas: Vec<f64> = self.primitives.iter().map(|p| p.area()).collect();
+        let total: f64 = areas.iter().sum();
+        let mut out = Vec::with_capacity(n);
+        if self.primitives.is_empty() || total <= 0.0 {
+            return out;
+        }
+        // A union always exposes some surface; the cap only guards degenerate input.
+        let max_tries = 1000 * n.max(1);
+        for _ in 0..max_tries {
+            if out.len() == n {
+                break;
+            }
+            let mut x = rng.gen_range(0.0..total);
+            let mut k = areas.len() - 1;
+            for (i, a) in areas.iter().enumerate() {
+                if x < *a {
+                    k = i;
+                    break;
+                }
+                x -= a;
+            }
+            let s = self.primitives[k].sample(&mut rng);
+            if !self.inside_other(k, s.pos) {
+                out.push(s);
+            }
+        }
+        out
+    }
+
+    /// Centroid of the solid union, estimated on a regular grid of `n`³ cells over its
+    /// bounding box (what the built-in objects' `com` was computed with).
+    pub fn estimated_com(&self, n: usize) -> [f64; 3] {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in &self.primitives {
+            let (a, b) = p.aabb();
+            for k in 0..3 {
+                lo[k] = lo[k].min(a[k]);
+                hi[k] = hi[k].max(b[k]);
+            }
+        }
+        let mut sum = [0.0; 3];
+        let mut count = 0usize;
+        for i in 0..n {
+            for j in 0..n {
+                for l in 0..n {
+                    let t = [i, j, l];
+                    let p: [f64; 3] = std::array::from_fn(|k| {
+                        lo[k] + (hi[k] - lo[k]) * (t[k] as f64 + 0.5) / n as f64
+                    });
+                    if self.contains(p) {
+                        count += 1;
+                        for k in 0..3 {
+                            sum[k] += p[k];
+                        }
+                    }
+                }
+            }
+        }
+        let c = count.max(1) as f64;
+        [sum[0] / c, sum[1] / c, sum[2] / c]
+    }
+}
+
+/// Names of the built-in objects.
+pub fn builtin_object_names() -> &'static [&'static str] {
+    &["spheres", "sphere"]
+}
+
+/// A built-in object by name.
+pub fn builtin_object(name: &str) -> Result<ObjectSpec, ModelError> {
+    match name {
+        "spheres" => Ok(spheres()),
+        "sphere" => Ok(ObjectSpec::new("sphere").sphere([0.0; 3], 0.07).mass(0.3)),
+        _ => Err(ModelError::UnknownObject {
+            name: name.to_string(),
+            known: builtin_object_names().join(", "),
+        }),
+    }
+}
+
+/// Exp 1's object: five fused spheres of radii 8, 5.5, 4.5, 4.5 and 4 cm around a central
+/// one, a lumpy, clearly non-convex shape 23.5 × 21 × 19.5 cm (x × y × z); the frame's
+/// origin is the centre of the largest sphere, whose bottom is at z = −0.08.
+fn spheres() -> ObjectSpec {
+    ObjectSpec::new("spheres")
+        .sphere([0.0, 0.0, 0.0], 0.08)
+        .sphere([0.075, 0.04, 0.015], 0.055)
+        .sphere([-0.06, 0.05, 0.01], 0.045)
+        .sphere([0.035, 0.01, 0.07], 0.045)
+        .sphere([0.01, -0.075, 0.02], 0.04)
+        .mass(0.5)
+        .com(SPHERES_COM)
+}
+
+/// Centre of mass of `spheres` (uniform density), from `estimated_com(400)`.
+const SPHERES_COM: [f64; 3] = [0.011211, 0.007611, 0.009954];

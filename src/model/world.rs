@@ -1,0 +1,224 @@
+//! The whole simulated world as MJCF: options, the floor, the robot (arm + hand) and the
+//! object, plus one motor per robot joint; and [`World`], which keeps the MJCF together
+//! with the plain-data descriptions it was generated from and loads it into MuJoCo.
+//!
+//! Choices (MuJoCo defaults otherwise):
+//! - `timestep` 1 ms (the controller's rate), gravity −9.81 z, `implicitfast` integrator
+//!   (stable with the joint damping and stiff contacts at this step).
+//! - Collision filtering: robot geoms `contype=2 conaffinity=1`, environment geoms (floor,
+//!   object) `contype=1 conaffinity=2`. MuJoCo collides two geoms when
+//!   `(contype₁ & conaffinity₂) | (contype₂ & conaffinity₁)` is non-zero, so the robot
+//!   touches the environment but never itself, and objects never each other. The static
+//!   object and the floor are both welded to the world and are not collided anyway.
+//! - Sliding friction 0.5 on *every* geom (torsional 0.005, rolling 0.0001: MuJoCo's
+//!   defaults). MuJoCo combines two geoms' friction by the maximum, so the robot's geoms
+//!   must carry 0.5 too for robot–object contacts to have μ = 0.5 (the Grasp Wrench Space
+//!   metrics use the same μ).
+//! - The object is a body named `object` without a joint (static) at the given world pose,
+//!   its geoms named `object_geom<k>`.
+use super::body::BodyDef;
+use super::mjcf::{ind, v3, v4};
+use super::object::{builtin_object, ObjectSpec};
+use super::robot::{robot_spec, robot_tree};
+use super::{HandKind, ModelError, RobotSpec};
+use mujoco_rs::prelude::{MjModel, MjModelError, MjtObjBase};
+use std::fmt::Write;
+
+/// Sliding friction coefficient of every geom.
+pub const FRICTION: f64 = 0.5;
+/// Simulation time step (s).
+pub const TIMESTEP: f64 = 0.001;
+
+/// The MJCF of the world with the given hand and the object at `object_pos` with
+/// orientation `object_quat` (`(w, x, y, z)`, world frame).
+pub fn world_xml(
+    hand: HandKind,
+    object: &ObjectSpec,
+    object_pos: [f64; 3],
+    object_quat: [f64; 4],
+) -> String {
+    let robot = robot_tree(hand);
+    let mut x = String::new();
+    let _ = writeln!(x, r#"<mujoco model="palpate_{}">"#, hand.name());
+    let _ = writeln!(x, r#"  <compiler angle="radian" autolimits="true"/>"#);
+    let _ = writeln!(
+        x,
+        r#"  <option timestep="{TIMESTEP}" gravity="0 0 -9.81" integrator="implicitfast"/>"#
+    );
+    let _ = writeln!(x, "  <default>");
+    let _ = writeln!(
+        x,
+        r#"    <geom friction="{FRICTION} 0.005 0.0001"/>
+    <default class="robot">
+      <geom contype="2" conaffinity="1" rgba="0.7 0.7 0.75 1"/>
+    </default>
+    <default class="env">
+      <geom contype="1" conaffinity="2" rgba="0.8 0.6 0.3 1"/>
+    </default>
+  </default>"#
+    );
+    let _ = writeln!(x, "  <worldbody>");
+    let _ = writeln!(
+        x,
+        r#"    <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true"/>
+    <geom name="floor" class="env" type="plane" size="3 3 0.05" rgba="0.9 0.9 0.9 1"/>"#
+    );
+    write_robot(&mut x, &robot);
+    write_object(&mut x, object, object_pos, object_quat);
+    let _ = writeln!(x, "  </worldbody>");
+    let _ = writeln!(x, "  <actuator>");
+    robot.write_actuators(&mut x, 2);
+    let _ = writeln!(x, "  </actuator>");
+    let _ = writeln!(x, "</mujoco>");
+    x
+}
+
+fn write_robot(x: &mut String, robot: &BodyDef) {
+    // The robot's bodies all get the `robot` default class through `childclass`.
+    let _ = writeln!(x, r#"    <frame childclass="robot">"#);
+    robot.write_mjcf(x, 3);
+    let _ = writeln!(x, "    </frame>");
+}
+
+fn write_object(x: &mut String, object: &ObjectSpec, pos: [f64; 3], quat: [f64; 4]) {
+    let i = ind(2);
+    let _ = writeln!(
+        x,
+        r#"{i}<body name="object" pos="{}" quat="{}" childclass="env">"#,
+        v3(pos),
+        v4(quat)
+    );
+    for (k, p) in object.primitives.iter().enumerate() {
+        let _ = writeln!(
+            x,
+            r#"{i}  <geom name="object_geom{k}" {}/>"#,
+            p.mjcf_attrs()
+        );
+    }
+    let _ = writeln!(x, r#"{i}  <site name="object_origin" size="0.004"/>"#);
+    let _ = writeln!(x, "{i}</body>");
+}
+
+/// Something that names or is an object: a built-in name or an [`ObjectSpec`].
+pub trait IntoObjectSpec {
+    /// Resolves to an object.
+    fn into_object_spec(self) -> Result<ObjectSpec, ModelError>;
+}
+
+impl IntoObjectSpec for ObjectSpec {
+    fn into_object_spec(self) -> Result<ObjectSpec, ModelError> {
+        Ok(self)
+    }
+}
+
+impl IntoObjectSpec for &ObjectSpec {
+    fn into_object_spec(self) -> Result<ObjectSpec, ModelError> {
+        Ok(self.clone())
+    }
+}
+
+impl IntoObjectSpec for &str {
+    fn into_object_spec(self) -> Result<ObjectSpec, ModelError> {
+        builtin_object(self)
+    }
+}
+
+impl IntoObjectSpec for &String {
+    fn into_object_spec(self) -> Result<ObjectSpec, ModelError> {
+        builtin_object(self)
+    }
+}
+
+/// A world: its MJCF and what it was made from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct World {
+    /// The MJCF text.
+    pub xml: String,
+    /// The robot's structure.
+    pub robot: RobotSpec,
+    /// The object.
+    pub object: ObjectSpec,
+    /// The object's position in the world (m).
+    pub object_pos: [f64; 3],
+    /// The object's orientation in the world `(w, x, y, z)`.
+    pub object_quat: [f64; 4],
+}
+
+impl World {
+    /// The world with the given hand and object at the given world pose.
+    pub fn new(
+        hand: HandKind,
+        object: ObjectSpec,
+        object_pos: [f64; 3],
+        object_quat: [f64; 4],
+    ) -> World {
+        World {
+            xml: world_xml(hand, &object, object_pos, object_quat),
+            robot: robot_spec(hand),
+            object,
+            object_pos,
+            object_quat,
+        }
+    }
+
+    /// The same for an object given by built-in name or as an [`ObjectSpec`]; fails only
+    /// for an unknown name.
+    pub fn with_object(
+        hand: HandKind,
+        object: impl IntoObjectSpec,
+        object_pos: [f64; 3],
+        object_quat: [f64; 4],
+    ) -> Result<World, ModelError> {
+        Ok(World::new(
+            hand,
+            object.into_object_spec()?,
+            object_pos,
+            object_quat,
+        ))
+    }
+
+    /// The object's world axis-aligned bounding box `(min, max)`.
+    pub fn object_aabb(&self) -> ([f64; 3], [f64; 3]) {
+        self.object.world_aabb(self.object_pos, self.object_quat)
+    }
+
+    /// Height of the object's highest point in the world (m).
+    pub fn object_top_z(&self) -> f64 {
+        self.object_aabb().1[2]
+    }
+
+    /// Loads the MJCF into MuJoCo and checks that every joint, actuator, body and site the
+    /// robot spec names exists ([`ModelError::Missing`] otherwise).
+    pub fn load(&self) -> Result<MjModel, ModelError> {
+        let model = MjModel::from_xml_string(&self.xml).map_err(|e| match e {
+            MjModelError::LoadFailed(msg) => ModelError::Load(msg),
+            other => ModelError::Load(other.to_string()),
+        })?;
+        check_names(&model, &self.robot)?;
+        Ok(model)
+    }
+}
+
+/// Checks that `model` has everything `robot` names.
+pub fn check_names(model: &MjModel, robot: &RobotSpec) -> Result<(), ModelError> {
+    let need = |obj: MjtObjBase, kind: &'static str, name: &str| {
+        model
+            .name_to_id(obj, name)
+            .map(|_| ())
+            .ok_or_else(|| ModelError::Missing {
+                kind,
+                name: name.to_string(),
+            })
+    };
+    for j in &robot.joints {
+        need(MjtObjBase::mjOBJ_JOINT, "joint", &j.name)?;
+        need(MjtObjBase::mjOBJ_ACTUATOR, "actuator", &j.name)?;
+    }
+    for l in &robot.links {
+        need(MjtObjBase::mjOBJ_BODY, "body", &l.name)?;
+        need(MjtObjBase::mjOBJ_SITE, "site", &l.center_site)?;
+    }
+    need(MjtObjBase::mjOBJ_SITE, "site", &robot.ee_site)?;
+    need(MjtObjBase::mjOBJ_BODY, "body", "object")?;
+    Ok(())
+}

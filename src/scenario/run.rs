@@ -1,0 +1,228 @@
+//! The run loop: sets a scenario up, steps sim and controller at 1 kHz and logs every step.
+use std::path::PathBuf;
+use std::str::FromStr;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::{Matrix3, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::{dynamics_frame, exp1, step_frame, RunConfig};
+use crate::control::{ArmTask, ControlError, Controller, Structure};
+use crate::metrics::{Summary, SummaryBuilder};
+use crate::log::{LogError, LogWriter, RunHeader, WriterOptions};
+use crate::model::{HandKind, ModelError, World};
+use crate::sim::{Sim, SimError};
+
+/// The built-in scenarios.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scenario {
+    /// Exp 1: exploration of the `spheres` shape.
+    Exp1,
+}
+
+impl Scenario {
+    /// All scenarios.
+    pub const ALL: [Scenario; 1] = [Scenario::Exp1];
+
+    /// The name used on the command line and in logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scenario::Exp1 => "exp1",
+        }
+    }
+}
+
+impl FromStr for Scenario {
+    type Err = RunError;
+    fn from_str(s: &str) -> Result<Self, RunError> {
+        Scenario::ALL
+            .into_iter()
+            .find(|x| x.name() == s)
+            .ok_or_else(|| RunError::UnknownScenario(s.to_string()))
+    }
+}
+
+/// A scenario instance: the world, the start pose, the arm task and the desired links.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The world.
+    pub world: World,
+    /// End-effector start position.
+    pub start_pos: Vector3<f64>,
+    /// End-effector start orientation.
+    pub start_rot: Matrix3<f64>,
+    /// The arm task.
+    pub task: ArmTask,
+    /// The set D of desired links.
+    pub desired: Vec<usize>,
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct RunRequest {
+    /// Scenario.
+    pub scenario: Scenario,
+    /// Seed of the scenario's randomness.
+    pub seed: u64,
+    /// Simulated duration (s).
+    pub duration: f64,
+    /// Hand variant.
+    pub hand: HandKind,
+    /// Configuration.
+    pub config: RunConfig,
+    /// Output MCAP file.
+    pub out: PathBuf,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    /// Control steps run.
+    pub steps: u64,
+    /// Simulated time (s).
+    pub sim_time: f64,
+    /// Wall-clock time of the loop (s).
+    pub wall_time: f64,
+    /// MuJoCo warnings raised.
+    pub warnings: u64,
+    /// The run's summary (the same figures `palpate summary` computes from the log).
+    pub summary: Summary,
+}
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Unknown scenario name.
+    #[error("unknown scenario '{0}' (expected one of: exp1)")]
+    UnknownScenario(String),
+    /// Model error.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// Simulation error.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// Controller error, with the time it happened.
+    #[error("controller failed at t = {t:.3} s: {source}")]
+    Control {
+        /// Simulation time.
+        t: f64,
+        /// The error.
+        source: ControlError,
+    },
+    /// Logging error.
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// Invalid request.
+    #[error("invalid run request: {0}")]
+    Invalid(String),
+}
+
+/// Builds the scenario's setup.
+pub fn setup(req: &RunRequest) -> Result<Setup, RunError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(req.seed);
+    match req.scenario {
+        Scenario::Exp1 => Ok(exp1::setup(req.hand, req.seed, &req.config, &mut rng)?),
+    }
+}
+
+/// Runs a scenario to completion, writing its log.
+pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
+    if !(req.duration > 0.0) || !req.duration.is_finite() {
+        return Err(RunError::Invalid(format!(
+            "duration must be a positive number of seconds, got {}",
+            req.duration
+        )));
+    }
+    let setup = setup(req)?;
+    let robot = setup.world.robot.clone();
+    let model = setup.world.load()?;
+    let dt = model.opt().timestep;
+    let mut sim = Sim::new(model, robot.clone(), req.config.skin.clone())?;
+
+    // Start posture: rest posture for the hand, IK for the arm.
+    let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
+    let ik = sim.solve_ik(&q0, &setup.start_pos, &setup.start_rot, 300)?;
+    if ik.pos_error > 0.01 {
+        return Err(RunError::Invalid(format!(
+            "start pose unreachable (IK error {:.1} mm)",
+            ik.pos_error * 1e3
+        )));
+    }
+
+    let options = req.config.controller();
+    let mut controller = Controller::new(Structure::new(&robot), options, setup.task.clone())
+        .map_err(|source| RunError::Control { t: 0.0, source })?;
+
+    let header = RunHeader {
+        program: "palpate".into(),
+        version: crate::VERSION.into(),
+        scenario: req.scenario.name().into(),
+        controller: "active".into(),
+        hand: req.hand.name().into(),
+        object: setup.world.object.name.clone(),
+        seed: req.seed,
+        dt,
+        duration: req.duration,
+        options_toml: req.config.to_toml(),
+        robot_json: serde_json::to_string(&robot).expect("robot spec serialises"),
+        model_xml: setup.world.xml.clone(),
+        object_pos: setup.world.object_pos,
+        object_quat: setup.world.object_quat,
+    };
+    let mut writer = LogWriter::create(&req.out, &header, &sim.scene_bodies(), WriterOptions::default())?;
+
+    let steps = (req.duration / dt).round() as u64;
+    let viz_every = ((1.0 / req.config.log.viz_rate_hz) / dt).round().max(1.0) as u64;
+    let bar = if req.progress {
+        let b = ProgressBar::new(steps);
+        b.set_style(
+            ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} steps ({eta})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b.set_message(format!("{} seed {}", req.scenario.name(), req.seed));
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let mut summary = SummaryBuilder::new();
+    let started = Instant::now();
+    for step in 0..steps {
+        let skin = sim.read_skin();
+        sim.step1();
+        let input = sim.control_input(&skin, &setup.desired);
+        let out = controller
+            .step(&input)
+            .map_err(|source| RunError::Control { t: input.t, source })?;
+        sim.apply(out.tau.as_slice())?;
+        let snap = sim.snapshot();
+        let frame = step_frame(step, &robot, &input, &out, &snap);
+        summary.push(&frame);
+        writer.write_step(&frame)?;
+        if req.config.log.log_dynamics {
+            writer.write_dynamics(&dynamics_frame(step, &input, &out))?;
+        }
+        if step % viz_every == 0 {
+            writer.write_poses(input.t, &sim.body_poses())?;
+        }
+        sim.step2()?;
+        if step % 100 == 0 {
+            bar.set_position(step);
+        }
+    }
+    bar.finish_and_clear();
+    let wall_time = started.elapsed().as_secs_f64();
+    writer.finish()?;
+    let result = RunResult {
+        steps,
+        sim_time: steps as f64 * dt,
+        wall_time,
+        warnings: sim.warnings(),
+        summary: summary.finish(&header, Some(wall_time), false),
+    };
+    Ok(result)
+}

@@ -1,0 +1,71 @@
+//! The simulated "perfect skin": every link of the robot is sensorised on all sides. Per
+//! link and step it reports one contact, the force-weighted mean of MuJoCo's contacts
+//! between that link and the environment, with the summed normal force from
+//! `mj_contactForce`, and nothing when that force is below a noise threshold.
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// Options of the simulated skin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SkinOptions {
+    /// Contacts whose summed normal force on a link is below this are not reported (N).
+    pub threshold: f64,
+}
+
+impl Default for SkinOptions {
+    fn default() -> Self {
+        Self { threshold: 0.05 }
+    }
+}
+
+/// One raw contact between a robot link and the environment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawContact {
+    /// Robot link index.
+    pub link: usize,
+    /// Contact point (m).
+    pub pos: Vector3<f64>,
+    /// Unit normal from the link into the environment.
+    pub normal: Vector3<f64>,
+    /// Normal force (N), ≥ 0.
+    pub force: f64,
+}
+
+/// One link's skin reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkinContact {
+    /// Robot link index.
+    pub link: usize,
+    /// Force-weighted mean contact position (m).
+    pub pos: Vector3<f64>,
+    /// Force-weighted mean normal, normalised, from the link into the environment.
+    pub normal: Vector3<f64>,
+    /// Summed normal force (N).
+    pub force: f64,
+}
+
+/// Merges raw contacts into one reading per link, sorted by link, dropping links whose
+/// summed force is below the threshold.
+pub fn merge_contacts(raw: &[RawContact], n_links: usize, opts: &SkinOptions) -> Vec<SkinContact> {
+    let mut acc = vec![(0.0, Vector3::zeros(), Vector3::zeros()); n_links];
+    for c in raw {
+        if c.link >= n_links || !(c.force > 0.0) {
+            continue;
+        }
+        let a = &mut acc[c.link];
+        a.0 += c.force;
+        a.1 += c.pos * c.force;
+        a.2 += c.normal * c.force;
+    }
+    acc.into_iter()
+        .enumerate()
+        .filter(|(_, (f, _, n))| *f >= opts.threshold && n.norm() > 0.0)
+        .map(|(link, (f, p, n))| SkinContact {
+            link,
+            pos: p / f,
+            normal: n.normalize(),
+            force: f,
+        })
+        .collect()
+}

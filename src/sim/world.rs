@@ -1,0 +1,377 @@
+//! [`Sim`]: one MuJoCo model and data with the robot's joints, actuators, links and sites
+//! resolved once, and the per-step conversions between MuJoCo and the controller.
+//!
+//! Step protocol (one control period):
+//! 1. [`Sim::read_skin`]: contacts and forces of the last constraint solve (the skin has one
+//!    control period of latency, like a real sensor);
+//! 2. [`Sim::step1`]: kinematics, inertia and bias forces at the current state;
+//! 3. [`Sim::control_input`], the controller, [`Sim::apply`];
+//! 4. [`Sim::step2`]: actuation, constraint solve and integration.
+use mujoco_rs::prelude::*;
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+use super::{merge_contacts, RawContact, SimError, SkinContact, SkinOptions};
+use crate::control::{Contact, ControlInput, EndEffector, PointKinematics};
+use crate::log::BodyPose;
+use crate::model::RobotSpec;
+
+/// Robot and object state at one instant, in plain data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Simulation time (s).
+    pub t: f64,
+    /// Joint positions of the robot (rad).
+    pub q: Vec<f64>,
+    /// Joint velocities of the robot (rad/s).
+    pub qd: Vec<f64>,
+    /// Object position (m), zero when there is no object body.
+    pub object_pos: [f64; 3],
+    /// Object orientation (w, x, y, z).
+    pub object_quat: [f64; 4],
+    /// End-effector position (m).
+    pub ee_pos: [f64; 3],
+    /// End-effector orientation (w, x, y, z).
+    pub ee_quat: [f64; 4],
+}
+
+/// A MuJoCo world with the robot resolved.
+pub struct Sim {
+    data: MjData<Box<MjModel>>,
+    robot: RobotSpec,
+    qpos_adr: Vec<usize>,
+    dof_adr: Vec<usize>,
+    actuator: Vec<usize>,
+    body_link: Vec<Option<usize>>,
+    link_body: Vec<usize>,
+    center_site: Vec<usize>,
+    ee_site: usize,
+    object_body: Option<usize>,
+    skin: SkinOptions,
+    mass_buf: Vec<f64>,
+}
+
+fn find(model: &MjModel, kind: MjtObjBase, label: &'static str, name: &str) -> Result<usize, SimError> {
+    model.name_to_id(kind, name).ok_or_else(|| SimError::Missing {
+        kind: label,
+        name: name.to_string(),
+    })
+}
+
+/// Row-major 3×3 MuJoCo matrix to nalgebra.
+fn mat3(m: &[f64; 9]) -> Matrix3<f64> {
+    Matrix3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
+}
+
+/// Rotation matrix to a (w, x, y, z) quaternion.
+pub fn quat_of(r: &Matrix3<f64>) -> [f64; 4] {
+    let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rot);
+    [q.w, q.i, q.j, q.k]
+}
+
+impl Sim {
+    /// Wraps a loaded model, resolving the robot's joints, actuators, links and sites.
+    pub fn new(model: MjModel, robot: RobotSpec, skin: SkinOptions) -> Result<Self, SimError> {
+        let mut qpos_adr = Vec::new();
+        let mut dof_adr = Vec::new();
+        let mut actuator = Vec::new();
+        for j in &robot.joints {
+            let id = find(&model, MjtObjBase::mjOBJ_JOINT, "joint", &j.name)?;
+            if model.jnt_type()[id] != MjtJoint::mjJNT_HINGE {
+                return Err(SimError::NotHinge(j.name.clone()));
+            }
+            qpos_adr.push(model.jnt_qposadr()[id] as usize);
+            dof_adr.push(model.jnt_dofadr()[id] as usize);
+            let a = find(&model, MjtObjBase::mjOBJ_ACTUATOR, "actuator", &j.name)?;
+            actuator.push(a);
+        }
+        let nbody = model.ffi().nbody as usize;
+        let mut body_link = vec![None; nbody];
+        let mut link_body = Vec::new();
+        let mut center_site = Vec::new();
+        for (i, l) in robot.links.iter().enumerate() {
+            let b = find(&model, MjtObjBase::mjOBJ_BODY, "body", &l.name)?;
+            body_link[b] = Some(i);
+            link_body.push(b);
+            center_site.push(find(&model, MjtObjBase::mjOBJ_SITE, "site", &l.center_site)?);
+        }
+        let ee_site = find(&model, MjtObjBase::mjOBJ_SITE, "site", &robot.ee_site)?;
+        let object_body = model.name_to_id(MjtObjBase::mjOBJ_BODY, "object");
+        let nv = model.ffi().nv as usize;
+        let data = MjData::new(Box::new(model));
+        Ok(Self {
+            data,
+            robot,
+            qpos_adr,
+            dof_adr,
+            actuator,
+            body_link,
+            link_body,
+            center_site,
+            ee_site,
+            object_body,
+            skin,
+            mass_buf: vec![0.0; nv * nv],
+        })
+    }
+
+    /// The robot's structure.
+    pub fn robot(&self) -> &RobotSpec {
+        &self.robot
+    }
+
+    /// The MuJoCo model.
+    pub fn model(&self) -> &MjModel {
+        self.data.model()
+    }
+
+    /// Simulation time (s).
+    pub fn time(&self) -> f64 {
+        self.data.time()
+    }
+
+    /// Sets the robot's joint positions, zeroes velocities and recomputes everything.
+    pub fn set_joint_positions(&mut self, q: &[f64]) -> Result<(), SimError> {
+        if q.len() != self.qpos_adr.len() {
+            return Err(SimError::Dimension {
+                what: "joint positions",
+                expected: self.qpos_adr.len(),
+                got: q.len(),
+            });
+        }
+        for (k, &adr) in self.qpos_adr.iter().enumerate() {
+            self.data.qpos_mut()[adr] = q[k];
+        }
+        self.data.qvel_mut().fill(0.0);
+        self.data.forward();
+        Ok(())
+    }
+
+    /// Raw robot–environment contacts of the last solve.
+    pub fn raw_contacts(&self) -> Vec<RawContact> {
+        let model = self.data.model();
+        let geom_body = model.geom_bodyid();
+        let ncon = self.data.ncon().max(0) as usize;
+        let mut out = Vec::new();
+        for (i, c) in self.data.contact().iter().enumerate().take(ncon) {
+            if c.exclude != 0 || c.efc_address < 0 {
+                continue;
+            }
+            let b1 = geom_body[c.geom1 as usize] as usize;
+            let b2 = geom_body[c.geom2 as usize] as usize;
+            let (link, sign) = match (self.body_link[b1], self.body_link[b2]) {
+                (Some(l), None) => (l, 1.0),
+                (None, Some(l)) => (l, -1.0),
+                _ => continue,
+            };
+            let f = self.data.contact_force(i);
+            // The contact frame's first row is the normal from geom1 to geom2.
+            let n = Vector3::new(c.frame[0], c.frame[1], c.frame[2]) * sign;
+            out.push(RawContact {
+                link,
+                pos: Vector3::new(c.pos[0], c.pos[1], c.pos[2]),
+                normal: n,
+                force: f[0].max(0.0),
+            });
+        }
+        out
+    }
+
+    /// The skin's readings: one contact per link of the last constraint solve.
+    pub fn read_skin(&self) -> Vec<SkinContact> {
+        merge_contacts(&self.raw_contacts(), self.robot.links.len(), &self.skin)
+    }
+
+    /// First half of a step: kinematics, inertia, bias forces at the current state.
+    pub fn step1(&mut self) {
+        self.data.step1();
+    }
+
+    /// Second half of a step: actuation, constraints, integration.
+    pub fn step2(&mut self) -> Result<(), SimError> {
+        self.data.step2();
+        let t = self.data.time();
+        if self.data.qpos().iter().chain(self.data.qvel()).any(|x| !x.is_finite()) {
+            return Err(SimError::Diverged { t });
+        }
+        Ok(())
+    }
+
+    /// Number of MuJoCo warnings raised so far (all kinds).
+    pub fn warnings(&self) -> u64 {
+        self.data.warning().iter().map(|w| w.number.max(0) as u64).sum()
+    }
+
+    /// Positional (3×N) and rotational (3×N) Jacobians restricted to the robot's dofs.
+    fn jacobians(&self, point: &Vector3<f64>, body: usize, rot: bool) -> (DMatrix<f64>, DMatrix<f64>) {
+        let nv = self.data.model().ffi().nv as usize;
+        let (jp, jr) = self.data.jac(true, rot, &[point.x, point.y, point.z], body);
+        let n = self.dof_adr.len();
+        let mut p = DMatrix::zeros(3, n);
+        let mut r = DMatrix::zeros(if rot { 3 } else { 0 }, n);
+        for (k, &d) in self.dof_adr.iter().enumerate() {
+            for row in 0..3 {
+                p[(row, k)] = jp[row * nv + d];
+                if rot {
+                    r[(row, k)] = jr[row * nv + d];
+                }
+            }
+        }
+        (p, r)
+    }
+
+    /// The controller's input at the current state (call after [`Sim::step1`]).
+    pub fn control_input(&mut self, skin: &[SkinContact], desired: &[usize]) -> ControlInput {
+        let n = self.dof_adr.len();
+        let nv = self.data.model().ffi().nv as usize;
+        let q = DVector::from_iterator(n, self.qpos_adr.iter().map(|&a| self.data.qpos()[a]));
+        let qd = DVector::from_iterator(n, self.dof_adr.iter().map(|&a| self.data.qvel()[a]));
+        let bias = DVector::from_iterator(n, self.dof_adr.iter().map(|&a| self.data.qfrc_bias()[a]));
+        let mut buf = std::mem::take(&mut self.mass_buf);
+        self.data.full_m(&mut buf).expect("mass buffer sized nv×nv");
+        let mass = DMatrix::from_fn(n, n, |r, c| buf[self.dof_adr[r] * nv + self.dof_adr[c]]);
+        self.mass_buf = buf;
+        let contacts = skin
+            .iter()
+            .map(|s| Contact {
+                link: s.link,
+                pos: s.pos,
+                normal: s.normal,
+                force: s.force,
+                jac: self.jacobians(&s.pos, self.link_body[s.link], false).0,
+            })
+            .collect();
+        let mut points = vec![None; self.robot.links.len()];
+        for &l in desired {
+            if l >= points.len() {
+                continue;
+            }
+            let x = self.data.site_xpos()[self.center_site[l]];
+            let pos = Vector3::new(x[0], x[1], x[2]);
+            points[l] = Some(PointKinematics {
+                pos,
+                jac: self.jacobians(&pos, self.link_body[l], false).0,
+            });
+        }
+        let x = self.data.site_xpos()[self.ee_site];
+        let ee_pos = Vector3::new(x[0], x[1], x[2]);
+        let rot = mat3(&self.data.site_xmat()[self.ee_site]);
+        let ee_body = self.data.model().site_bodyid()[self.ee_site] as usize;
+        let (jp, jr) = self.jacobians(&ee_pos, ee_body, true);
+        let mut jac = DMatrix::zeros(6, n);
+        jac.rows_mut(0, 3).copy_from(&jp);
+        jac.rows_mut(3, 3).copy_from(&jr);
+        ControlInput {
+            t: self.data.time(),
+            q,
+            qd,
+            mass,
+            bias,
+            contacts,
+            points,
+            ee: EndEffector {
+                pos: ee_pos,
+                rot,
+                jac,
+            },
+            desired: desired.to_vec(),
+        }
+    }
+
+    /// Sets the actuator commands (N·m), one per robot joint.
+    pub fn apply(&mut self, tau: &[f64]) -> Result<(), SimError> {
+        if tau.len() != self.actuator.len() {
+            return Err(SimError::Dimension {
+                what: "torques",
+                expected: self.actuator.len(),
+                got: tau.len(),
+            });
+        }
+        for (k, &a) in self.actuator.iter().enumerate() {
+            self.data.ctrl_mut()[a] = tau[k];
+        }
+        Ok(())
+    }
+
+    /// The robot's and object's state.
+    pub fn snapshot(&self) -> Snapshot {
+        let (object_pos, object_quat) = match self.object_body {
+            Some(b) => (self.data.xpos()[b], self.data.xquat()[b]),
+            None => ([0.0; 3], [1.0, 0.0, 0.0, 0.0]),
+        };
+        let x = self.data.site_xpos()[self.ee_site];
+        let rot = mat3(&self.data.site_xmat()[self.ee_site]);
+        Snapshot {
+            t: self.data.time(),
+            q: self.qpos_adr.iter().map(|&a| self.data.qpos()[a]).collect(),
+            qd: self.dof_adr.iter().map(|&a| self.data.qvel()[a]).collect(),
+            object_pos,
+            object_quat,
+            ee_pos: x,
+            ee_quat: quat_of(&rot),
+        }
+    }
+
+    /// Poses of every named body, for the frame-transform channel.
+    pub fn body_poses(&self) -> Vec<BodyPose> {
+        let model = self.data.model();
+        let nbody = model.ffi().nbody as usize;
+        (1..nbody)
+            .filter_map(|b| {
+                let name = model.id_to_name(MjtObjBase::mjOBJ_BODY, b)?;
+                Some(BodyPose {
+                    name: name.to_string(),
+                    pos: self.data.xpos()[b],
+                    quat: self.data.xquat()[b],
+                })
+            })
+            .collect()
+    }
+}
+
+impl Sim {
+    /// The visual description of every body's geoms, for the scene channel.
+    pub fn scene_bodies(&self) -> Vec<crate::log::SceneBody> {
+        use crate::log::{SceneBody, ScenePrimitive};
+        let model = self.data.model();
+        let nbody = model.ffi().nbody as usize;
+        let mut bodies: Vec<SceneBody> = (0..nbody)
+            .map(|b| SceneBody {
+                name: if b == 0 {
+                    "world".to_string()
+                } else {
+                    model
+                        .id_to_name(MjtObjBase::mjOBJ_BODY, b)
+                        .unwrap_or("")
+                        .to_string()
+                },
+                primitives: Vec::new(),
+            })
+            .collect();
+        let ngeom = model.ffi().ngeom as usize;
+        for g in 0..ngeom {
+            let s = model.geom_size()[g];
+            let (kind, size) = match model.geom_type()[g] {
+                MjtGeomBase::mjGEOM_SPHERE => ("sphere", [2.0 * s[0]; 3]),
+                MjtGeomBase::mjGEOM_CAPSULE => ("capsule", [2.0 * s[0], 2.0 * s[0], 2.0 * s[1]]),
+                MjtGeomBase::mjGEOM_CYLINDER => ("cylinder", [2.0 * s[0], 2.0 * s[0], 2.0 * s[1]]),
+                MjtGeomBase::mjGEOM_BOX => ("box", [2.0 * s[0], 2.0 * s[1], 2.0 * s[2]]),
+                MjtGeomBase::mjGEOM_ELLIPSOID => ("sphere", [2.0 * s[0], 2.0 * s[1], 2.0 * s[2]]),
+                MjtGeomBase::mjGEOM_PLANE => ("box", [4.0, 4.0, 0.001]),
+                _ => continue,
+            };
+            let c = model.geom_rgba()[g];
+            let b = model.geom_bodyid()[g] as usize;
+            bodies[b].primitives.push(ScenePrimitive {
+                kind: kind.to_string(),
+                pos: model.geom_pos()[g],
+                quat: model.geom_quat()[g],
+                size,
+                rgba: [c[0] as f64, c[1] as f64, c[2] as f64, c[3] as f64],
+                triangles: Vec::new(),
+            });
+        }
+        bodies.retain(|b| !b.name.is_empty() && !b.primitives.is_empty());
+        bodies
+    }
+}

@@ -1,0 +1,393 @@
+//! Controller tests on synthetic inputs: the null-space identities of Eqs. 8–9 on random
+//! inertia matrices and Jacobians, singular and ill-conditioned cases, the sets of Eq. 13,
+//! the contact torque of Eq. 14, the exploration velocity of Eq. 18 and Appendix A's frames.
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use palpate::control::nullspace::{contact_projection, Inertia, Projector};
+use palpate::control::*;
+use palpate::model::{HandKind, JointSpec, LinkPart, LinkSpec, RobotSpec};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn random_spd(n: usize, rng: &mut ChaCha8Rng) -> DMatrix<f64> {
+    let a = DMatrix::from_fn(n, n, |_, _| rng.gen_range(-1.0..1.0));
+    &a * a.transpose() + DMatrix::identity(n, n) * 0.05
+}
+
+fn random_rows(m: usize, n: usize, rng: &mut ChaCha8Rng) -> Vec<DVector<f64>> {
+    (0..m)
+        .map(|_| DVector::from_fn(n, |_, _| rng.gen_range(-1.0..1.0)))
+        .collect()
+}
+
+fn stack(rows: &[DVector<f64>], n: usize) -> DMatrix<f64> {
+    let mut j = DMatrix::zeros(rows.len(), n);
+    for (r, row) in rows.iter().enumerate() {
+        j.row_mut(r).copy_from(&row.transpose());
+    }
+    j
+}
+
+#[test]
+fn projector_satisfies_eq8_on_random_inputs() {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    for trial in 0..200 {
+        let n = 23;
+        let m = 1 + trial % 12;
+        let mass = random_spd(n, &mut rng);
+        let inertia = Inertia::new(&mass).unwrap();
+        let jac = stack(&random_rows(m, n, &mut rng), n);
+        let p = Projector::new(jac.clone(), &inertia, 1e-9);
+        let minv = mass.clone().try_inverse().unwrap();
+        let lhs = &jac * &minv * p.matrix();
+        let scale = (&jac * &minv).amax();
+        assert!(lhs.amax() < 1e-9 * scale, "trial {trial}: |J M⁻¹ N| = {}", lhs.amax());
+        // The factored application equals the matrix.
+        let tau = DVector::from_fn(n, |_, _| rng.gen_range(-5.0..5.0));
+        let diff = (p.apply(&tau) - p.matrix() * &tau).amax();
+        assert!(diff < 1e-9 * tau.amax());
+        // A torque in the range of Jᵀ is removed entirely only when it is task force:
+        // N Jᵀ λ ≈ 0 (N annihilates task forces).
+        let lambda = DVector::from_fn(m, |_, _| rng.gen_range(-1.0..1.0));
+        let f = jac.transpose() * lambda;
+        assert!(p.apply(&f).amax() < 1e-8 * f.amax().max(1.0));
+    }
+}
+
+#[test]
+fn modified_projection_satisfies_eq8_and_eq9_on_random_inputs() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let mut blocked_some = 0;
+    for trial in 0..300 {
+        let n = 23;
+        let mass = random_spd(n, &mut rng);
+        let inertia = Inertia::new(&mass).unwrap();
+        let desired = random_rows(trial % 7, n, &mut rng);
+        let undesired = random_rows(1 + trial % 5, n, &mut rng);
+        let tau0 = DVector::from_fn(n, |_, _| rng.gen_range(-2.0..2.0));
+        let out = contact_projection(&desired, &undesired, &tau0, &inertia, 1e-9, true);
+        let acc = mass.clone().try_inverse().unwrap() * &out.projected;
+        let scale = tau0.amax() * 100.0;
+        for (i, r) in desired.iter().enumerate() {
+            assert!(r.dot(&acc).abs() < 1e-9 * scale, "trial {trial}: desired {i} accelerated");
+        }
+        for (i, r) in undesired.iter().enumerate() {
+            assert!(r.dot(&acc) <= 1e-9 * scale, "trial {trial}: undesired {i} pushed: {}", r.dot(&acc));
+        }
+        // Undesired contacts that are not blocked keep their (non-positive) acceleration.
+        blocked_some += usize::from(!out.blocking.is_empty());
+    }
+    assert!(blocked_some > 50, "the inequality was active in only {blocked_some} trials");
+}
+
+#[test]
+fn single_pass_algorithm1_blocks_exactly_the_pushed_contacts() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let n = 10;
+    let mass = random_spd(n, &mut rng);
+    let inertia = Inertia::new(&mass).unwrap();
+    let undesired = random_rows(6, n, &mut rng);
+    let tau0 = DVector::from_fn(n, |_, _| rng.gen_range(-2.0..2.0));
+    let minv_tau = mass.clone().try_inverse().unwrap() * &tau0;
+    let expected: Vec<usize> = (0..6).filter(|&i| undesired[i].dot(&minv_tau) > 0.0).collect();
+    let out = contact_projection(&[], &undesired, &tau0, &inertia, 1e-9, false);
+    assert_eq!(out.blocking, expected);
+    assert!(!expected.is_empty() && expected.len() < 6);
+}
+
+#[test]
+fn singular_and_ill_conditioned_tasks_give_finite_torques() {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let n = 23;
+    let mass = random_spd(n, &mut rng);
+    let inertia = Inertia::new(&mass).unwrap();
+    let minv = mass.clone().try_inverse().unwrap();
+    let base = random_rows(3, n, &mut rng);
+    let mut nearly = base[0].clone();
+    nearly[0] += 1e-13;
+    let cases: Vec<(&str, Vec<DVector<f64>>)> = vec![
+        ("duplicate rows", vec![base[0].clone(), base[0].clone(), base[1].clone()]),
+        ("zero row", vec![DVector::zeros(n), base[1].clone()]),
+        ("all zero", vec![DVector::zeros(n), DVector::zeros(n)]),
+        ("nearly parallel", vec![base[0].clone(), nearly]),
+        ("dependent", vec![base[0].clone(), base[1].clone(), &base[0] * 2.0 - &base[1] * 3.0]),
+        ("more rows than dofs", random_rows(30, n, &mut rng)),
+        ("tiny scale", base.iter().map(|r| r * 1e-150).collect()),
+    ];
+    for (name, rows) in cases {
+        let jac = stack(&rows, n);
+        let p = Projector::new(jac.clone(), &inertia, 1e-9);
+        let tau = DVector::from_fn(n, |_, _| rng.gen_range(-3.0..3.0));
+        let out = p.apply(&tau);
+        assert!(out.iter().all(|x| x.is_finite()), "{name}: non-finite torque");
+        assert!(out.amax() < 1e3 * tau.amax(), "{name}: torque blew up to {}", out.amax());
+        let acc = &jac * &minv * &out;
+        let scale = (&jac * &minv).amax() * tau.amax();
+        assert!(acc.amax() <= 1e-7 * scale.max(1e-300), "{name}: task accelerated by {}", acc.amax());
+    }
+}
+
+/// A small robot: a 2-joint "arm" with two 3-joint fingers and a palm.
+fn toy_spec() -> RobotSpec {
+    let joint = |name: &str| JointSpec {
+        name: name.into(),
+        lower: -1.0,
+        upper: 1.0,
+        limited: true,
+        effort: 1.0,
+        rest: 0.2,
+        initial: 0.0,
+    };
+    let names = ["a0", "a1", "f0j0", "f0j1", "f0j2", "f1j0", "f1j1", "f1j2"];
+    let joints = names.iter().map(|n| joint(n)).collect();
+    let link = |name: &str, part, chain: Vec<usize>, desired| LinkSpec {
+        name: name.into(),
+        part,
+        chain,
+        center_site: format!("{name}_center"),
+        desired,
+    };
+    let finger = |f: usize, s: usize| LinkPart::Finger {
+        finger: f,
+        segment: s,
+        thumb: f == 1,
+    };
+    RobotSpec {
+        hand: HandKind::Allegro,
+        joints,
+        links: vec![
+            link("arm0", LinkPart::Arm(0), vec![0], false),
+            link("arm1", LinkPart::Arm(1), vec![0, 1], false),
+            link("palm", LinkPart::Palm, vec![0, 1], false),
+            link("f0a", finger(0, 1), vec![0, 1, 2], true),
+            link("f0b", finger(0, 2), vec![0, 1, 2, 3], true),
+            link("f0c", finger(0, 3), vec![0, 1, 2, 3, 4], true),
+            link("f1a", finger(1, 1), vec![0, 1, 5], false),
+            link("f1b", finger(1, 2), vec![0, 1, 5, 6], false),
+            link("f1c", finger(1, 3), vec![0, 1, 5, 6, 7], false),
+        ],
+        ee_site: "ee".into(),
+        n_arm: 2,
+    }
+}
+
+#[test]
+fn joint_set_k_follows_eq13() {
+    let s = Structure::new(&toy_spec());
+    // No contact: every joint is in K.
+    let none = ContactSets::new(&s, &[], &[3, 4, 5]);
+    assert_eq!(none.k, (0..8).collect::<Vec<_>>());
+    assert_eq!(none.d_minus_c, vec![3, 4, 5]);
+    // A desired contact on finger 0's middle link: finger 1 (no contact, no desired point)
+    // is in K, the arm and finger 0 (ancestors and descendants of the contact) are not.
+    let sets = ContactSets::new(&s, &[4], &[3, 4, 5]);
+    assert_eq!(sets.c_and_d, vec![4]);
+    assert_eq!(sets.d_minus_c, vec![3, 5]);
+    assert_eq!(sets.k, vec![5, 6, 7]);
+    // An undesired contact on finger 1's distal link takes finger 1 out of K.
+    let sets = ContactSets::new(&s, &[4, 8], &[3, 4, 5]);
+    assert_eq!(sets.c_minus_d, vec![8]);
+    assert!(sets.k.is_empty());
+    // A contact on the proximal link of finger 1 also removes its distal joints (they lie
+    // on the chain through the contact's joint).
+    let sets = ContactSets::new(&s, &[6], &[]);
+    assert_eq!(sets.k, vec![2, 3, 4]);
+}
+
+fn toy_input(rng: &mut ChaCha8Rng, contact_links: &[usize]) -> ControlInput {
+    let n = 8;
+    let jac_for = |rng: &mut ChaCha8Rng, chain: &[usize]| {
+        DMatrix::from_fn(3, n, |_, c| if chain.contains(&c) { rng.gen_range(-0.1..0.1) } else { 0.0 })
+    };
+    let spec = toy_spec();
+    let contacts = contact_links
+        .iter()
+        .map(|&l| Contact {
+            link: l,
+            pos: Vector3::new(0.5, 0.0, 0.1 * l as f64),
+            normal: Vector3::new(rng.gen_range(-0.3..0.3), 0.1, -1.0).normalize(),
+            force: 0.5,
+            jac: jac_for(rng, &spec.links[l].chain),
+        })
+        .collect();
+    let points = (0..spec.links.len())
+        .map(|l| {
+            Some(PointKinematics {
+                pos: Vector3::new(0.45, 0.02 * l as f64, 0.1 * l as f64),
+                jac: jac_for(rng, &spec.links[l].chain),
+            })
+        })
+        .collect();
+    let mut ee_jac = DMatrix::zeros(6, n);
+    for r in 0..6 {
+        for c in 0..2 {
+            ee_jac[(r, c)] = rng.gen_range(-0.5..0.5);
+        }
+    }
+    ControlInput {
+        t: 0.0,
+        q: DVector::from_fn(n, |_, _| rng.gen_range(-0.5..0.5)),
+        qd: DVector::from_fn(n, |_, _| rng.gen_range(-0.1..0.1)),
+        mass: random_spd(n, rng) * 0.1,
+        bias: DVector::from_fn(n, |_, _| rng.gen_range(-1.0..1.0)),
+        contacts,
+        points,
+        ee: EndEffector {
+            pos: Vector3::new(0.4, 0.0, 0.3),
+            rot: Matrix3::identity(),
+            jac: ee_jac,
+        },
+        desired: vec![3, 4, 5],
+    }
+}
+
+fn explore_task() -> ArmTask {
+    ArmTask::Explore(ExploreTask {
+        approach_target: Vector3::new(0.6, 0.0, 0.2),
+        waypoints: vec![Vector3::new(0.7, 0.1, 0.3), Vector3::new(0.6, -0.1, 0.3)],
+    })
+}
+
+#[test]
+fn controller_torques_respect_the_contact_tasks() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let spec = toy_spec();
+    for trial in 0..50 {
+        let mut ctrl =
+            Controller::new(Structure::new(&spec), ControllerOptions::default(), explore_task()).unwrap();
+        let input = toy_input(&mut rng, &[3, 7]);
+        let out = ctrl.step(&input).unwrap();
+        // Eq. 14: τ_c = Σ_{C∩D} Jᵀ n f_n.
+        let c = &input.contacts[0];
+        let expected = c.jac.tr_mul(&c.normal) * 0.5;
+        assert!((&out.tau_c - expected).amax() < 1e-12);
+        // Eq. 12 with Eq. 8: the projected lower-priority torques do not accelerate C∩D.
+        let acc = input.mass.clone().try_inverse().unwrap() * &out.tau_null;
+        let row = c.jac.tr_mul(&c.normal);
+        assert!(row.dot(&acc).abs() < 1e-9 * out.tau0.amax().max(1.0), "trial {trial}");
+        // Eq. 9 for the undesired contact on link 7.
+        let u = &input.contacts[1];
+        assert!(u.jac.tr_mul(&u.normal).dot(&acc) <= 1e-9 * out.tau0.amax().max(1.0));
+        // Bias is compensated on top.
+        assert_eq!(out.tau_bias, input.bias);
+        assert!(out.tau.iter().all(|x| x.is_finite()));
+        assert_eq!(out.sets.c_and_d, vec![3]);
+        assert_eq!(out.sets.c_minus_d, vec![7]);
+        assert_eq!(out.sets.d_minus_c, vec![4, 5]);
+    }
+}
+
+#[test]
+fn non_finite_and_malformed_inputs_are_rejected() {
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let spec = toy_spec();
+    let mut ctrl = Controller::new(Structure::new(&spec), ControllerOptions::default(), explore_task()).unwrap();
+    let mut input = toy_input(&mut rng, &[3]);
+    input.qd[2] = f64::NAN;
+    assert_eq!(ctrl.step(&input).unwrap_err(), ControlError::NonFinite("qd"));
+    let mut input = toy_input(&mut rng, &[3]);
+    input.mass[(0, 0)] = -10.0;
+    assert_eq!(ctrl.step(&input).unwrap_err(), ControlError::MassNotPositiveDefinite);
+    let mut input = toy_input(&mut rng, &[3]);
+    input.contacts[0].link = 99;
+    assert!(matches!(ctrl.step(&input).unwrap_err(), ControlError::UnknownLink { index: 99, .. }));
+    let mut input = toy_input(&mut rng, &[3]);
+    input.q = DVector::zeros(3);
+    assert!(matches!(ctrl.step(&input).unwrap_err(), ControlError::Dimension { field: "q", .. }));
+    let mut bad = ControllerOptions::default();
+    bad.control.contact_force = f64::NAN;
+    assert!(Controller::new(Structure::new(&spec), bad, ArmTask::None).is_err());
+}
+
+#[test]
+fn desired_references_integrate_and_reset() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let spec = toy_spec();
+    let mut ctrl = Controller::new(Structure::new(&spec), ControllerOptions::default(), ArmTask::None).unwrap();
+    let mut input = toy_input(&mut rng, &[3]);
+    input.qd.fill(0.0);
+    let out0 = ctrl.step(&input).unwrap();
+    let p0 = out0.desired_points.iter().find(|d| d.link == 4).unwrap();
+    assert_eq!(p0.reference, p0.pos, "a new desired point starts at its current position");
+    // 10 ms later with the robot still: the reference moved by v·dt (Eq. 17).
+    input.t = 0.01;
+    let out1 = ctrl.step(&input).unwrap();
+    let p1 = out1.desired_points.iter().find(|d| d.link == 4).unwrap();
+    let moved = p1.reference - p1.pos;
+    assert!((moved - p1.velocity * 0.01).norm() < 1e-12);
+    assert!((p1.velocity.norm() - 0.05).abs() < 1e-12, "|v^j| = λ");
+    // Eq. 15: the desired point is pulled along its reference: τ_d = Jᵀ (k x_e + d (v − J q̇)).
+    let pk = input.points[4].as_ref().unwrap();
+    let pk5 = input.points[5].as_ref().unwrap();
+    let p5 = out1.desired_points.iter().find(|d| d.link == 5).unwrap();
+    let expect = pk.jac.tr_mul(&(moved * 5.0 + p1.velocity * 1.0))
+        + pk5.jac.tr_mul(&((p5.reference - p5.pos) * 5.0 + p5.velocity * 1.0));
+    assert!((&out1.tau_d - expect).amax() < 1e-12);
+    // Changing the set D resets every reference.
+    input.t = 0.02;
+    input.desired = vec![3, 4];
+    let out2 = ctrl.step(&input).unwrap();
+    let p2 = out2.desired_points.iter().find(|d| d.link == 4).unwrap();
+    assert_eq!(p2.reference, p2.pos);
+}
+
+#[test]
+fn exploration_velocity_moves_towards_the_surface() {
+    let p = Vector3::new(0.0, 0.0, 0.05);
+    let surface = |pos: Vector3<f64>, n: Vector3<f64>, link| Contact {
+        link,
+        pos,
+        normal: n,
+        force: 0.5,
+        jac: DMatrix::zeros(3, 1),
+    };
+    // Contact below the point, pressing down (normal into the environment = −z).
+    let c = surface(Vector3::new(0.03, 0.0, 0.0), -Vector3::z(), 0);
+    let v = exploration_velocity(&p, std::slice::from_ref(&c), 0.05, true).unwrap();
+    assert!((v.norm() - 0.05).abs() < 1e-12);
+    assert!(v.dot(&(c.pos - p)) > 0.0 && v.z < 0.0);
+    let expect = (c.normal + (c.pos - p)).normalize() * 0.05;
+    assert!((v - expect).norm() < 1e-12);
+    // The closest valid contact wins; a contact whose surface faces away is skipped
+    // (footnote 9), even if closer.
+    let away = surface(Vector3::new(0.0, 0.0, 0.06), -Vector3::z(), 1);
+    let v2 = exploration_velocity(&p, &[c.clone(), away.clone()], 0.05, true).unwrap();
+    assert!((v2 - v).norm() < 1e-12);
+    let v3 = exploration_velocity(&p, &[c, away], 0.05, false).unwrap();
+    assert!(v3.z < 0.0 && (v3 - v).norm() > 1e-3);
+    assert!(exploration_velocity(&p, &[], 0.05, true).is_none());
+}
+
+#[test]
+fn appendix_a_frames() {
+    let mk = |n: Vector3<f64>, link| Contact {
+        link,
+        pos: Vector3::zeros(),
+        normal: n.normalize(),
+        force: 0.5,
+        jac: DMatrix::zeros(3, 1),
+    };
+    // A.1: the mean of the two most different normals.
+    let cs = [
+        mk(Vector3::new(0.0, 0.0, -1.0), 0),
+        mk(Vector3::new(1.0, 0.0, -1.0), 1),
+        mk(Vector3::new(-1.0, 0.0, -1.0), 2),
+    ];
+    let n_m = median_normal(&cs).unwrap();
+    assert!((n_m - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12);
+    // Opposite normals fall back to the first of the pair.
+    let opp = [mk(Vector3::x(), 0), mk(-Vector3::x(), 1)];
+    assert!((median_normal(&opp).unwrap() - Vector3::x()).norm() < 1e-12);
+    // A.2–A.3: right-handed, first axis n_m, second the projected proximo-distal axis.
+    let r = Matrix3::from_columns(&[Vector3::x(), Vector3::new(0.1, 1.0, 0.3).normalize(), Vector3::z()]);
+    let f = hand_frame(&n_m, &r);
+    assert!((f.transpose() * f - Matrix3::identity()).amax() < 1e-12);
+    assert!((f.determinant() - 1.0).abs() < 1e-12);
+    assert!((f.column(0) - n_m).norm() < 1e-12);
+    assert!(f.column(1).dot(&Vector3::y()) > 0.9);
+    // A.4–A.6: the reference step is tangential, of length G when saturated.
+    let (p_r, dist) = tangential_reference(&Vector3::zeros(), &Vector3::new(0.3, 0.0, -0.2), &n_m, 0.02, 0.05);
+    assert!((dist - 0.3).abs() < 1e-12);
+    assert!((p_r - Vector3::new(0.02, 0.0, 0.0)).norm() < 1e-12);
+    let (p_r, _) = tangential_reference(&Vector3::zeros(), &Vector3::new(0.01, 0.0, 0.5), &n_m, 0.02, 0.05);
+    assert!((p_r - Vector3::new(0.01 * 0.02 / 0.05, 0.0, 0.0)).norm() < 1e-12);
+}

@@ -1,0 +1,742 @@
+//! Behaviour of the MCAP logs: bit-exact round trips, validity for independent MCAP readers,
+//! survival of truncation and corruption, and bounded visualisation channels.
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::Path;
+use std::time::Instant;
+
+use palpate::log::foxglove::{POINT_CLOUD_SCHEMA, SCENE_UPDATE_SCHEMA};
+use palpate::log::{
+    read_all, read_all_steps, topic, BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame,
+    LogError, LogReader, LogWriter, ReaderOptions, RunHeader, SceneBody, ScenePrimitive, StepFrame,
+    WriterOptions,
+};
+
+/// splitmix64: a fixed-seed generator, enough for test data.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// A finite f64 from an arbitrary bit pattern: all exponents, subnormals, signed zeros.
+    fn any_f64(&mut self) -> f64 {
+        loop {
+            let v = f64::from_bits(self.next());
+            if v.is_finite() {
+                return v;
+            }
+        }
+    }
+    /// A typical physical value with a full 53-bit mantissa.
+    fn phys(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+    }
+    fn vec(&mut self, n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                if i % 5 == 0 {
+                    self.any_f64()
+                } else {
+                    self.phys()
+                }
+            })
+            .collect()
+    }
+    fn arr<const N: usize>(&mut self) -> [f64; N] {
+        std::array::from_fn(|_| self.phys())
+    }
+}
+
+const JOINTS: usize = 23;
+
+fn header() -> RunHeader {
+    RunHeader {
+        program: "palpate".into(),
+        version: palpate::VERSION.into(),
+        scenario: "exp1".into(),
+        controller: "active".into(),
+        hand: "allegro".into(),
+        object: "mug".into(),
+        seed: 42,
+        dt: 0.001,
+        duration: 10.0,
+        options_toml: "[control]\nkp = 3.5\n".into(),
+        robot_json: "{\"links\":[]}".into(),
+        model_xml: "<mujoco model=\"t\"/>".into(),
+        object_pos: [0.5, -0.1, 0.02],
+        object_quat: [1.0, 0.0, 0.0, 0.0],
+    }
+}
+
+fn scene() -> Vec<SceneBody> {
+    let prim = |kind: &str, size: [f64; 3]| ScenePrimitive {
+        kind: kind.into(),
+        pos: [0.0, 0.0, 0.01],
+        quat: [1.0, 0.0, 0.0, 0.0],
+        size,
+        rgba: [0.5, 0.5, 0.5, 1.0],
+        triangles: if kind == "mesh" {
+            vec![[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.0]]
+        } else {
+            vec![]
+        },
+    };
+    vec![
+        SceneBody {
+            name: "palm".into(),
+            primitives: vec![prim("box", [0.1, 0.08, 0.02]), prim("sphere", [0.02; 3])],
+        },
+        SceneBody {
+            name: "index_link_1".into(),
+            primitives: vec![prim("capsule", [0.02, 0.02, 0.04])],
+        },
+        SceneBody {
+            name: "mug".into(),
+            primitives: vec![prim("cylinder", [0.08, 0.08, 0.1]), prim("mesh", [1.0; 3])],
+        },
+    ]
+}
+
+fn contact(rng: &mut Rng, link: usize, pos: [f64; 3]) -> ContactRecord {
+    ContactRecord {
+        link,
+        link_name: format!("link_{link}"),
+        pos,
+        normal: [0.0, 0.6, 0.8],
+        force: rng.phys().abs(),
+        desired: link % 2 == 0,
+    }
+}
+
+fn step(rng: &mut Rng, i: u64, contacts: usize) -> StepFrame {
+    StepFrame {
+        step: i,
+        t: i as f64 * 0.001,
+        q: rng.vec(JOINTS),
+        qd: rng.vec(JOINTS),
+        tau: rng.vec(JOINTS),
+        tau_c: rng.vec(JOINTS),
+        tau_d: rng.vec(JOINTS),
+        tau_r: rng.vec(JOINTS),
+        tau_e: rng.vec(JOINTS),
+        tau_null: rng.vec(JOINTS),
+        tau_limits: rng.vec(JOINTS),
+        tau_bias: rng.vec(JOINTS),
+        contacts: (0..contacts)
+            .map(|k| {
+                let pos = rng.arr();
+                contact(rng, k, pos)
+            })
+            .collect(),
+        c_and_d: vec![0, 2],
+        c_minus_d: vec![1],
+        d_minus_c: vec![4],
+        blocking: vec![1],
+        k: vec![3, 4, 5],
+        desired_points: vec![DesiredPointRecord {
+            link: 4,
+            pos: rng.arr(),
+            reference: rng.arr(),
+            velocity: rng.arr(),
+        }],
+        ee_pos: rng.arr(),
+        ee_quat: rng.arr(),
+        ee_ref_pos: rng.arr(),
+        ee_ref_quat: rng.arr(),
+        median_normal: rng.arr(),
+        waypoint: (i / 100) as usize,
+        phase: "explore".into(),
+        object_pos: rng.arr(),
+        object_quat: rng.arr(),
+    }
+}
+
+fn dynamics(rng: &mut Rng, i: u64) -> DynamicsFrame {
+    DynamicsFrame {
+        step: i,
+        t: i as f64 * 0.001,
+        n: 4,
+        mass: rng.vec(16),
+        j_c_and_d: vec![rng.vec(4), rng.vec(4)],
+        j_c_minus_d: vec![rng.vec(4)],
+        tau0: rng.vec(4),
+        n_tau0: rng.vec(4),
+    }
+}
+
+fn poses(t: f64) -> Vec<BodyPose> {
+    ["palm", "index_link_1", "mug"]
+        .iter()
+        .map(|n| BodyPose {
+            name: n.to_string(),
+            pos: [t, 0.0, 0.1],
+            quat: [1.0, 0.0, 0.0, 0.0],
+        })
+        .collect()
+}
+
+/// Bit-exact comparison: `{:?}` of an f64 is its shortest round-trip form, so two values
+/// print alike exactly when they have the same bits (NaN aside, and there are none here).
+fn assert_same<T: std::fmt::Debug>(a: &T, b: &T, what: &str) {
+    assert_eq!(format!("{a:?}"), format!("{b:?}"), "{what} differs");
+}
+
+struct Run {
+    steps: Vec<StepFrame>,
+    dynamics: Vec<DynamicsFrame>,
+    stats: palpate::log::LogStats,
+}
+
+/// Writes `n` steps (dynamics every 10th, poses every 20th) to `path`.
+fn write_run(path: &Path, n: u64, opts: WriterOptions) -> Run {
+    let mut rng = Rng(7);
+    let mut w = LogWriter::create(path, &header(), &scene(), opts).unwrap();
+    let mut steps = Vec::new();
+    let mut dyns = Vec::new();
+    for i in 0..n {
+        let s = step(&mut rng, i, 8);
+        w.write_step(&s).unwrap();
+        steps.push(s);
+        if i % 10 == 0 {
+            let d = dynamics(&mut rng, i);
+            w.write_dynamics(&d).unwrap();
+            dyns.push(d);
+        }
+        if i % 20 == 0 {
+            w.write_poses(i as f64 * 0.001, &poses(i as f64)).unwrap();
+        }
+    }
+    let stats = w.finish().unwrap();
+    Run {
+        steps,
+        dynamics: dyns,
+        stats,
+    }
+}
+
+fn small_chunks() -> WriterOptions {
+    WriterOptions {
+        chunk_size: 32 * 1024,
+        ..WriterOptions::default()
+    }
+}
+
+#[test]
+fn header_steps_and_dynamics_round_trip_bit_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let run = write_run(&path, 1500, small_chunks());
+    assert_eq!(run.stats.steps, 1500);
+    assert_eq!(run.stats.dynamics, 150);
+    assert!(run.stats.chunks > 10, "{} chunks", run.stats.chunks);
+
+    let contents = read_all(&path).unwrap();
+    assert!(contents.damage.is_none(), "{:?}", contents.damage);
+    assert_eq!(contents.header, header());
+    assert_eq!(contents.steps.len(), run.steps.len());
+    for (a, b) in run.steps.iter().zip(&contents.steps) {
+        assert_same(a, b, &format!("step {}", a.step));
+    }
+    assert_eq!(contents.dynamics.len(), run.dynamics.len());
+    for (a, b) in run.dynamics.iter().zip(&contents.dynamics) {
+        assert_same(a, b, &format!("dynamics {}", a.step));
+    }
+
+    let (h, steps, damage) = read_all_steps(&path).unwrap();
+    assert_eq!(h, header());
+    assert_eq!(steps, run.steps);
+    assert!(damage.is_none());
+}
+
+#[test]
+fn extreme_floats_round_trip_and_non_finite_ones_come_back_as_nan() {
+    let mut rng = Rng(1);
+    let mut s = step(&mut rng, 0, 1);
+    let extremes = [
+        0.1 + 0.2,
+        -0.0,
+        f64::MIN_POSITIVE,
+        f64::MIN_POSITIVE / 3.0, // subnormal
+        f64::from_bits(1),
+        f64::MAX,
+        -f64::MAX,
+        1e-300,
+        123456789.123456789,
+        2f64.powi(53) + 2.0,
+    ];
+    s.q[..extremes.len()].copy_from_slice(&extremes);
+    s.tau[0] = f64::NAN;
+    s.tau[1] = f64::INFINITY;
+    s.ee_pos[2] = f64::NEG_INFINITY;
+
+    let mut w = LogWriter::new(
+        Cursor::new(Vec::new()),
+        "mem",
+        &header(),
+        &[],
+        WriterOptions::default(),
+    )
+    .unwrap();
+    w.write_step(&s).unwrap();
+    let (_, cursor) = w.finish_into_inner().unwrap();
+    let bytes = cursor.into_inner();
+
+    let mut r =
+        LogReader::from_reader(Cursor::new(&bytes), "mem", ReaderOptions::default()).unwrap();
+    let back = r.next_step().unwrap().unwrap();
+    for (a, b) in extremes.iter().zip(&back.q) {
+        assert_eq!(a.to_bits(), b.to_bits(), "{a:e} came back as {b:e}");
+    }
+    assert!(back.tau[0].is_nan() && back.tau[1].is_nan() && back.ee_pos[2].is_nan());
+    assert!(r.next_step().is_none());
+}
+
+fn message_counts(bytes: &[u8]) -> BTreeMap<String, usize> {
+    let mut counts = BTreeMap::new();
+    for m in mcap::MessageStream::new(bytes).unwrap() {
+        *counts.entry(m.unwrap().channel.topic.clone()).or_insert(0) += 1;
+    }
+    counts
+}
+
+#[test]
+fn the_file_is_a_valid_mcap_for_an_independent_reader() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let run = write_run(&path, 1000, small_chunks());
+    let bytes = std::fs::read(&path).unwrap();
+    assert_eq!(run.stats.bytes, bytes.len() as u64);
+
+    // Channels, schemas, encodings, timestamps.
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let ch = &m.channel;
+        *counts.entry(ch.topic.clone()).or_insert(0) += 1;
+        assert_eq!(ch.message_encoding, "json");
+        let schema = ch.schema.as_ref().expect("every channel has a schema");
+        assert_eq!(schema.encoding, "jsonschema");
+        let expected_name = match ch.topic.as_str() {
+            "/palpate/header" => "palpate.RunHeader",
+            "/palpate/step" => "palpate.StepFrame",
+            "/palpate/dynamics" => "palpate.DynamicsFrame",
+            "/tf" => "foxglove.FrameTransforms",
+            "/scene" | "/tactile/contacts" => SCENE_UPDATE_SCHEMA,
+            "/tactile/cloud" => POINT_CLOUD_SCHEMA,
+            other => panic!("unexpected channel {other}"),
+        };
+        assert_eq!(schema.name, expected_name);
+        let schema_json: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
+        assert_eq!(schema_json["title"], expected_name);
+        assert_eq!(m.log_time, m.publish_time);
+        let msg: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        match ch.topic.as_str() {
+            "/palpate/step" => {
+                let t = msg["t"].as_f64().unwrap();
+                assert_eq!(m.log_time, (t * 1e9).round() as u64);
+            }
+            "/palpate/header" => assert_eq!(m.log_time, 0),
+            "/tf" => {
+                let tf = &msg["transforms"];
+                assert_eq!(tf.as_array().unwrap().len(), 3);
+                assert_eq!(tf[0]["parent_frame_id"], "world");
+                assert_eq!(tf[1]["child_frame_id"], "index_link_1");
+                assert_eq!(tf[0]["rotation"]["w"], 1.0);
+            }
+            "/scene" => {
+                let e = msg["entities"].as_array().unwrap();
+                assert_eq!(e.len(), 3);
+                assert_eq!(e[1]["frame_id"], "index_link_1");
+                assert_eq!(e[1]["frame_locked"], true);
+                assert_eq!(e[0]["cubes"].as_array().unwrap().len(), 1);
+                // capsule = cylinder + two spheres
+                assert_eq!(e[1]["cylinders"].as_array().unwrap().len(), 1);
+                assert_eq!(e[1]["spheres"].as_array().unwrap().len(), 2);
+                assert_eq!(e[2]["triangles"][0]["points"].as_array().unwrap().len(), 3);
+            }
+            "/tactile/contacts" => {
+                let arrows = msg["entities"][0]["arrows"].as_array().unwrap();
+                assert_eq!(arrows.len(), 8);
+                assert_eq!(msg["entities"][0]["frame_id"], "world");
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(counts["/palpate/header"], 1);
+    assert_eq!(counts["/scene"], 1);
+    assert_eq!(counts["/palpate/step"], 1000);
+    assert_eq!(counts["/palpate/dynamics"], 100);
+    assert_eq!(counts["/tf"], 50);
+    // 1 s of sim time at one message per 0.1 s
+    assert_eq!(counts["/tactile/contacts"], 10);
+    assert!((1..=10).contains(&counts["/tactile/cloud"]));
+    assert_eq!(
+        counts.values().sum::<usize>() as u64,
+        run.stats.messages,
+        "{counts:?}"
+    );
+
+    // Summary: statistics, chunk indexes, metadata index.
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    let stats = summary.stats.as_ref().unwrap();
+    assert_eq!(stats.message_count, run.stats.messages);
+    assert_eq!(summary.chunk_indexes.len() as u32, run.stats.chunks);
+    assert!(summary.chunk_indexes.len() > 5);
+    assert!(summary
+        .chunk_indexes
+        .iter()
+        .all(|c| c.compression == "zstd" && c.compressed_size < c.uncompressed_size));
+    assert_eq!(summary.channels.len(), 7);
+    let meta = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "palpate.run")
+        .expect("palpate.run metadata");
+    let start = meta.offset as usize;
+    let record = &bytes[start..start + meta.length as usize];
+    match mcap::parse_record(record[0], &record[9..]).unwrap() {
+        mcap::records::Record::Metadata(m) => {
+            assert_eq!(m.metadata["scenario"], "exp1");
+            assert_eq!(m.metadata["seed"], "42");
+            assert_eq!(m.metadata["dt"], "0.001");
+            assert_eq!(m.metadata["object_pos"], "[0.5,-0.1,0.02]");
+            assert_eq!(m.metadata["model_xml"], "<mujoco model=\"t\"/>");
+            assert_eq!(m.metadata.len(), 14);
+        }
+        other => panic!("not a metadata record: {other:?}"),
+    }
+}
+
+/// Steps whose chunk ends at or before `cut` must survive a cut there. (Steps are written in
+/// time order, one chunk closing right after a step; the first chunk holds no step.)
+fn steps_in_complete_chunks(bytes: &[u8], cut: usize) -> usize {
+    let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+    let end_time = summary.chunk_indexes[1..]
+        .iter()
+        .filter(|c| (c.chunk_start_offset + c.chunk_length) as usize <= cut)
+        .map(|c| c.message_end_time)
+        .max();
+    let Some(end_time) = end_time else { return 0 };
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == topic::STEP && m.log_time <= end_time)
+        .count()
+}
+
+#[test]
+fn a_truncated_file_yields_the_steps_of_its_complete_chunks() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let run = write_run(&path, 800, small_chunks());
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let first_data_chunk = summary.chunk_indexes[1].chunk_start_offset as usize;
+
+    let mut cuts: Vec<usize> = (1..20).map(|k| bytes.len() * k / 20).collect();
+    cuts.extend([
+        first_data_chunk,
+        first_data_chunk + 100,
+        bytes.len() - 1,
+        bytes.len() - 9,
+    ]);
+    for c in &summary.chunk_indexes[1..4] {
+        let end = (c.chunk_start_offset + c.chunk_length) as usize;
+        cuts.extend([end - 1, end, end + 1]);
+    }
+    let cut_path = dir.path().join("cut.mcap");
+    for cut in cuts {
+        std::fs::write(&cut_path, &bytes[..cut]).unwrap();
+        let (h, steps, damage) = read_all_steps(&cut_path).unwrap();
+        assert_eq!(h, header());
+        let must = steps_in_complete_chunks(&bytes, cut);
+        assert!(
+            steps.len() >= must,
+            "cut at {cut}: {} steps, expected at least {must}",
+            steps.len()
+        );
+        assert_eq!(
+            steps[..],
+            run.steps[..steps.len()],
+            "cut at {cut}: not a prefix"
+        );
+        match damage {
+            Some(LogError::Truncated { at_step, path, .. }) => {
+                assert_eq!(at_step, steps.len() as u64);
+                assert_eq!(path, cut_path);
+            }
+            other => panic!("cut at {cut}: expected Truncated, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn a_file_cut_inside_its_first_chunk_is_an_error_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    write_run(&path, 50, WriterOptions::default());
+    let bytes = std::fs::read(&path).unwrap();
+    let cut_path = dir.path().join("cut.mcap");
+    for cut in [0, 4, 8, 20, 60, 200, 1000] {
+        std::fs::write(&cut_path, &bytes[..cut]).unwrap();
+        let err = LogReader::open(&cut_path).err().expect("an error");
+        match (&err, cut) {
+            (LogError::NotMcap { .. }, 0..=8) | (LogError::Truncated { at_step: 0, .. }, 9..) => {}
+            _ => panic!("cut at {cut}: unexpected {err:?}"),
+        }
+        assert!(err.to_string().contains("cut.mcap"), "{err}");
+    }
+}
+
+#[test]
+fn a_killed_writer_leaves_a_file_readable_up_to_its_last_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("killed.mcap");
+    // No writer thread, so that what has reached the file when we "kill" is deterministic.
+    let opts = WriterOptions {
+        queue_len: 0,
+        ..small_chunks()
+    };
+    let mut rng = Rng(7);
+    let mut w = LogWriter::create(&path, &header(), &scene(), opts).unwrap();
+    let mut written = Vec::new();
+    for i in 0..1000 {
+        let s = step(&mut rng, i, 8);
+        w.write_step(&s).unwrap();
+        written.push(s);
+    }
+    // A kill: no finish, no drop, nothing flushed beyond what the writer already handed over.
+    std::mem::forget(w);
+
+    let (h, steps, damage) = read_all_steps(&path).unwrap();
+    assert_eq!(h, header());
+    assert_eq!(steps[..], written[..steps.len()]);
+    // At most one chunk (32 KiB of ~5 KiB steps) is lost.
+    assert!(
+        steps.len() >= 1000 - 10,
+        "only {} steps survived",
+        steps.len()
+    );
+    assert!(
+        matches!(damage, Some(LogError::Truncated { .. })),
+        "{damage:?}"
+    );
+}
+
+#[test]
+fn a_corrupt_chunk_stops_the_reading_with_the_steps_before_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let run = write_run(&path, 600, small_chunks());
+    let mut bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let victim = &summary.chunk_indexes[5];
+    let before = steps_in_complete_chunks(&bytes, victim.chunk_start_offset as usize);
+    // Flip a byte in the middle of the chunk's compressed data.
+    let mid = (victim.chunk_start_offset + victim.chunk_length / 2) as usize;
+    bytes[mid] ^= 0x5A;
+    let bad = dir.path().join("bad.mcap");
+    std::fs::write(&bad, &bytes).unwrap();
+
+    let (_, steps, damage) = read_all_steps(&bad).unwrap();
+    assert_eq!(
+        steps.len(),
+        before,
+        "exactly the steps of the chunks before the damage"
+    );
+    assert_eq!(steps[..], run.steps[..before]);
+    assert!(
+        matches!(damage, Some(LogError::Corrupt { at_step, .. }) if at_step == before as u64),
+        "{damage:?}"
+    );
+}
+
+#[test]
+fn garbage_is_an_error_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = Rng(99);
+    let garbage: Vec<u8> = (0..100_000).map(|_| rng.next() as u8).collect();
+    let path = dir.path().join("garbage.mcap");
+    std::fs::write(&path, &garbage).unwrap();
+    let err = LogReader::open(&path).err().expect("an error");
+    assert!(matches!(err, LogError::NotMcap { .. }), "{err:?}");
+
+    // Valid magic, then garbage, including absurd record lengths.
+    for seed in 0..50 {
+        let mut rng = Rng(seed);
+        let mut bytes = mcap::MAGIC.to_vec();
+        bytes.extend((0..10_000).map(|_| rng.next() as u8));
+        if seed % 2 == 0 {
+            // a chunk opcode claiming 2^63 bytes
+            bytes[8] = 0x06;
+            bytes[9..17].copy_from_slice(&(1u64 << 63).to_le_bytes());
+        }
+        std::fs::write(&path, &bytes).unwrap();
+        let err = LogReader::open(&path).err().expect("an error");
+        assert!(
+            err.is_damage() || matches!(err, LogError::MissingChannel { .. }),
+            "{err:?}"
+        );
+    }
+}
+
+#[test]
+fn a_log_without_header_reports_the_missing_channel() {
+    let mut buf = Vec::new();
+    {
+        let mut w = mcap::Writer::new(Cursor::new(&mut buf)).unwrap();
+        let ch = w
+            .add_channel(0, topic::STEP, "json", &BTreeMap::new())
+            .unwrap();
+        let data = serde_json::to_vec(&StepFrame::default()).unwrap();
+        let h = mcap::records::MessageHeader {
+            channel_id: ch,
+            sequence: 0,
+            log_time: 0,
+            publish_time: 0,
+        };
+        w.write_to_known_channel(&h, &data).unwrap();
+        w.finish().unwrap();
+    }
+    let err = LogReader::from_reader(Cursor::new(&buf), "nohdr.mcap", ReaderOptions::default())
+        .err()
+        .expect("an error");
+    assert!(
+        matches!(
+            err,
+            LogError::MissingChannel {
+                channel: "/palpate/header",
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("nohdr.mcap") && err.to_string().contains("/palpate/header"));
+}
+
+#[test]
+fn an_unwritable_path_gives_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("no/such/dir/run.mcap");
+    let err = LogWriter::create(&path, &header(), &scene(), WriterOptions::default())
+        .err()
+        .expect("an error");
+    assert!(matches!(err, LogError::Create { .. }), "{err:?}");
+    assert!(
+        err.to_string().contains(&path.display().to_string()),
+        "{err}"
+    );
+
+    let err = LogReader::open(&path).err().expect("an error");
+    assert!(matches!(err, LogError::Open { .. }), "{err:?}");
+    assert!(err.to_string().contains("run.mcap"), "{err}");
+}
+
+#[test]
+fn the_point_cloud_stays_bounded_when_contacts_repeat() {
+    let mut rng = Rng(3);
+    let mut w = LogWriter::new(
+        Cursor::new(Vec::new()),
+        "mem",
+        &header(),
+        &scene(),
+        WriterOptions::default(),
+    )
+    .unwrap();
+    // 5 s at 1 kHz, 8 fingers jittering by < 0.5 mm around fixed spots well inside their
+    // 2 mm voxels.
+    let spots: Vec<[f64; 3]> = (0..8)
+        .map(|k| [0.0031 + 0.01 * k as f64, 0.0051, 0.0071])
+        .collect();
+    for i in 0..5000 {
+        let mut s = step(&mut rng, i, 0);
+        s.contacts = spots
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let j = |r: &mut Rng| r.phys() * 0.25e-3;
+                let pos = [p[0] + j(&mut rng), p[1] + j(&mut rng), p[2] + j(&mut rng)];
+                contact(&mut rng, k, pos)
+            })
+            .collect();
+        w.write_step(&s).unwrap();
+    }
+    let (stats, cursor) = w.finish_into_inner().unwrap();
+    assert_eq!(stats.cloud_points, 8);
+    assert_eq!(
+        stats.cloud_messages, 1,
+        "the cloud is rewritten only when it grows"
+    );
+    assert_eq!(stats.contact_messages, 50);
+
+    let bytes = cursor.into_inner();
+    let clouds: Vec<serde_json::Value> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == topic::TACTILE_CLOUD)
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect();
+    assert_eq!(clouds.len(), 1);
+    let data = clouds[0]["data"].as_str().unwrap();
+    assert_eq!(data.len(), 8 * 12 / 3 * 4, "8 points of 12 bytes, base64");
+    assert_eq!(clouds[0]["point_stride"], 12);
+    assert_eq!(clouds[0]["frame_id"], "world");
+    assert_eq!(message_counts(&bytes)["/palpate/step"], 5000);
+}
+
+/// Cost of `write_step` for a 23-joint, 8-contact frame, as seen by the caller, with 30 us
+/// of simulated work between steps (so the writer thread, when there is one, compresses in
+/// parallel as it would in a run). Run in release for the real figure:
+/// `cargo test --release --test log -- --nocapture --test-threads 1 write_step_cost`.
+#[test]
+fn write_step_cost() {
+    let mut rng = Rng(5);
+    let mut frames: Vec<StepFrame> = (0..2000).map(|i| step(&mut rng, i, 8)).collect();
+    let size = serde_json::to_vec(&frames[0]).unwrap().len();
+    let mut buf = Vec::new();
+    let start = Instant::now();
+    for f in &frames {
+        buf.clear();
+        serde_json::to_writer(&mut buf, f).unwrap();
+    }
+    let json_us = start.elapsed().as_secs_f64() * 1e6 / frames.len() as f64;
+    println!("serde_json alone: {json_us:.2} us for {size} B");
+    for queue_len in [0, 256] {
+        let dir = tempfile::tempdir().unwrap();
+        let opts = WriterOptions {
+            queue_len,
+            ..WriterOptions::default()
+        };
+        let mut w =
+            LogWriter::create(dir.path().join("t.mcap"), &header(), &scene(), opts).unwrap();
+        let n = 20_000u64;
+        let mut inside = std::time::Duration::ZERO;
+        let start = Instant::now();
+        for i in 0..n {
+            let f = &mut frames[(i % 2000) as usize];
+            f.step = i;
+            f.t = i as f64 * 0.001;
+            let spin = Instant::now();
+            while spin.elapsed().as_micros() < 30 {
+                std::hint::spin_loop();
+            }
+            let t0 = Instant::now();
+            w.write_step(f).unwrap();
+            inside += t0.elapsed();
+        }
+        let stats = w.finish().unwrap();
+        let total = start.elapsed().as_secs_f64() * 1e6 / n as f64;
+        let us = inside.as_secs_f64() * 1e6 / n as f64;
+        println!(
+            "write_step (queue {queue_len}): {us:.2} us in the caller, {total:.1} us per step overall \
+             (30 us simulated work), {:.0} B/step on disk",
+            stats.bytes as f64 / n as f64
+        );
+        assert!(us < 500.0, "{us} us per step");
+    }
+}
