@@ -109,7 +109,7 @@ fn contact(rng: &mut Rng, link: usize, pos: [f64; 3]) -> ContactRecord {
         pos,
         normal: [0.0, 0.6, 0.8],
         force: rng.phys().abs(),
-        desired: link % 2 == 0,
+        desired: link.is_multiple_of(2),
     }
 }
 
@@ -266,7 +266,7 @@ fn extreme_floats_round_trip_and_non_finite_ones_come_back_as_nan() {
         f64::MAX,
         -f64::MAX,
         1e-300,
-        123456789.123456789,
+        123_456_789.123_456_79,
         2f64.powi(53) + 2.0,
     ];
     s.q[..extremes.len()].copy_from_slice(&extremes);

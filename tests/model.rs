@@ -736,3 +736,42 @@ fn object_pose_moves_the_geoms() {
     let top = 0.2 + o.world_aabb([0.0; 3], IDENTITY).1[2];
     assert!((w.object_top_z() - top).abs() < 1e-12);
 }
+
+#[test]
+fn robot_touches_the_object_and_floor_but_not_itself() {
+    for hand in HandKind::ALL {
+        let w = world(hand);
+        let m = w.load().unwrap();
+        // Initial posture: the base stands on the floor (both welded to the world, so not
+        // collided), fingers overlap each other and the palm (robot–robot, filtered out).
+        let q: Vec<f64> = w.robot.joints.iter().map(|j| j.initial).collect();
+        let d = fk(&m, &q);
+        assert_eq!(d.ncon(), 0, "{hand}: contacts at the initial posture");
+        let mut q = q;
+        for (qj, j) in q.iter_mut().zip(&w.robot.joints).skip(7) {
+            *qj = j.upper; // fists overlap the palm
+        }
+        assert_eq!(fk(&m, &q).ncon(), 0, "{hand}: self-contacts");
+    }
+    // Put the object where the hand is: now there are robot–object contacts.
+    let w0 = world(HandKind::Allegro);
+    let m0 = w0.load().unwrap();
+    let q: Vec<f64> = w0.robot.joints.iter().map(|j| j.initial).collect();
+    let ee = site_pos(&m0, &fk(&m0, &q), "ee");
+    let w = World::new(
+        HandKind::Allegro,
+        builtin_object("sphere").unwrap(),
+        [ee.x, ee.y, ee.z],
+        IDENTITY,
+    );
+    let m = w.load().unwrap();
+    let d = fk(&m, &q);
+    assert!(d.ncon() > 0);
+    let object = body(&m, "object");
+    for c in d.contact() {
+        let b1 = m.geom_bodyid()[c.geom[0] as usize] as usize;
+        let b2 = m.geom_bodyid()[c.geom[1] as usize] as usize;
+        assert!(b1 == object || b2 == object);
+        assert_eq!(c.friction[0], 0.5);
+    }
+}

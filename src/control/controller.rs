@@ -258,6 +258,7 @@ impl Controller {
                 let out = exploration_step(
                     &mut self.state.exploration,
                     input.t,
+                    dt,
                     task,
                     &input.ee,
                     &input.qd,

@@ -135,6 +135,18 @@ pub fn tangential_reference(
     (p_r, norm)
 }
 
+/// Moves the rotation `from` towards `to` by at most `max_angle` (rad) along the geodesic.
+pub fn rotate_towards(from: &Matrix3<f64>, to: &Matrix3<f64>, max_angle: f64) -> Matrix3<f64> {
+    let rel = Rotation3::from_matrix_unchecked(from.transpose() * to);
+    let axis_angle = rel.scaled_axis();
+    let angle = axis_angle.norm();
+    if angle <= max_angle || angle < 1e-12 {
+        return *to;
+    }
+    let step = Rotation3::from_scaled_axis(axis_angle * (max_angle / angle));
+    from * step.matrix()
+}
+
 /// Cartesian impedance wrench (Eqs. A.7–A.9): stiffness given in the end-effector frame by
 /// its diagonal, isotropic damping, zero reference velocity.
 fn impedance_wrench(
@@ -160,9 +172,11 @@ fn impedance_wrench(
 }
 
 /// One step of the exploration task.
+#[allow(clippy::too_many_arguments)]
 pub fn exploration_step(
     state: &mut ExplorationState,
     t: f64,
+    dt: f64,
     task: &ExploreTask,
     ee: &EndEffector,
     qd: &DVector<f64>,
@@ -195,7 +209,11 @@ pub fn exploration_step(
         }
         Phase::Explore => {
             let n = n_m.unwrap_or_else(Vector3::x);
-            let rot = hand_frame(&n, &ee.rot);
+            let target = hand_frame(&n, &ee.rot);
+            let rot = match state.last_rot {
+                Some(prev) => rotate_towards(&prev, &target, opts.max_rot_rate * dt),
+                None => target,
+            };
             let (ref_pos, tangential) = if task.waypoints.is_empty() {
                 (ee.pos, 0.0)
             } else {

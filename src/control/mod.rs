@@ -22,7 +22,7 @@ pub use controller::{ArmTask, ControlOutput, Controller, ControllerState};
 pub use desired::{exploration_velocity, DesiredPoint, DesiredReference};
 pub use error::ControlError;
 pub use exploration::{
-    exploration_step, hand_frame, median_normal, tangential_reference, ExplorationState,
+    exploration_step, hand_frame, median_normal, rotate_towards, tangential_reference, ExplorationState,
     ExploreTask, Phase,
 };
 pub use input::{Contact, ControlInput, EndEffector, PointKinematics};

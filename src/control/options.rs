@@ -43,7 +43,9 @@ pub struct ContactOptions {
     /// Repeat Algorithm 1 until no undesired contact is pushed by the projected torques, so
     /// that Eq. 9 holds for the actual N_τ0 τ_0 (the paper's single pass checks τ_0 only).
     pub iterate_undesired: bool,
-    /// Use the footnote-9 validity test for the closest contact in Eq. 18.
+    /// Use the footnote-9 validity test for the closest contact in Eq. 18. The paper uses
+    /// it only to hold two objects at once; for exploring one object it rejects the
+    /// contacts at the tips that should guide the proximal links, so it is off by default.
     pub validity_check: bool,
 }
 
@@ -64,7 +66,7 @@ impl Default for ContactOptions {
             limit_kd: 0.02,
             pinv_tolerance: 1e-9,
             iterate_undesired: true,
-            validity_check: true,
+            validity_check: false,
         }
     }
 }
@@ -87,6 +89,11 @@ pub struct ExplorationOptions {
     pub saturation: f64,
     /// The next waypoint is tracked when the tangential error ‖p'_e‖ is below this (m).
     pub waypoint_tolerance: f64,
+    /// Largest angular speed of the orientation reference (rad/s). The hand frame of
+    /// Eq. A.3 jumps when a contact with a very different normal appears (the median normal
+    /// deliberately weighs outliers); without a rate limit the rotational stiffness turns that
+    /// jump into a violent wrist motion. Ours; the paper does not say.
+    pub max_rot_rate: f64,
     /// A waypoint that is not reached within this time is skipped (s); the paper tracks
     /// each until reached, which stalls on a waypoint the arm cannot reach.
     pub waypoint_timeout: f64,
@@ -105,11 +112,12 @@ impl Default for ExplorationOptions {
             dp: 300.0,
             kr: 10.0,
             dr: 3.0,
-            gain: 0.02,
+            gain: 0.01,
             saturation: 0.05,
             waypoint_tolerance: 0.02,
             waypoint_timeout: 8.0,
-            approach_gain: 0.01,
+            max_rot_rate: 0.3,
+            approach_gain: 0.03,
             approach_kp: 300.0,
             recover_gain: 0.01,
         }
@@ -166,6 +174,7 @@ impl ControllerOptions {
             ("exploration.saturation", e.saturation),
             ("exploration.waypoint_tolerance", e.waypoint_tolerance),
             ("exploration.waypoint_timeout", e.waypoint_timeout),
+            ("exploration.max_rot_rate", e.max_rot_rate),
         ];
         for (key, v) in positive {
             if !v.is_finite() || v <= 0.0 {

@@ -44,6 +44,15 @@ pub enum LogError {
         /// The MCAP library's error.
         source: mcap::McapError,
     },
+    /// A record was written after the [`RunFooter`](super::RunFooter), which must be the last
+    /// one (and is written once).
+    #[error("cannot write {what} to {}: the run footer was already written", path.display())]
+    AfterFooter {
+        /// The log file.
+        path: PathBuf,
+        /// What was being written (`a step`, `the footer`, ...).
+        what: &'static str,
+    },
     /// A record could not be encoded as JSON.
     #[error("cannot encode a message for channel {channel}: {source}")]
     Encode {

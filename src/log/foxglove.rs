@@ -368,10 +368,8 @@ pub fn encode_points(points: &[[f32; 3]], out: &mut String) {
     let mut bytes = points
         .iter()
         .flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()));
-    loop {
-        let (Some(a), b, c) = (bytes.next(), bytes.next(), bytes.next()) else {
-            break;
-        };
+    while let Some(a) = bytes.next() {
+        let (b, c) = (bytes.next(), bytes.next());
         let n = (u32::from(a) << 16) | (u32::from(b.unwrap_or(0)) << 8) | u32::from(c.unwrap_or(0));
         out.push(ALPHABET[(n >> 18) as usize & 63] as char);
         out.push(ALPHABET[(n >> 12) as usize & 63] as char);
@@ -506,7 +504,7 @@ pub fn scene_update(t: Time, bodies: &[SceneBody]) -> (SceneUpdate, usize) {
 /// Orientation (w, x, y, z) turning +x onto the unit vector `n`.
 fn x_to(n: [f64; 3]) -> [f64; 4] {
     let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    if !(norm > 1e-12) {
+    if norm.is_nan() || norm <= 1e-12 {
         return [1.0, 0.0, 0.0, 0.0];
     }
     let n = [n[0] / norm, n[1] / norm, n[2] / norm];

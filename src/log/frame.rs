@@ -1,5 +1,6 @@
 //! The records palpate writes: one [`RunHeader`] per file, one [`StepFrame`] per control
-//! step, optionally one [`DynamicsFrame`] per step, and the visual description of the scene.
+//! step, optionally one [`DynamicsFrame`] per step, one [`RunFooter`] at the end of a run
+//! that was not killed, and the visual description of the scene.
 //! They are plain data (no nalgebra, no MuJoCo) so that logs written by the simulator and by
 //! a hardware bridge look the same.
 //!
@@ -44,6 +45,27 @@ pub struct RunHeader {
     /// See `object_pos`.
     #[serde(deserialize_with = "lenient")]
     pub object_quat: [f64; 4],
+}
+
+/// Written once at the end of a run, after its last step: how the run ended. A log without
+/// a footer comes from a run that was killed (or from a writer that predates the footer).
+///
+/// `wall_time_s` is the only wall-clock figure in a log; it is measured by the caller (the
+/// log module never reads the clock), so two otherwise identical runs differ only here.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunFooter {
+    /// Control steps run (and logged on the step channel).
+    pub steps: u64,
+    /// Simulated time covered (s).
+    #[serde(deserialize_with = "lenient")]
+    pub sim_time_s: f64,
+    /// Wall-clock time of the run's loop (s).
+    #[serde(deserialize_with = "lenient")]
+    pub wall_time_s: f64,
+    /// Warnings raised by the simulator (or the bridge) during the run.
+    pub warnings: u64,
+    /// Whether the run went to its requested end (false: it stopped on an error).
+    pub completed: bool,
 }
 
 /// One tactile contact as sensed by the skin: one per link and step.

@@ -2,26 +2,29 @@
 //!
 //! A log is one MCAP file (chunked, zstd) with palpate's own JSON channels — the
 //! [`RunHeader`] on [`topic::HEADER`], one [`StepFrame`] per control step on [`topic::STEP`],
-//! optionally one [`DynamicsFrame`] per step on [`topic::DYNAMICS`] — each with a JSON Schema
+//! optionally one [`DynamicsFrame`] per step on [`topic::DYNAMICS`], and, unless the run was
+//! killed, one [`RunFooter`] after the last step on [`topic::FOOTER`] — each with a JSON Schema
 //! stored in the file, and Foxglove channels for looking at the run ([`topic::TF`],
 //! [`topic::SCENE`], [`topic::TACTILE_CLOUD`], [`topic::TACTILE_CONTACTS`]). The header's
 //! fields are also in a `palpate.run` Metadata record. Timestamps are simulation time.
+//! The footer's wall-clock time, measured by the caller, is the only figure that differs
+//! between two runs of the same configuration.
 //!
 //! This module only converts records to bytes and back. It must not decide what to log or
 //! when (the scenario's run loop does), and it never reads the wall clock, so the same run
-//! gives the same log.
+//! gives the same log (up to the wall time the caller puts in the footer).
 //!
 //! Files:
-//! - [`frame`]: the records;
-//! - [`writer`]: [`LogWriter`], [`WriterOptions`], [`LogStats`];
-//! - [`reader`]: [`LogReader`], [`read_all_steps`], [`read_all`], streaming and tolerant of
-//!   truncated files;
-//! - [`error`]: [`LogError`];
-//! - [`topic`]: channel and schema names;
-//! - [`schema`]: JSON Schemas of the records;
-//! - [`foxglove`]: Foxglove messages and their schemas;
-//! - [`cloud`]: the voxel-deduplicated tactile point cloud;
-//! - `lenient`: decoding JSON `null` floats as NaN.
+//! - [`frame`] holds the records;
+//! - [`writer`] holds [`LogWriter`], [`WriterOptions`], [`LogStats`];
+//! - [`reader`] holds [`LogReader`], [`read_all_steps`], [`read_all`], streaming and tolerant
+//!   of truncated files;
+//! - [`error`] holds [`LogError`];
+//! - [`topic`] names the channels and schemas;
+//! - [`schema`] builds the JSON Schemas of the records;
+//! - [`foxglove`] holds the Foxglove messages and their schemas;
+//! - [`cloud`] holds the voxel-deduplicated tactile point cloud;
+//! - `lenient` decodes JSON `null` floats as NaN.
 pub mod cloud;
 pub mod error;
 pub mod foxglove;
@@ -35,7 +38,7 @@ pub mod writer;
 pub use cloud::TactileCloud;
 pub use error::{LogError, LogResult};
 pub use frame::{
-    BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, RunHeader, SceneBody,
+    BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, RunFooter, RunHeader, SceneBody,
     ScenePrimitive, StepFrame,
 };
 pub use reader::{read_all, read_all_steps, LogContents, LogReader, LogRecord, ReaderOptions};

@@ -8,6 +8,10 @@
 //! loses that chunk and is reported as [`LogError::Corrupt`], never as wrong steps. Lengths
 //! read from the file are capped by [`ReaderOptions::max_record_bytes`] before anything is
 //! allocated for them.
+//!
+//! The [`RunFooter`] comes after the last step; it is decoded on the way and available from
+//! [`LogReader::footer`] once the stream has passed it, that is once
+//! [`LogReader::next_step`] (or [`LogReader::next_record`]) has returned `None`.
 use std::fs::File;
 use std::io::{self, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -17,7 +21,7 @@ use mcap::{McapError, Message};
 use serde::de::DeserializeOwned;
 
 use super::error::{LogError, LogResult};
-use super::frame::{DynamicsFrame, RunHeader, StepFrame};
+use super::frame::{DynamicsFrame, RunFooter, RunHeader, StepFrame};
 use super::topic;
 
 /// Options of [`LogReader`].
@@ -40,6 +44,8 @@ impl Default for ReaderOptions {
 }
 
 /// A record of the log, in file order.
+// Records are moved once each, out of the reader; boxing the step would cost an allocation.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum LogRecord {
     /// A message on [`topic::STEP`].
@@ -58,6 +64,7 @@ pub struct LogReader<R: Read = BufReader<File>> {
     source: R,
     reader: MessageReader,
     header: RunHeader,
+    footer: Option<RunFooter>,
     offset: u64,
     steps: u64,
     done: bool,
@@ -94,6 +101,7 @@ impl<R: Read> LogReader<R> {
             source,
             reader: MessageReader::new_with_options(options),
             header: placeholder_header(),
+            footer: None,
             offset: 0,
             steps: 0,
             done: false,
@@ -123,6 +131,14 @@ impl<R: Read> LogReader<R> {
         &self.header
     }
 
+    /// The run's footer, once the stream has passed it: after [`Self::next_step`] (or
+    /// [`Self::next_record`]) has returned `None` without an error before, for a complete
+    /// log. `None` before that, and for a log without footer (a killed run, whose reading
+    /// ends with [`LogError::Truncated`], or a log from an older writer).
+    pub fn footer(&self) -> Option<&RunFooter> {
+        self.footer.as_ref()
+    }
+
     /// The file (or label).
     pub fn path(&self) -> &Path {
         &self.path
@@ -141,8 +157,14 @@ impl<R: Read> LogReader<R> {
                 Ok(m) => m,
                 Err(e) => return Some(Err(e)),
             };
-            if message.channel.topic == topic::STEP {
-                return Some(self.decode_step(&message));
+            match message.channel.topic.as_str() {
+                topic::STEP => return Some(self.decode_step(&message)),
+                topic::FOOTER => {
+                    if let Err(e) = self.decode_footer(&message) {
+                        return Some(Err(e));
+                    }
+                }
+                _ => {}
             }
         }
     }
@@ -157,6 +179,11 @@ impl<R: Read> LogReader<R> {
             match message.channel.topic.as_str() {
                 topic::STEP => return Some(self.decode_step(&message).map(LogRecord::Step)),
                 topic::DYNAMICS => return Some(self.decode(&message).map(LogRecord::Dynamics)),
+                topic::FOOTER => {
+                    if let Err(e) = self.decode_footer(&message) {
+                        return Some(Err(e));
+                    }
+                }
                 _ => {}
             }
         }
@@ -176,6 +203,11 @@ impl<R: Read> LogReader<R> {
         let step = self.decode(message)?;
         self.steps += 1;
         Ok(step)
+    }
+
+    fn decode_footer(&mut self, message: &Message<'static>) -> LogResult<()> {
+        self.footer = Some(self.decode(message)?);
+        Ok(())
     }
 
     fn decode<T: DeserializeOwned>(&mut self, message: &Message<'static>) -> LogResult<T> {
@@ -321,6 +353,8 @@ pub struct LogContents {
     pub steps: Vec<StepFrame>,
     /// Every complete dynamics frame, in order.
     pub dynamics: Vec<DynamicsFrame>,
+    /// The footer, `None` for a killed run.
+    pub footer: Option<RunFooter>,
     /// Damage that ended the reading early ([`LogError::is_damage`]), if any.
     pub damage: Option<LogError>,
 }
@@ -361,6 +395,7 @@ pub fn read_all(path: impl AsRef<Path>) -> LogResult<LogContents> {
         header: reader.header,
         steps,
         dynamics,
+        footer: reader.footer,
         damage,
     })
 }

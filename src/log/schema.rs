@@ -213,9 +213,29 @@ pub fn dynamics_frame() -> Value {
     ))
 }
 
+/// Schema of [`super::RunFooter`].
+pub fn run_footer() -> Value {
+    root(object(
+        "palpate.RunFooter",
+        "Written once after the last step: how the run ended (absent if it was killed)",
+        vec![
+            ("steps", uint("Control steps run")),
+            ("sim_time_s", num("Simulated time covered (s)")),
+            ("wall_time_s", num("Wall-clock time of the run (s)")),
+            ("warnings", uint("Simulator warnings raised during the run")),
+            (
+                "completed",
+                boolean("Whether the run reached its requested end"),
+            ),
+        ],
+    ))
+}
+
 #[cfg(test)]
 mod tests {
-    use super::super::frame::{ContactRecord, DesiredPointRecord, DynamicsFrame, StepFrame};
+    use super::super::frame::{
+        ContactRecord, DesiredPointRecord, DynamicsFrame, RunFooter, StepFrame,
+    };
     use super::*;
 
     fn keys(v: &Value) -> Vec<String> {
@@ -276,5 +296,14 @@ mod tests {
         })
         .unwrap();
         assert_eq!(keys(&h), schema_keys(&run_header()));
+        let f = serde_json::to_value(RunFooter {
+            steps: 0,
+            sim_time_s: 0.0,
+            wall_time_s: 0.0,
+            warnings: 0,
+            completed: true,
+        })
+        .unwrap();
+        assert_eq!(keys(&f), schema_keys(&run_footer()));
     }
 }

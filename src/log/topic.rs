@@ -6,6 +6,9 @@ pub const HEADER: &str = "/palpate/header";
 pub const STEP: &str = "/palpate/step";
 /// One [`DynamicsFrame`](super::DynamicsFrame) per control step, when enabled.
 pub const DYNAMICS: &str = "/palpate/dynamics";
+/// The [`RunFooter`](super::RunFooter), once, after the last step (absent when the run was
+/// killed).
+pub const FOOTER: &str = "/palpate/footer";
 /// `foxglove.FrameTransforms` from `world` to every body.
 pub const TF: &str = "/tf";
 /// `foxglove.SceneUpdate` with the shapes of every body, once, at t = 0.
@@ -21,6 +24,8 @@ pub const HEADER_SCHEMA: &str = "palpate.RunHeader";
 pub const STEP_SCHEMA: &str = "palpate.StepFrame";
 /// Schema name of [`DYNAMICS`].
 pub const DYNAMICS_SCHEMA: &str = "palpate.DynamicsFrame";
+/// Schema name of [`FOOTER`].
+pub const FOOTER_SCHEMA: &str = "palpate.RunFooter";
 
 /// Name of the MCAP Metadata record holding the header's fields as strings.
 pub const RUN_METADATA: &str = "palpate.run";

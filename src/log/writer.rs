@@ -4,8 +4,9 @@
 //! [`topic::HEADER`] and the [`SceneUpdate`](super::foxglove::SceneUpdate) on [`topic::SCENE`],
 //! followed by the `palpate.run` Metadata record; then chunks of about
 //! [`WriterOptions::chunk_size`] bytes (uncompressed) of steps, dynamics, transforms, point
-//! clouds and contact arrows; then the summary (schemas, channels, statistics, chunk and
-//! metadata indexes). Every time a chunk is closed the buffered bytes are handed to the
+//! clouds and contact arrows; the last of them ends with the [`RunFooter`] on
+//! [`topic::FOOTER`] when the caller wrote one ([`LogWriter::write_footer`]); then the MCAP
+//! summary (schemas, channels, statistics, chunk and metadata indexes). Every time a chunk is closed the buffered bytes are handed to the
 //! operating system, so a run killed mid-way leaves a file readable up to its last complete
 //! chunk (see [`super::LogReader`]). All timestamps are simulation time in nanoseconds
 //! (`log_time = publish_time`), never the wall clock, so logs are deterministic.
@@ -23,7 +24,7 @@ use serde::Serialize;
 use super::cloud::TactileCloud;
 use super::error::{LogError, LogResult};
 use super::foxglove::{self, ArrowStyle, Time};
-use super::frame::{BodyPose, DynamicsFrame, RunHeader, SceneBody, StepFrame};
+use super::frame::{BodyPose, DynamicsFrame, RunFooter, RunHeader, SceneBody, StepFrame};
 use super::schema;
 use super::topic;
 
@@ -133,6 +134,7 @@ struct Channels {
     scene: Chan,
     cloud: Chan,
     contacts: Chan,
+    footer: Chan,
 }
 
 /// The MCAP writer and the chunking policy.
@@ -177,7 +179,7 @@ impl<W: Write + Seek> Sink<W> {
         self.mcap.flush().map_err(|e| mcap_error(&self.path, e))
     }
 
-    /// Writes the summary and the footer; returns (messages, chunks) and the stream.
+    /// Writes the MCAP summary and footer records; returns (messages, chunks) and the stream.
     fn finish(mut self) -> LogResult<Finished<W>> {
         let summary = match self.mcap.finish() {
             Ok(s) => s,
@@ -239,7 +241,7 @@ const BATCH: usize = 16;
 /// owns it.
 enum Backend<W: Write + Seek + Send + 'static> {
     /// The sink and the buffer of the last message, reused for the next one.
-    Inline(Sink<W>, Vec<u8>),
+    Inline(Box<Sink<W>>, Vec<u8>),
     Thread {
         /// Messages not yet sent to the writer thread.
         pending: Vec<(MessageHeader, Vec<u8>)>,
@@ -280,7 +282,7 @@ fn writer_thread<W: Write + Seek>(
 impl<W: Write + Seek + Send + 'static> Backend<W> {
     fn start(sink: Sink<W>, opts: &WriterOptions) -> LogResult<Self> {
         if opts.queue_len == 0 {
-            return Ok(Backend::Inline(sink, Vec::new()));
+            return Ok(Backend::Inline(Box::new(sink), Vec::new()));
         }
         let path = sink.path.clone();
         let (queue, commands) = mpsc::sync_channel(opts.queue_len.div_ceil(BATCH));
@@ -356,7 +358,7 @@ impl<W: Write + Seek + Send + 'static> Backend<W> {
     /// Writes the summary, waiting for the writer thread to drain its queue.
     fn stop(&mut self, path: &Path) -> LogResult<Finished<W>> {
         match std::mem::replace(self, Backend::Failed) {
-            Backend::Inline(sink, _) => sink.finish(),
+            Backend::Inline(sink, _) => (*sink).finish(),
             Backend::Thread {
                 pending,
                 queue,
@@ -407,6 +409,8 @@ pub struct LogWriter<W: Write + Seek + Send + 'static = BufWriter<File>> {
     cloud: TactileCloud,
     next_cloud_t: f64,
     arrows_shown: bool,
+    /// Whether the [`RunFooter`] was written (nothing may follow it).
+    footer_written: bool,
     opts: WriterOptions,
     stats: LogStats,
 }
@@ -482,6 +486,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
             cloud: TactileCloud::new(opts.cloud_voxel_m, opts.cloud_max_points),
             next_cloud_t: f64::NEG_INFINITY,
             arrows_shown: false,
+            footer_written: false,
             opts,
             stats,
         };
@@ -525,6 +530,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
     /// Writes one control step, and, every [`WriterOptions::cloud_period_s`] of simulated
     /// time, the tactile cloud (when it has new points) and the current contact arrows.
     pub fn write_step(&mut self, frame: &StepFrame) -> LogResult<()> {
+        self.check_open("a step")?;
         let t_ns = nanos(frame.t);
         self.ch.step = self.put(topic::STEP, self.ch.step, t_ns, frame)?;
         self.stats.steps += 1;
@@ -564,6 +570,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
 
     /// Writes one [`DynamicsFrame`] on [`topic::DYNAMICS`].
     pub fn write_dynamics(&mut self, frame: &DynamicsFrame) -> LogResult<()> {
+        self.check_open("a dynamics frame")?;
         self.ch.dynamics = self.put(topic::DYNAMICS, self.ch.dynamics, nanos(frame.t), frame)?;
         self.stats.dynamics += 1;
         Ok(())
@@ -572,10 +579,38 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
     /// Writes the poses of the bodies at time `t` (s) as one `foxglove.FrameTransforms` from
     /// `world` on [`topic::TF`]. How often is the caller's choice (a visualisation rate).
     pub fn write_poses(&mut self, t: f64, poses: &[BodyPose]) -> LogResult<()> {
+        self.check_open("body poses")?;
         let t_ns = nanos(t);
         let msg = foxglove::frame_transforms(Time::from_nanos(t_ns), topic::WORLD_FRAME, poses);
         self.ch.tf = self.put(topic::TF, self.ch.tf, t_ns, &msg)?;
         self.stats.pose_messages += 1;
+        Ok(())
+    }
+
+    /// Writes the [`RunFooter`] on [`topic::FOOTER`], timestamped at `footer.sim_time_s`: once,
+    /// after the last step and before [`finish`](Self::finish). Writing anything (a step,
+    /// dynamics, poses, another footer) after it is [`LogError::AfterFooter`]. A log without
+    /// a footer reads as a killed run ([`super::LogReader::footer`] is `None`).
+    pub fn write_footer(&mut self, footer: &RunFooter) -> LogResult<()> {
+        self.check_open("the footer")?;
+        let t_ns = nanos(footer.sim_time_s);
+        self.ch.footer = self.put(topic::FOOTER, self.ch.footer, t_ns, footer)?;
+        self.footer_written = true;
+        Ok(())
+    }
+
+    /// Whether [`write_footer`](Self::write_footer) was called.
+    pub fn footer_written(&self) -> bool {
+        self.footer_written
+    }
+
+    fn check_open(&self, what: &'static str) -> LogResult<()> {
+        if self.footer_written {
+            return Err(LogError::AfterFooter {
+                path: self.path.clone(),
+                what,
+            });
+        }
         Ok(())
     }
 
@@ -591,7 +626,8 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
         self.stats.steps
     }
 
-    /// Writes the summary and the footer; returns what was written.
+    /// Writes the MCAP summary (and MCAP footer record) and closes the file; returns what was
+    /// written. Call [`write_footer`](Self::write_footer) first to mark the run as complete.
     pub fn finish(self) -> LogResult<LogStats> {
         self.finish_into_inner().map(|(stats, _)| stats)
     }
@@ -685,5 +721,6 @@ fn register_channels<W: Write + Seek>(sink: &mut Sink<W>) -> LogResult<Channels>
             foxglove::SCENE_UPDATE_SCHEMA,
             foxglove::scene_update_schema(),
         )?,
+        footer: add(topic::FOOTER, topic::FOOTER_SCHEMA, schema::run_footer())?,
     })
 }

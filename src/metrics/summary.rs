@@ -208,7 +208,7 @@ pub fn summarize_log(
             }
         }
     }
-    let wall: Option<f64> = None; // FOOTER-TODO
+    let wall = reader.footer().map(|f| f.wall_time_s);
     let summary = builder.finish(reader.header(), wall, damage.is_some());
     Ok((summary, damage))
 }

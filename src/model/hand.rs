@@ -5,6 +5,10 @@
 //! index finger, and **+x is the palmar direction**: the palm's inner face is the box face
 //! at x = +0.0111, and positive flexion (j1–j3 about the link y axis) rotates the links'
 //! z axis towards +x, i.e. curls the fingers over the palm (checked by `tests/model.rs`).
+//! The thumb lies beside the palm at q = 0, along +y (radial side), slightly dorsal: its j0
+//! (about −x of its base frame) swings it towards the palmar side (+x) into opposition, j1
+//! turns it about its own long axis, and positive j2/j3 curl its tip towards the fingertips
+//! (palm +z), the thumb's own palmar side.
 //! The palm sits on the flange with the same orientation as `arm_link7`, offset so that the
 //! palm box is centred on the arm axis and starts at the flange.
 //!

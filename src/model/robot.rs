@@ -16,13 +16,23 @@ pub enum ModelError {
     UnknownHand(String),
     /// An object name that is not built in.
     #[error("unknown object '{name}' (expected one of: {known})")]
-    UnknownObject { name: String, known: String },
+    UnknownObject {
+        /// The name asked for.
+        name: String,
+        /// The built-in names, comma separated.
+        known: String,
+    },
     /// MuJoCo refused the generated or given MJCF.
     #[error("MuJoCo could not load the model: {0}")]
     Load(String),
     /// The MJCF lacks a body, joint or site the robot spec names.
     #[error("model has no {kind} named '{name}'")]
-    Missing { kind: &'static str, name: String },
+    Missing {
+        /// `joint`, `actuator`, `body` or `site`.
+        kind: &'static str,
+        /// The missing name.
+        name: String,
+    },
 }
 
 /// The hand variants of the paper.
@@ -98,8 +108,11 @@ pub enum LinkPart {
     /// finger before the thumb), segment 0 = abduction link, 1 = proximal, 2 = middle,
     /// 3 = distal.
     Finger {
+        /// Finger index (thumb last).
         finger: usize,
+        /// Segment 0..=3 from the palm.
         segment: usize,
+        /// Whether this finger is the thumb.
         thumb: bool,
     },
 }

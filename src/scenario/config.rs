@@ -45,7 +45,7 @@ impl Default for Exp1Options {
     fn default() -> Self {
         Self {
             object_pos: [0.70, 0.0, 0.25],
-            start_height: 0.06,
+            start_height: 0.05,
             waypoints: 6,
             waypoint_radius: 0.16,
             jitter: 0.02,

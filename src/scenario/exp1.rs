@@ -17,6 +17,27 @@ pub fn palm_down() -> Matrix3<f64> {
     Matrix3::from_columns(&[x, y, x.cross(&y)])
 }
 
+/// Thumb posture of Exp 1 (j0..j3, rad): rotated under the palm and curled, so the unused
+/// thumb stays behind the fingers' bases instead of sticking out sideways.
+pub const THUMB_TUCKED: [f64; 4] = [1.3, -0.05, 1.5, 1.5];
+
+/// Sets the thumb's rest and initial posture to [`THUMB_TUCKED`].
+pub fn tuck_thumb(robot: &mut crate::model::RobotSpec) {
+    let thumb: Vec<usize> = robot
+        .joints
+        .iter()
+        .enumerate()
+        .filter(|(_, j)| j.name.starts_with("thumb"))
+        .map(|(i, _)| i)
+        .collect();
+    for (k, &i) in thumb.iter().enumerate().take(4) {
+        let j = &mut robot.joints[i];
+        let v = THUMB_TUCKED[k].clamp(j.lower, j.upper);
+        j.rest = v;
+        j.initial = v;
+    }
+}
+
 /// Builds Exp 1 for a hand and seed.
 pub fn setup(hand: HandKind, seed: u64, cfg: &RunConfig, rng: &mut ChaCha8Rng) -> Result<Setup, ModelError> {
     let o = &cfg.exp1;
@@ -28,7 +49,7 @@ pub fn setup(hand: HandKind, seed: u64, cfg: &RunConfig, rng: &mut ChaCha8Rng) -
     let top = world.object_top_z();
     // Palm above the shape, set back so that the fingers span its top.
     let start = Vector3::new(
-        c.x - 0.06 + jit(o.jitter),
+        c.x - 0.04 + jit(o.jitter),
         c.y + jit(o.jitter),
         top + o.start_height,
     );
@@ -45,6 +66,8 @@ pub fn setup(hand: HandKind, seed: u64, cfg: &RunConfig, rng: &mut ChaCha8Rng) -
                 + Vector3::new(jit(o.jitter), jit(o.jitter), jit(o.jitter))
         })
         .collect();
+    let mut world = world;
+    tuck_thumb(&mut world.robot);
     let robot = world.robot.clone();
     // Exp 1 does not use the thumb: desired points on the non-thumb finger links only.
     let desired = (0..robot.links.len())
