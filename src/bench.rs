@@ -31,11 +31,12 @@ pub struct StepTiming {
 }
 
 /// A realistic controller input for the Allegro robot at Exp 1's start pose with 11
-/// contacts: six desired finger links, the palm, the four abduction links... as needed.
+/// contacts: six desired finger links (C∩D) and five undesired ones (palm, the three
+/// abduction links, the last arm link), so three desired points remain in D\C.
 pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), String> {
-    let cfg = RunConfig::default();
+    let cfg = RunConfig::preset("exp1");
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let setup = exp1::setup(HandKind::Allegro, 0, &cfg, &mut rng).map_err(|e| e.to_string())?;
+    let setup = exp1::setup(HandKind::Allegro, &cfg, &mut rng).map_err(|e| e.to_string())?;
     let robot = setup.world.robot.clone();
     let model = setup.world.load().map_err(|e| e.to_string())?;
     let mut sim = Sim::new(model, robot.clone(), cfg.skin.clone()).map_err(|e| e.to_string())?;
@@ -80,7 +81,7 @@ pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), Stri
 /// Times `iterations` controller steps on [`eleven_contact_input`].
 pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
     let (structure, task, mut input) = eleven_contact_input()?;
-    let cfg = RunConfig::default();
+    let cfg = RunConfig::preset("exp1");
     let mut ctrl = Controller::new(structure, cfg.controller(), task).map_err(|e| e.to_string())?;
     let free = input.desired.iter().filter(|d| !input.contacts.iter().any(|c| c.link == **d)).count();
     let mut times = Vec::with_capacity(iterations);

@@ -8,8 +8,8 @@ use std::time::Instant;
 use palpate::log::foxglove::{POINT_CLOUD_SCHEMA, SCENE_UPDATE_SCHEMA};
 use palpate::log::{
     read_all, read_all_steps, topic, BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame,
-    LogError, LogReader, LogWriter, ReaderOptions, RunHeader, SceneBody, ScenePrimitive, StepFrame,
-    WriterOptions,
+    LogError, LogReader, LogRecord, LogWriter, ReaderOptions, RunFooter, RunHeader, SceneBody,
+    ScenePrimitive, StepFrame, WriterOptions,
 };
 
 /// splitmix64: a fixed-seed generator, enough for test data.
@@ -186,13 +186,23 @@ fn assert_same<T: std::fmt::Debug>(a: &T, b: &T, what: &str) {
     assert_eq!(format!("{a:?}"), format!("{b:?}"), "{what} differs");
 }
 
+fn footer(steps: u64) -> RunFooter {
+    RunFooter {
+        steps,
+        sim_time_s: steps as f64 * 0.001,
+        wall_time_s: 0.123_456_789_012_345_6,
+        warnings: 3,
+        completed: true,
+    }
+}
+
 struct Run {
     steps: Vec<StepFrame>,
     dynamics: Vec<DynamicsFrame>,
     stats: palpate::log::LogStats,
 }
 
-/// Writes `n` steps (dynamics every 10th, poses every 20th) to `path`.
+/// Writes `n` steps (dynamics every 10th, poses every 20th) and the footer to `path`.
 fn write_run(path: &Path, n: u64, opts: WriterOptions) -> Run {
     let mut rng = Rng(7);
     let mut w = LogWriter::create(path, &header(), &scene(), opts).unwrap();
@@ -211,6 +221,7 @@ fn write_run(path: &Path, n: u64, opts: WriterOptions) -> Run {
             w.write_poses(i as f64 * 0.001, &poses(i as f64)).unwrap();
         }
     }
+    w.write_footer(&footer(n)).unwrap();
     let stats = w.finish().unwrap();
     Run {
         steps,
@@ -238,6 +249,7 @@ fn header_steps_and_dynamics_round_trip_bit_exactly() {
     let contents = read_all(&path).unwrap();
     assert!(contents.damage.is_none(), "{:?}", contents.damage);
     assert_eq!(contents.header, header());
+    assert_eq!(contents.footer, Some(footer(1500)));
     assert_eq!(contents.steps.len(), run.steps.len());
     for (a, b) in run.steps.iter().zip(&contents.steps) {
         assert_same(a, b, &format!("step {}", a.step));
@@ -325,6 +337,7 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
             "/palpate/header" => "palpate.RunHeader",
             "/palpate/step" => "palpate.StepFrame",
             "/palpate/dynamics" => "palpate.DynamicsFrame",
+            "/palpate/footer" => "palpate.RunFooter",
             "/tf" => "foxglove.FrameTransforms",
             "/scene" | "/tactile/contacts" => SCENE_UPDATE_SCHEMA,
             "/tactile/cloud" => POINT_CLOUD_SCHEMA,
@@ -341,6 +354,11 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
                 assert_eq!(m.log_time, (t * 1e9).round() as u64);
             }
             "/palpate/header" => assert_eq!(m.log_time, 0),
+            "/palpate/footer" => {
+                assert_eq!(m.log_time, 1_000_000_000, "at the footer's sim_time_s");
+                assert_eq!(msg["steps"], 1000);
+                assert_eq!(msg["completed"], true);
+            }
             "/tf" => {
                 let tf = &msg["transforms"];
                 assert_eq!(tf.as_array().unwrap().len(), 3);
@@ -371,6 +389,7 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
     assert_eq!(counts["/scene"], 1);
     assert_eq!(counts["/palpate/step"], 1000);
     assert_eq!(counts["/palpate/dynamics"], 100);
+    assert_eq!(counts["/palpate/footer"], 1);
     assert_eq!(counts["/tf"], 50);
     // 1 s of sim time at one message per 0.1 s
     assert_eq!(counts["/tactile/contacts"], 10);
@@ -391,7 +410,7 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
         .chunk_indexes
         .iter()
         .all(|c| c.compression == "zstd" && c.compressed_size < c.uncompressed_size));
-    assert_eq!(summary.channels.len(), 7);
+    assert_eq!(summary.channels.len(), 8);
     let meta = summary
         .metadata_indexes
         .iter()
@@ -437,6 +456,12 @@ fn a_truncated_file_yields_the_steps_of_its_complete_chunks() {
     let bytes = std::fs::read(&path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let first_data_chunk = summary.chunk_indexes[1].chunk_start_offset as usize;
+    let data_end = summary
+        .chunk_indexes
+        .iter()
+        .map(|c| (c.chunk_start_offset + c.chunk_length) as usize)
+        .max()
+        .unwrap();
 
     let mut cuts: Vec<usize> = (1..20).map(|k| bytes.len() * k / 20).collect();
     cuts.extend([
@@ -464,6 +489,15 @@ fn a_truncated_file_yields_the_steps_of_its_complete_chunks() {
             steps[..],
             run.steps[..steps.len()],
             "cut at {cut}: not a prefix"
+        );
+        // The footer is the last message: it survives exactly the cuts after its chunk.
+        let mut r = LogReader::open(&cut_path).unwrap();
+        while r.next_step().is_some() {}
+        assert_eq!(
+            r.footer().is_some(),
+            cut >= data_end,
+            "cut at {cut}, data ends at {data_end}: {:?}",
+            r.footer()
         );
         match damage {
             Some(LogError::Truncated { at_step, path, .. }) => {
@@ -526,6 +560,163 @@ fn a_killed_writer_leaves_a_file_readable_up_to_its_last_chunk() {
         matches!(damage, Some(LogError::Truncated { .. })),
         "{damage:?}"
     );
+}
+
+#[test]
+fn the_footer_round_trips_and_is_available_once_the_steps_are_read() {
+    let mut rng = Rng(11);
+    let mut w = LogWriter::new(
+        Cursor::new(Vec::new()),
+        "mem",
+        &header(),
+        &scene(),
+        small_chunks(),
+    )
+    .unwrap();
+    let steps: Vec<StepFrame> = (0..300).map(|i| step(&mut rng, i, 4)).collect();
+    for s in &steps {
+        w.write_step(s).unwrap();
+        if s.step % 10 == 0 {
+            w.write_dynamics(&dynamics(&mut rng, s.step)).unwrap();
+        }
+    }
+    let f = RunFooter {
+        steps: 300,
+        sim_time_s: 0.3,
+        wall_time_s: 0.1 + 0.2,
+        warnings: u64::MAX,
+        completed: false,
+    };
+    assert!(!w.footer_written());
+    w.write_footer(&f).unwrap();
+    assert!(w.footer_written());
+    // Nothing may follow the footer, not even a second one.
+    for err in [
+        w.write_footer(&f).unwrap_err(),
+        w.write_step(&steps[0]).unwrap_err(),
+        w.write_dynamics(&DynamicsFrame::default()).unwrap_err(),
+        w.write_poses(0.5, &poses(0.5)).unwrap_err(),
+    ] {
+        assert!(matches!(err, LogError::AfterFooter { .. }), "{err:?}");
+        assert!(err.to_string().contains("mem") && err.to_string().contains("footer"));
+    }
+    let (stats, cursor) = w.finish_into_inner().unwrap();
+    assert_eq!(stats.steps, 300);
+    let bytes = cursor.into_inner();
+
+    // Streaming: no footer while steps remain, the footer once next_step returned None.
+    let mut r =
+        LogReader::from_reader(Cursor::new(&bytes), "mem", ReaderOptions::default()).unwrap();
+    assert!(r.footer().is_none());
+    let mut n = 0;
+    while let Some(s) = r.next_step() {
+        let s = s.unwrap();
+        assert_eq!(s, steps[n]);
+        assert!(r.footer().is_none(), "footer seen before step {}", s.step);
+        n += 1;
+    }
+    assert_eq!(n, 300);
+    let back = r.footer().expect("the footer after the last step");
+    assert_eq!(back, &f);
+    assert_eq!(back.wall_time_s.to_bits(), (0.1f64 + 0.2).to_bits());
+    assert!(r.next_step().is_none());
+    assert_eq!(r.footer(), Some(&f), "the footer stays available");
+
+    // The same through next_record, which also yields the dynamics.
+    let mut r =
+        LogReader::from_reader(Cursor::new(&bytes), "mem", ReaderOptions::default()).unwrap();
+    let mut records = 0;
+    while let Some(rec) = r.next_record() {
+        assert!(matches!(
+            rec.unwrap(),
+            LogRecord::Step(_) | LogRecord::Dynamics(_)
+        ));
+        assert!(r.footer().is_none());
+        records += 1;
+    }
+    assert_eq!(records, 330);
+    assert_eq!(r.footer(), Some(&f));
+
+    // A non-finite wall time is written as null and comes back as NaN.
+    let mut w = LogWriter::new(
+        Cursor::new(Vec::new()),
+        "mem",
+        &header(),
+        &[],
+        WriterOptions::default(),
+    )
+    .unwrap();
+    w.write_footer(&RunFooter {
+        wall_time_s: f64::NAN,
+        ..f.clone()
+    })
+    .unwrap();
+    let bytes = w.finish_into_inner().unwrap().1.into_inner();
+    let mut r =
+        LogReader::from_reader(Cursor::new(&bytes), "mem", ReaderOptions::default()).unwrap();
+    assert!(r.next_step().is_none());
+    let back = r.footer().expect("a footer");
+    assert!(back.wall_time_s.is_nan());
+    assert_eq!(back.steps, 300);
+}
+
+#[test]
+fn a_killed_run_or_a_run_finished_without_footer_has_none() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = WriterOptions {
+        queue_len: 0,
+        ..small_chunks()
+    };
+    let mut rng = Rng(7);
+
+    // Killed: neither footer nor finish.
+    let killed = dir.path().join("killed.mcap");
+    let mut w = LogWriter::create(&killed, &header(), &scene(), opts.clone()).unwrap();
+    for i in 0..500 {
+        w.write_step(&step(&mut rng, i, 8)).unwrap();
+    }
+    std::mem::forget(w);
+    let mut r = LogReader::open(&killed).unwrap();
+    let mut last = None;
+    while let Some(s) = r.next_step() {
+        last = Some(s.map(|s| s.step));
+    }
+    assert!(
+        matches!(last, Some(Err(LogError::Truncated { .. }))),
+        "{last:?}"
+    );
+    assert!(r.footer().is_none());
+    assert!(read_all(&killed).unwrap().footer.is_none());
+    let (summary, damage) = palpate::metrics::summarize_log(&killed).unwrap();
+    assert!(damage.is_some() && summary.truncated);
+    assert_eq!(summary.wall_time_s, None);
+    assert_eq!(summary.real_time_factor, None);
+
+    // Finished (so the file is complete and undamaged) but no footer: also None.
+    let plain = dir.path().join("plain.mcap");
+    let mut w = LogWriter::create(&plain, &header(), &scene(), opts).unwrap();
+    for i in 0..50 {
+        w.write_step(&step(&mut rng, i, 2)).unwrap();
+    }
+    w.finish().unwrap();
+    let contents = read_all(&plain).unwrap();
+    assert!(contents.damage.is_none() && contents.footer.is_none());
+    assert_eq!(contents.steps.len(), 50);
+}
+
+#[test]
+fn the_summary_takes_the_wall_time_from_the_footer() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    write_run(&path, 400, WriterOptions::default());
+    let (summary, damage) = palpate::metrics::summarize_log(&path).unwrap();
+    assert!(damage.is_none(), "{damage:?}");
+    assert!(!summary.truncated);
+    assert_eq!(summary.steps, 400);
+    let wall = footer(400).wall_time_s;
+    assert_eq!(summary.wall_time_s, Some(wall));
+    let rtf = summary.real_time_factor.unwrap();
+    assert!((rtf - 0.4 / wall).abs() < 1e-9, "{rtf}");
 }
 
 #[test]

@@ -30,6 +30,18 @@ impl CliError {
     }
 }
 
+/// Writes a line to standard output. A closed pipe (`palpate summary F | head`) ends the
+/// output quietly instead of panicking.
+pub fn print_line(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|_| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(CliError(format!("cannot write to standard output: {e}"))),
+    }
+}
+
 /// palpate: multi-contact tactile exploration and compliant grasping in MuJoCo, with MCAP logs.
 #[derive(Debug, Parser)]
 #[command(name = "palpate", version, about, long_about = None)]
@@ -68,6 +80,10 @@ enum Command {
         /// Hide the progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Override one option, e.g. `--set control.contact_force=0.8` (repeatable; applied
+        /// after --config).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Per-run figures computed from a log alone.
     Summary {
@@ -101,6 +117,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             out,
             json,
             quiet,
+            set,
         } => run::run(run::RunArgs {
             scenario,
             seed,
@@ -111,6 +128,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             out,
             json,
             quiet,
+            set,
         }),
         Command::Summary { file, json } => summary::summary(&file, json),
         Command::Bench { steps, sim_seconds } => bench::bench(steps, sim_seconds),

@@ -18,15 +18,23 @@ pub struct RunArgs {
     pub out: PathBuf,
     pub json: bool,
     pub quiet: bool,
+    pub set: Vec<String>,
 }
 
 pub fn run(a: RunArgs) -> Result<(), CliError> {
     let scenario: Scenario = a.scenario.parse().map_err(|e| CliError::from_err(&e))?;
     let hand: HandKind = a.hand.parse().map_err(|e| CliError::from_err(&e))?;
+    let preset = RunConfig::preset(scenario.name());
     let mut config = match &a.config {
-        Some(p) => RunConfig::from_file(p).map_err(|e| CliError::from_err(&e))?,
-        None => RunConfig::default(),
+        Some(p) => RunConfig::from_file_over(&preset, p).map_err(|e| CliError::from_err(&e))?,
+        None => preset,
     };
+    for kv in &a.set {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| CliError(format!("--set expects key=value, got '{kv}'")))?;
+        config.set(k.trim(), v.trim()).map_err(|e| CliError::from_err(&e))?;
+    }
     if a.log_dynamics {
         config.log.log_dynamics = true;
     }
@@ -42,10 +50,10 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     let result = run_scenario(&req).map_err(|e| CliError::from_err(&e))?;
     let summary = result.summary;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&summary).expect("summary serialises"));
+        super::print_line(&serde_json::to_string_pretty(&summary).expect("summary serialises"))?;
     } else {
-        println!("{}", summary.to_text());
-        println!("log written to {}", a.out.display());
+        super::print_line(&summary.to_text())?;
+        super::print_line(&format!("log written to {}", a.out.display()))?;
     }
     Ok(())
 }

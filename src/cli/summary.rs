@@ -11,9 +11,9 @@ pub fn summary(file: &Path, json: bool) -> Result<(), CliError> {
         eprintln!("warning: {t}");
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&summary).expect("summary serialises"));
+        super::print_line(&serde_json::to_string_pretty(&summary).expect("summary serialises"))?;
     } else {
-        println!("{}", summary.to_text());
+        super::print_line(&summary.to_text())?;
     }
     Ok(())
 }

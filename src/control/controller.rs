@@ -93,10 +93,15 @@ fn check_vec(field: &'static str, v: &DVector<f64>, n: usize) -> Result<(), Cont
             got: v.len(),
         });
     }
-    if v.iter().any(|x| !x.is_finite()) {
+    if !all_finite(v.as_slice()) {
         return Err(ControlError::NonFinite(field));
     }
     Ok(())
+}
+
+/// True when no entry is NaN or infinite (x·0 is 0 for finite x, NaN otherwise).
+fn all_finite(xs: &[f64]) -> bool {
+    xs.iter().fold(0.0, |acc, x| acc + x * 0.0) == 0.0
 }
 
 fn check_mat(
@@ -112,7 +117,7 @@ fn check_mat(
             got: m.nrows() * m.ncols(),
         });
     }
-    if m.iter().any(|x| !x.is_finite()) {
+    if !all_finite(m.as_slice()) {
         return Err(ControlError::NonFinite(field));
     }
     Ok(())

@@ -91,10 +91,13 @@ pub fn desired_torque(
             t_init: t,
             reference: pk.pos,
         };
+        // Eq. 17 starts at t_init: a reference created this step has not moved yet.
+        let created = refs[j].is_none() || reset_all;
         let r = refs[j].get_or_insert(fresh);
         if reset_all {
             *r = fresh;
         }
+        let dt = if created { 0.0 } else { dt };
         let v = exploration_velocity(&pk.pos, contacts, opts.desired_speed, opts.validity_check);
         let velocity = match v {
             Some(v) => {

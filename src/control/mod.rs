@@ -13,6 +13,7 @@ mod desired;
 mod error;
 mod exploration;
 mod input;
+pub mod linalg;
 pub mod nullspace;
 mod options;
 mod sets;

@@ -8,28 +8,30 @@
 //! tolerance: redundant rows (two contacts with the same Jacobian), zero rows (a contact on
 //! the fixed base) and rank-deficient configurations give a finite projector onto the
 //! remaining task space instead of NaN.
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SymmetricEigen};
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+use super::linalg::Chol;
 
 /// The inertia matrix factorised once per step, used for every M⁻¹ product.
 #[derive(Debug, Clone)]
 pub struct Inertia {
-    chol: Cholesky<f64, Dyn>,
+    chol: Chol,
 }
 
 impl Inertia {
     /// Factorises M; `None` when it is not symmetric positive definite.
     pub fn new(mass: &DMatrix<f64>) -> Option<Self> {
-        Cholesky::new(mass.clone()).map(|chol| Self { chol })
+        Chol::new(mass).map(|chol| Self { chol })
     }
 
     /// M⁻¹ v.
     pub fn solve_vec(&self, v: &DVector<f64>) -> DVector<f64> {
-        self.chol.solve(v)
+        self.chol.solve_vec(v)
     }
 
     /// M⁻¹ Jᵀ for a task Jacobian J (m×N); returns N×m.
     pub fn solve_jt(&self, jac: &DMatrix<f64>) -> DMatrix<f64> {
-        self.chol.solve(&jac.transpose())
+        self.chol.solve_columns(jac.transpose())
     }
 }
 
@@ -59,6 +61,14 @@ impl Projector {
             return Self::identity(jac.ncols());
         }
         let minv_jt = inertia.solve_jt(&jac);
+        Self::from_parts(jac, minv_jt, tolerance)
+    }
+
+    /// The projector of `jac` given M⁻¹ Jᵀ already computed.
+    pub fn from_parts(jac: DMatrix<f64>, minv_jt: DMatrix<f64>, tolerance: f64) -> Self {
+        if jac.nrows() == 0 {
+            return Self::identity(jac.ncols());
+        }
         let a = &jac * &minv_jt;
         let a_pinv = symmetric_pinv(&a, tolerance);
         Self {
@@ -75,12 +85,25 @@ impl Projector {
 
     /// N τ = τ − Jᵀ (A⁺ (J M⁻¹ τ)); J M⁻¹ τ = (M⁻¹ Jᵀ)ᵀ τ since M is symmetric.
     pub fn apply(&self, tau: &DVector<f64>) -> DVector<f64> {
+        self.apply_with_lambda(tau).0
+    }
+
+    /// N τ and the task force λ = A⁺ J M⁻¹ τ removed from it (N τ = τ − Jᵀ λ).
+    pub fn apply_with_lambda(&self, tau: &DVector<f64>) -> (DVector<f64>, DVector<f64>) {
         if self.rows() == 0 {
-            return tau.clone();
+            return (tau.clone(), DVector::zeros(0));
         }
         let task_acc = self.minv_jt.tr_mul(tau);
         let lambda = &self.a_pinv * task_acc;
-        tau - self.jac.tr_mul(&lambda)
+        (tau - self.jac.tr_mul(&lambda), lambda)
+    }
+
+    /// M⁻¹ Jᵀ λ, the joint acceleration a task force λ causes.
+    pub fn acceleration_of(&self, lambda: &DVector<f64>) -> DVector<f64> {
+        if self.rows() == 0 {
+            return DVector::zeros(self.jac.ncols());
+        }
+        &self.minv_jt * lambda
     }
 
     /// The full N×N matrix N = I − Jᵀ A⁺ J M⁻¹ (for logging and verification).
@@ -96,7 +119,26 @@ impl Projector {
 
 /// Pseudo-inverse of a symmetric positive semi-definite matrix, dropping eigenvalues below
 /// `tolerance × λ_max` (and every eigenvalue when λ_max is not positive).
+///
+/// Fast path: when the Cholesky factorisation succeeds with every pivot above
+/// `tolerance × max diagonal` (a well-conditioned task), the exact inverse from the factor
+/// is returned; otherwise the eigen-decomposition decides which directions to keep.
 pub fn symmetric_pinv(a: &DMatrix<f64>, tolerance: f64) -> DMatrix<f64> {
+    let m = a.nrows();
+    let diag_max = a.diagonal().iter().cloned().fold(0.0_f64, f64::max);
+    if !(diag_max > 0.0) || !diag_max.is_finite() {
+        return DMatrix::zeros(m, m);
+    }
+    if let Some(chol) = Chol::new(a) {
+        if chol.min_pivot() > tolerance.sqrt() * diag_max {
+            return chol.inverse();
+        }
+    }
+    symmetric_pinv_eigen(a, tolerance)
+}
+
+/// The eigen-decomposition path of [`symmetric_pinv`].
+pub fn symmetric_pinv_eigen(a: &DMatrix<f64>, tolerance: f64) -> DMatrix<f64> {
     let m = a.nrows();
     // Symmetrise against round-off before the decomposition.
     let sym = (a + a.transpose()) * 0.5;
@@ -142,21 +184,28 @@ pub fn contact_projection(
     iterate: bool,
 ) -> ContactProjection {
     let dof = tau0.len();
+    // M⁻¹ of every row and of τ_0, once: the iterations below only recombine them.
+    let minv_desired: Vec<DVector<f64>> = desired_rows.iter().map(|r| inertia.solve_vec(r)).collect();
+    let minv_undesired: Vec<DVector<f64>> =
+        undesired_rows.iter().map(|r| inertia.solve_vec(r)).collect();
     let minv_tau0 = inertia.solve_vec(tau0);
     let mut blocking: Vec<usize> = (0..undesired_rows.len())
         .filter(|&i| undesired_rows[i].dot(&minv_tau0) > 0.0)
         .collect();
     loop {
-        let rows: Vec<&DVector<f64>> = desired_rows
+        let picked: Vec<(&DVector<f64>, &DVector<f64>)> = desired_rows
             .iter()
-            .chain(blocking.iter().map(|&i| &undesired_rows[i]))
+            .zip(&minv_desired)
+            .chain(blocking.iter().map(|&i| (&undesired_rows[i], &minv_undesired[i])))
             .collect();
-        let mut jac = DMatrix::zeros(rows.len(), dof);
-        for (r, row) in rows.iter().enumerate() {
+        let mut jac = DMatrix::zeros(picked.len(), dof);
+        let mut minv_jt = DMatrix::zeros(dof, picked.len());
+        for (r, (row, minv_row)) in picked.iter().enumerate() {
             jac.row_mut(r).copy_from(&row.transpose());
+            minv_jt.column_mut(r).copy_from(minv_row);
         }
-        let projector = Projector::new(jac, inertia, tolerance);
-        let projected = projector.apply(tau0);
+        let projector = Projector::from_parts(jac, minv_jt, tolerance);
+        let (projected, lambda) = projector.apply_with_lambda(tau0);
         if !iterate {
             return ContactProjection {
                 projector,
@@ -164,12 +213,15 @@ pub fn contact_projection(
                 projected,
             };
         }
-        let minv_proj = inertia.solve_vec(&projected);
+        // M⁻¹ N τ_0 = M⁻¹ τ_0 − M⁻¹ Jᵀ λ.
+        let minv_proj = &minv_tau0 - projector.acceleration_of(&lambda);
         // A small positive slack keeps round-off from re-adding rows forever.
         let scale = minv_proj.amax().max(f64::MIN_POSITIVE);
         let newly: Vec<usize> = (0..undesired_rows.len())
             .filter(|i| !blocking.contains(i))
-            .filter(|&i| undesired_rows[i].dot(&minv_proj) > 1e-12 * scale * undesired_rows[i].amax())
+            .filter(|&i| {
+                undesired_rows[i].dot(&minv_proj) > 1e-12 * scale * undesired_rows[i].amax()
+            })
             .collect();
         if newly.is_empty() {
             return ContactProjection {

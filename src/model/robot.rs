@@ -86,7 +86,8 @@ pub struct JointSpec {
     pub lower: f64,
     /// Upper position limit (rad).
     pub upper: f64,
-    /// Whether the limits are enforced by the simulation (false for `hand1`'s released limits).
+    /// Whether the limits are enforced by the simulation and avoided by the controller. All
+    /// built-in hands keep their limits (`hand1` widens its flexion limits to ±1.7 rad).
     pub limited: bool,
     /// Torque limit of the actuator (N·m).
     pub effort: f64,

@@ -31,14 +31,29 @@ impl Default for LogOptions {
 pub struct Exp1Options {
     /// Object position in the world (m).
     pub object_pos: [f64; 3],
-    /// Height of the palm above the object's top at the start (m).
+    /// Height of the end-effector (base of the middle finger) above the object's top at the
+    /// start (m).
     pub start_height: f64,
+    /// How far the end-effector starts behind the object's centre along −x (towards the
+    /// robot), so that the fingers span the top (m).
+    pub start_setback: f64,
     /// Number of waypoints around the shape.
     pub waypoints: usize,
     /// Distance of the waypoints from the object's centre (m).
     pub waypoint_radius: f64,
+    /// Azimuths of the waypoints about the object's vertical axis, used in turn (degrees;
+    /// 0 = +x, away from the robot). The default goes over the top and down both sides:
+    /// the far and near sides are out of the arm's reach with the palm facing them.
+    pub azimuths_deg: Vec<f64>,
+    /// Elevations of the waypoints, alternating (degrees above the horizontal).
+    pub elevations_deg: Vec<f64>,
     /// Seeded perturbation of the waypoints and the start position (m, uniform ±).
     pub jitter: f64,
+    /// Seeded perturbation of the waypoint azimuths (degrees, uniform ±).
+    pub azimuth_jitter_deg: f64,
+    /// Posture of the unused thumb (j0..j3, rad): rotated under the palm and curled, so it
+    /// stays behind the fingers' bases instead of sticking out sideways.
+    pub thumb_posture: [f64; 4],
 }
 
 impl Default for Exp1Options {
@@ -46,10 +61,35 @@ impl Default for Exp1Options {
         Self {
             object_pos: [0.70, 0.0, 0.25],
             start_height: 0.05,
+            start_setback: 0.04,
             waypoints: 6,
             waypoint_radius: 0.16,
+            azimuths_deg: vec![90.0, 45.0, -45.0, -90.0, -135.0, 135.0],
+            elevations_deg: vec![20.0, 51.6],
             jitter: 0.02,
+            azimuth_jitter_deg: 11.5,
+            thumb_posture: [1.3, -0.05, 1.5, 1.5],
         }
+    }
+}
+
+impl Exp1Options {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = self.object_pos.iter().chain(&self.thumb_posture).all(|x| x.is_finite())
+            && self.start_height.is_finite()
+            && self.start_setback.is_finite()
+            && self.azimuths_deg.iter().chain(&self.elevations_deg).all(|x| x.is_finite());
+        if !finite {
+            return Err("exp1 options must be finite numbers".into());
+        }
+        if self.waypoints == 0 || self.azimuths_deg.is_empty() || self.elevations_deg.is_empty() {
+            return Err("exp1.waypoints, exp1.azimuths_deg and exp1.elevations_deg must not be empty".into());
+        }
+        if !(self.waypoint_radius > 0.0) || !(self.jitter >= 0.0) || !(self.azimuth_jitter_deg >= 0.0) {
+            return Err("exp1.waypoint_radius must be > 0 and the jitters >= 0".into());
+        }
+        Ok(())
     }
 }
 
@@ -67,6 +107,18 @@ pub struct RunConfig {
     pub log: LogOptions,
     /// Exp 1 (`[exp1]`).
     pub exp1: Exp1Options,
+}
+
+/// Recursively overlays `over` onto `base` (tables merge, other values replace).
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
 }
 
 /// Why a configuration could not be read.
@@ -88,19 +140,51 @@ pub enum ConfigError {
         /// The parser's message.
         message: String,
     },
+    /// A `--set key=value` override that does not apply.
+    #[error("invalid option --set {key}: {message}")]
+    Set {
+        /// The dotted key.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A value is out of range.
     #[error("invalid config: {0}")]
     Invalid(String),
 }
 
 impl RunConfig {
+    /// The configuration a scenario starts from.
+    ///
+    /// Exp 1 uses the exploration gains of the authors' sphere-experiment parameter files
+    /// (translational 40 N/m and 30 N·s/m, rotational 3 N·m/rad and 0.3 N·m·s/rad) with a
+    /// 3 cm tangential step; with the paper's footnote-10 gains (300/300, 10/3, the
+    /// struct defaults) the hand presses harder (average contact force ≈ 1 N instead of
+    /// ≈ 0.7 N). Every other option keeps its default.
+    pub fn preset(scenario: &str) -> Self {
+        let mut cfg = RunConfig::default();
+        if scenario == "exp1" {
+            cfg.exploration.kp = 40.0;
+            cfg.exploration.dp = 30.0;
+            cfg.exploration.kr = 3.0;
+            cfg.exploration.dr = 0.3;
+            cfg.exploration.gain = 0.03;
+        }
+        cfg
+    }
+
     /// Reads a TOML file; missing keys keep their defaults, unknown keys are errors.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        Self::from_file_over(&RunConfig::default(), path)
+    }
+
+    /// Reads a TOML file over `base`: keys in the file replace those of `base`.
+    pub fn from_file_over(base: &RunConfig, path: &Path) -> Result<Self, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
             path: path.display().to_string(),
             source,
         })?;
-        Self::from_toml(&text).map_err(|e| match e {
+        Self::from_toml_over(base, &text).map_err(|e| match e {
             ConfigError::Parse { message, .. } => ConfigError::Parse {
                 path: path.display().to_string(),
                 message,
@@ -109,19 +193,52 @@ impl RunConfig {
         })
     }
 
-    /// Parses TOML text.
+    /// Parses TOML text; missing keys keep their defaults.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let cfg: RunConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        Self::from_toml_over(&RunConfig::default(), text)
+    }
+
+    /// Parses TOML text over `base`.
+    pub fn from_toml_over(base: &RunConfig, text: &str) -> Result<Self, ConfigError> {
+        // One-line messages: the TOML parser's may span lines.
+        let parse = |message: String| ConfigError::Parse {
             path: "<text>".into(),
-            message: e.message().to_string(),
-        })?;
+            message: message.trim().replace('\n', "; "),
+        };
+        let overlay: toml::Table = toml::from_str(text).map_err(|e| parse(e.message().to_string()))?;
+        let mut merged = toml::Table::try_from(base).map_err(|e| parse(e.to_string()))?;
+        merge(&mut merged, overlay);
+        let cfg: RunConfig = toml::Value::Table(merged)
+            .try_into()
+            .map_err(|e: toml::de::Error| parse(e.message().to_string()))?;
         cfg.controller()
             .validate()
             .map_err(|e| ConfigError::Invalid(e.to_string()))?;
-        if !(cfg.log.viz_rate_hz > 0.0) {
+        if !(cfg.log.viz_rate_hz > 0.0) || !cfg.log.viz_rate_hz.is_finite() {
             return Err(ConfigError::Invalid("log.viz_rate_hz must be > 0".into()));
         }
+        if !(cfg.skin.threshold >= 0.0) || !cfg.skin.threshold.is_finite() {
+            return Err(ConfigError::Invalid("skin.threshold must be finite and >= 0".into()));
+        }
+        cfg.exp1.validate().map_err(ConfigError::Invalid)?;
         Ok(cfg)
+    }
+
+    /// Sets one option from a dotted key (`control.contact_force`) and a TOML value
+    /// (`0.8`, `true`, `"text"`); unknown keys and wrong types are errors.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), ConfigError> {
+        let (table, field) = key.split_once('.').ok_or_else(|| {
+            ConfigError::Invalid(format!("option key '{key}' must be table.field, e.g. control.contact_force"))
+        })?;
+        let text = format!("[{table}]\n{field} = {value}\n");
+        *self = Self::from_toml_over(self, &text).map_err(|e| ConfigError::Set {
+            key: key.to_string(),
+            message: match e {
+                ConfigError::Parse { message, .. } => message,
+                other => other.to_string(),
+            },
+        })?;
+        Ok(())
     }
 
     /// The TOML text of this configuration.

@@ -6,8 +6,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::Setup;
 use crate::control::{ArmTask, ExploreTask};
-use crate::model::{builtin_object, HandKind, LinkPart, ModelError, World};
-use crate::scenario::RunConfig;
+use crate::model::{builtin_object, HandKind, LinkPart, ModelError, RobotSpec, World};
+use crate::scenario::{Exp1Options, RunConfig};
 
 /// The orientation of the end-effector with the palm facing down and the fingers pointing
 /// away from the robot (+x): palmar axis −z, proximo-distal axis +x.
@@ -17,58 +17,49 @@ pub fn palm_down() -> Matrix3<f64> {
     Matrix3::from_columns(&[x, y, x.cross(&y)])
 }
 
-/// Thumb posture of Exp 1 (j0..j3, rad): rotated under the palm and curled, so the unused
-/// thumb stays behind the fingers' bases instead of sticking out sideways.
-pub const THUMB_TUCKED: [f64; 4] = [1.3, -0.05, 1.5, 1.5];
-
-/// Sets the thumb's rest and initial posture to [`THUMB_TUCKED`].
-pub fn tuck_thumb(robot: &mut crate::model::RobotSpec) {
-    let thumb: Vec<usize> = robot
+/// Sets the thumb's rest and initial posture (clamped to its limits).
+pub fn set_thumb_posture(robot: &mut RobotSpec, posture: &[f64; 4]) {
+    let thumb = robot
         .joints
-        .iter()
-        .enumerate()
-        .filter(|(_, j)| j.name.starts_with("thumb"))
-        .map(|(i, _)| i)
-        .collect();
-    for (k, &i) in thumb.iter().enumerate().take(4) {
-        let j = &mut robot.joints[i];
-        let v = THUMB_TUCKED[k].clamp(j.lower, j.upper);
+        .iter_mut()
+        .filter(|j| j.name.starts_with("thumb"))
+        .take(4);
+    for (j, &v) in thumb.zip(posture) {
+        let v = v.clamp(j.lower, j.upper);
         j.rest = v;
         j.initial = v;
     }
 }
 
-/// Builds Exp 1 for a hand and seed.
-pub fn setup(hand: HandKind, seed: u64, cfg: &RunConfig, rng: &mut ChaCha8Rng) -> Result<Setup, ModelError> {
+/// The waypoints p_f of Exp 1 around the object centre `c`, jittered by `rng`.
+pub fn waypoints(c: &Vector3<f64>, o: &Exp1Options, rng: &mut ChaCha8Rng) -> Vec<Vector3<f64>> {
+    let mut jit = |s: f64| if s > 0.0 { rng.gen_range(-s..=s) } else { 0.0 };
+    (0..o.waypoints)
+        .map(|k| {
+            let az = (o.azimuths_deg[k % o.azimuths_deg.len()] + jit(o.azimuth_jitter_deg)).to_radians();
+            let el = o.elevations_deg[k % o.elevations_deg.len()].to_radians();
+            let dir = Vector3::new(az.cos() * el.cos(), az.sin() * el.cos(), el.sin());
+            c + dir * o.waypoint_radius + Vector3::new(jit(o.jitter), jit(o.jitter), jit(o.jitter))
+        })
+        .collect()
+}
+
+/// Builds Exp 1 for a hand; `rng` is seeded with the run's seed.
+pub fn setup(hand: HandKind, cfg: &RunConfig, rng: &mut ChaCha8Rng) -> Result<Setup, ModelError> {
     let o = &cfg.exp1;
     let object = builtin_object("spheres")?;
-    let mut jit = |s: f64| if s > 0.0 { rng.gen_range(-s..=s) } else { 0.0 };
-    let object_pos = [o.object_pos[0], o.object_pos[1], o.object_pos[2]];
-    let world = World::new(hand, object, object_pos, [1.0, 0.0, 0.0, 0.0]);
-    let c = Vector3::from(object_pos);
+    let mut world = World::new(hand, object, o.object_pos, [1.0, 0.0, 0.0, 0.0]);
+    set_thumb_posture(&mut world.robot, &o.thumb_posture);
+    let c = Vector3::from(o.object_pos);
     let top = world.object_top_z();
-    // Palm above the shape, set back so that the fingers span its top.
-    let start = Vector3::new(
-        c.x - 0.04 + jit(o.jitter),
-        c.y + jit(o.jitter),
-        top + o.start_height,
-    );
-    // Waypoints over the top and down both sides (the far and near sides are out of the
-    // arm's reach with the palm facing them), jittered by the seed.
-    use std::f64::consts::PI;
-    let azimuths = [PI / 2.0, PI / 4.0, -PI / 4.0, -PI / 2.0, -3.0 * PI / 4.0, 3.0 * PI / 4.0];
-    let n = o.waypoints.max(1);
-    let waypoints = (0..n)
-        .map(|k| {
-            let az = azimuths[k % azimuths.len()] + jit(0.2);
-            let el: f64 = if k % 2 == 0 { 0.35 } else { 0.9 };
-            c + Vector3::new(az.cos() * el.cos(), az.sin() * el.cos(), el.sin()) * o.waypoint_radius
-                + Vector3::new(jit(o.jitter), jit(o.jitter), jit(o.jitter))
-        })
-        .collect();
-    let mut world = world;
-    tuck_thumb(&mut world.robot);
-    let robot = world.robot.clone();
+    let (jx, jy) = if o.jitter > 0.0 {
+        (rng.gen_range(-o.jitter..=o.jitter), rng.gen_range(-o.jitter..=o.jitter))
+    } else {
+        (0.0, 0.0)
+    };
+    let start = Vector3::new(c.x - o.start_setback + jx, c.y + jy, top + o.start_height);
+    let waypoints = waypoints(&c, o, rng);
+    let robot = &world.robot;
     // Exp 1 does not use the thumb: desired points on the non-thumb finger links only.
     let desired = (0..robot.links.len())
         .filter(|&i| {
@@ -76,7 +67,6 @@ pub fn setup(hand: HandKind, seed: u64, cfg: &RunConfig, rng: &mut ChaCha8Rng) -
                 && matches!(robot.links[i].part, LinkPart::Finger { thumb: false, .. })
         })
         .collect();
-    let _ = seed;
     Ok(Setup {
         world,
         start_pos: start,

@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use super::{dynamics_frame, exp1, step_frame, RunConfig};
 use crate::control::{ArmTask, ControlError, Controller, Structure};
 use crate::metrics::{Summary, SummaryBuilder};
-use crate::log::{LogError, LogWriter, RunHeader, WriterOptions};
+use crate::log::{LogError, LogWriter, RunFooter, RunHeader, WriterOptions};
 use crate::model::{HandKind, ModelError, World};
 use crate::sim::{Sim, SimError};
 
@@ -125,7 +125,7 @@ pub enum RunError {
 pub fn setup(req: &RunRequest) -> Result<Setup, RunError> {
     let mut rng = ChaCha8Rng::seed_from_u64(req.seed);
     match req.scenario {
-        Scenario::Exp1 => Ok(exp1::setup(req.hand, req.seed, &req.config, &mut rng)?),
+        Scenario::Exp1 => Ok(exp1::setup(req.hand, &req.config, &mut rng)?),
     }
 }
 
@@ -191,14 +191,23 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
     };
     let mut summary = SummaryBuilder::new();
     let started = Instant::now();
+    let mut done = 0u64;
+    let mut outcome: Result<(), RunError> = Ok(());
     for step in 0..steps {
         let skin = sim.read_skin();
         sim.step1();
         let input = sim.control_input(&skin, &setup.desired);
-        let out = controller
-            .step(&input)
-            .map_err(|source| RunError::Control { t: input.t, source })?;
-        sim.apply(out.tau.as_slice())?;
+        let out = match controller.step(&input) {
+            Ok(out) => out,
+            Err(source) => {
+                outcome = Err(RunError::Control { t: input.t, source });
+                break;
+            }
+        };
+        if let Err(e) = sim.apply(out.tau.as_slice()) {
+            outcome = Err(e.into());
+            break;
+        }
         let snap = sim.snapshot();
         let frame = step_frame(step, &robot, &input, &out, &snap);
         summary.push(&frame);
@@ -209,17 +218,31 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         if step % viz_every == 0 {
             writer.write_poses(input.t, &sim.body_poses())?;
         }
-        sim.step2()?;
+        done = step + 1;
+        if let Err(e) = sim.step2() {
+            outcome = Err(e.into());
+            break;
+        }
         if step % 100 == 0 {
             bar.set_position(step);
         }
     }
     bar.finish_and_clear();
     let wall_time = started.elapsed().as_secs_f64();
+    // The footer and the summary are written even when the run stopped on an error, so the
+    // log says how far it got.
+    writer.write_footer(&RunFooter {
+        steps: done,
+        sim_time_s: done as f64 * dt,
+        wall_time_s: wall_time,
+        warnings: sim.warnings(),
+        completed: outcome.is_ok(),
+    })?;
     writer.finish()?;
+    outcome?;
     let result = RunResult {
-        steps,
-        sim_time: steps as f64 * dt,
+        steps: done,
+        sim_time: done as f64 * dt,
         wall_time,
         warnings: sim.warnings(),
         summary: summary.finish(&header, Some(wall_time), false),
