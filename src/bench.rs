@@ -65,7 +65,8 @@ pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), Stri
         .iter()
         .map(|&l| {
             let p = kin.points[l].as_ref().expect("kinematics of every link");
-            let n = Vector3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), -1.0).normalize();
+            let n =
+                Vector3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), -1.0).normalize();
             Contact {
                 link: l,
                 pos: p.pos,
@@ -83,7 +84,11 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
     let (structure, task, mut input) = eleven_contact_input()?;
     let cfg = RunConfig::preset("exp1");
     let mut ctrl = Controller::new(structure, cfg.controller(), task).map_err(|e| e.to_string())?;
-    let free = input.desired.iter().filter(|d| !input.contacts.iter().any(|c| c.link == **d)).count();
+    let free = input
+        .desired
+        .iter()
+        .filter(|d| !input.contacts.iter().any(|c| c.link == **d))
+        .count();
     let mut times = Vec::with_capacity(iterations);
     for k in 0..iterations.max(1) {
         input.t = k as f64 * 1e-3;

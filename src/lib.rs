@@ -10,6 +10,9 @@
 //! - [`scenario`] holds the experiments (waypoints, seeds, durations) and the run loop;
 //! - [`log`] writes and reads the MCAP logs (our own JSON channels plus Foxglove schemas);
 //! - [`metrics`] computes per-run figures from a log alone.
+// `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod bench;
 pub mod control;
 pub mod log;

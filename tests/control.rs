@@ -40,7 +40,11 @@ fn projector_satisfies_eq8_on_random_inputs() {
         let minv = mass.clone().try_inverse().unwrap();
         let lhs = &jac * &minv * p.matrix();
         let scale = (&jac * &minv).amax();
-        assert!(lhs.amax() < 1e-9 * scale, "trial {trial}: |J M⁻¹ N| = {}", lhs.amax());
+        assert!(
+            lhs.amax() < 1e-9 * scale,
+            "trial {trial}: |J M⁻¹ N| = {}",
+            lhs.amax()
+        );
         // The factored application equals the matrix.
         let tau = DVector::from_fn(n, |_, _| rng.gen_range(-5.0..5.0));
         let diff = (p.apply(&tau) - p.matrix() * &tau).amax();
@@ -68,15 +72,25 @@ fn modified_projection_satisfies_eq8_and_eq9_on_random_inputs() {
         let acc = mass.clone().try_inverse().unwrap() * &out.projected;
         let scale = tau0.amax() * 100.0;
         for (i, r) in desired.iter().enumerate() {
-            assert!(r.dot(&acc).abs() < 1e-9 * scale, "trial {trial}: desired {i} accelerated");
+            assert!(
+                r.dot(&acc).abs() < 1e-9 * scale,
+                "trial {trial}: desired {i} accelerated"
+            );
         }
         for (i, r) in undesired.iter().enumerate() {
-            assert!(r.dot(&acc) <= 1e-9 * scale, "trial {trial}: undesired {i} pushed: {}", r.dot(&acc));
+            assert!(
+                r.dot(&acc) <= 1e-9 * scale,
+                "trial {trial}: undesired {i} pushed: {}",
+                r.dot(&acc)
+            );
         }
         // Undesired contacts that are not blocked keep their (non-positive) acceleration.
         blocked_some += usize::from(!out.blocking.is_empty());
     }
-    assert!(blocked_some > 50, "the inequality was active in only {blocked_some} trials");
+    assert!(
+        blocked_some > 50,
+        "the inequality was active in only {blocked_some} trials"
+    );
 }
 
 #[test]
@@ -88,7 +102,9 @@ fn single_pass_algorithm1_blocks_exactly_the_pushed_contacts() {
     let undesired = random_rows(6, n, &mut rng);
     let tau0 = DVector::from_fn(n, |_, _| rng.gen_range(-2.0..2.0));
     let minv_tau = mass.clone().try_inverse().unwrap() * &tau0;
-    let expected: Vec<usize> = (0..6).filter(|&i| undesired[i].dot(&minv_tau) > 0.0).collect();
+    let expected: Vec<usize> = (0..6)
+        .filter(|&i| undesired[i].dot(&minv_tau) > 0.0)
+        .collect();
     let out = contact_projection(&[], &undesired, &tau0, &inertia, 1e-9, false);
     assert_eq!(out.blocking, expected);
     assert!(!expected.is_empty() && expected.len() < 6);
@@ -105,11 +121,21 @@ fn singular_and_ill_conditioned_tasks_give_finite_torques() {
     let mut nearly = base[0].clone();
     nearly[0] += 1e-13;
     let cases: Vec<(&str, Vec<DVector<f64>>)> = vec![
-        ("duplicate rows", vec![base[0].clone(), base[0].clone(), base[1].clone()]),
+        (
+            "duplicate rows",
+            vec![base[0].clone(), base[0].clone(), base[1].clone()],
+        ),
         ("zero row", vec![DVector::zeros(n), base[1].clone()]),
         ("all zero", vec![DVector::zeros(n), DVector::zeros(n)]),
         ("nearly parallel", vec![base[0].clone(), nearly]),
-        ("dependent", vec![base[0].clone(), base[1].clone(), &base[0] * 2.0 - &base[1] * 3.0]),
+        (
+            "dependent",
+            vec![
+                base[0].clone(),
+                base[1].clone(),
+                &base[0] * 2.0 - &base[1] * 3.0,
+            ],
+        ),
         ("more rows than dofs", random_rows(30, n, &mut rng)),
         ("tiny scale", base.iter().map(|r| r * 1e-150).collect()),
     ];
@@ -118,11 +144,22 @@ fn singular_and_ill_conditioned_tasks_give_finite_torques() {
         let p = Projector::new(jac.clone(), &inertia, 1e-9);
         let tau = DVector::from_fn(n, |_, _| rng.gen_range(-3.0..3.0));
         let out = p.apply(&tau);
-        assert!(out.iter().all(|x| x.is_finite()), "{name}: non-finite torque");
-        assert!(out.amax() < 1e3 * tau.amax(), "{name}: torque blew up to {}", out.amax());
+        assert!(
+            out.iter().all(|x| x.is_finite()),
+            "{name}: non-finite torque"
+        );
+        assert!(
+            out.amax() < 1e3 * tau.amax(),
+            "{name}: torque blew up to {}",
+            out.amax()
+        );
         let acc = &jac * &minv * &out;
         let scale = (&jac * &minv).amax() * tau.amax();
-        assert!(acc.amax() <= 1e-7 * scale.max(1e-300), "{name}: task accelerated by {}", acc.amax());
+        assert!(
+            acc.amax() <= 1e-7 * scale.max(1e-300),
+            "{name}: task accelerated by {}",
+            acc.amax()
+        );
     }
 }
 
@@ -196,7 +233,13 @@ fn joint_set_k_follows_eq13() {
 fn toy_input(rng: &mut ChaCha8Rng, contact_links: &[usize]) -> ControlInput {
     let n = 8;
     let jac_for = |rng: &mut ChaCha8Rng, chain: &[usize]| {
-        DMatrix::from_fn(3, n, |_, c| if chain.contains(&c) { rng.gen_range(-0.1..0.1) } else { 0.0 })
+        DMatrix::from_fn(3, n, |_, c| {
+            if chain.contains(&c) {
+                rng.gen_range(-0.1..0.1)
+            } else {
+                0.0
+            }
+        })
     };
     let spec = toy_spec();
     let contacts = contact_links
@@ -252,8 +295,12 @@ fn controller_torques_respect_the_contact_tasks() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let spec = toy_spec();
     for trial in 0..50 {
-        let mut ctrl =
-            Controller::new(Structure::new(&spec), ControllerOptions::default(), explore_task()).unwrap();
+        let mut ctrl = Controller::new(
+            Structure::new(&spec),
+            ControllerOptions::default(),
+            explore_task(),
+        )
+        .unwrap();
         let input = toy_input(&mut rng, &[3, 7]);
         let out = ctrl.step(&input).unwrap();
         // Eq. 14: τ_c = Σ_{C∩D} Jᵀ n f_n.
@@ -263,7 +310,10 @@ fn controller_torques_respect_the_contact_tasks() {
         // Eq. 12 with Eq. 8: the projected lower-priority torques do not accelerate C∩D.
         let acc = input.mass.clone().try_inverse().unwrap() * &out.tau_null;
         let row = c.jac.tr_mul(&c.normal);
-        assert!(row.dot(&acc).abs() < 1e-9 * out.tau0.amax().max(1.0), "trial {trial}");
+        assert!(
+            row.dot(&acc).abs() < 1e-9 * out.tau0.amax().max(1.0),
+            "trial {trial}"
+        );
         // Eq. 9 for the undesired contact on link 7.
         let u = &input.contacts[1];
         assert!(u.jac.tr_mul(&u.normal).dot(&acc) <= 1e-9 * out.tau0.amax().max(1.0));
@@ -280,19 +330,36 @@ fn controller_torques_respect_the_contact_tasks() {
 fn non_finite_and_malformed_inputs_are_rejected() {
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     let spec = toy_spec();
-    let mut ctrl = Controller::new(Structure::new(&spec), ControllerOptions::default(), explore_task()).unwrap();
+    let mut ctrl = Controller::new(
+        Structure::new(&spec),
+        ControllerOptions::default(),
+        explore_task(),
+    )
+    .unwrap();
     let mut input = toy_input(&mut rng, &[3]);
     input.qd[2] = f64::NAN;
-    assert_eq!(ctrl.step(&input).unwrap_err(), ControlError::NonFinite("qd"));
+    assert_eq!(
+        ctrl.step(&input).unwrap_err(),
+        ControlError::NonFinite("qd")
+    );
     let mut input = toy_input(&mut rng, &[3]);
     input.mass[(0, 0)] = -10.0;
-    assert_eq!(ctrl.step(&input).unwrap_err(), ControlError::MassNotPositiveDefinite);
+    assert_eq!(
+        ctrl.step(&input).unwrap_err(),
+        ControlError::MassNotPositiveDefinite
+    );
     let mut input = toy_input(&mut rng, &[3]);
     input.contacts[0].link = 99;
-    assert!(matches!(ctrl.step(&input).unwrap_err(), ControlError::UnknownLink { index: 99, .. }));
+    assert!(matches!(
+        ctrl.step(&input).unwrap_err(),
+        ControlError::UnknownLink { index: 99, .. }
+    ));
     let mut input = toy_input(&mut rng, &[3]);
     input.q = DVector::zeros(3);
-    assert!(matches!(ctrl.step(&input).unwrap_err(), ControlError::Dimension { field: "q", .. }));
+    assert!(matches!(
+        ctrl.step(&input).unwrap_err(),
+        ControlError::Dimension { field: "q", .. }
+    ));
     let mut bad = ControllerOptions::default();
     bad.control.contact_force = f64::NAN;
     assert!(Controller::new(Structure::new(&spec), bad, ArmTask::None).is_err());
@@ -302,12 +369,20 @@ fn non_finite_and_malformed_inputs_are_rejected() {
 fn desired_references_integrate_and_reset() {
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let spec = toy_spec();
-    let mut ctrl = Controller::new(Structure::new(&spec), ControllerOptions::default(), ArmTask::None).unwrap();
+    let mut ctrl = Controller::new(
+        Structure::new(&spec),
+        ControllerOptions::default(),
+        ArmTask::None,
+    )
+    .unwrap();
     let mut input = toy_input(&mut rng, &[3]);
     input.qd.fill(0.0);
     let out0 = ctrl.step(&input).unwrap();
     let p0 = out0.desired_points.iter().find(|d| d.link == 4).unwrap();
-    assert_eq!(p0.reference, p0.pos, "a new desired point starts at its current position");
+    assert_eq!(
+        p0.reference, p0.pos,
+        "a new desired point starts at its current position"
+    );
     // 10 ms later with the robot still: the reference moved by v·dt (Eq. 17).
     input.t = 0.01;
     let out1 = ctrl.step(&input).unwrap();
@@ -320,7 +395,9 @@ fn desired_references_integrate_and_reset() {
     let pk5 = input.points[5].as_ref().unwrap();
     let p5 = out1.desired_points.iter().find(|d| d.link == 5).unwrap();
     let expect = pk.jac.tr_mul(&(moved * 5.0 + p1.velocity * 1.0))
-        + pk5.jac.tr_mul(&((p5.reference - p5.pos) * 5.0 + p5.velocity * 1.0));
+        + pk5
+            .jac
+            .tr_mul(&((p5.reference - p5.pos) * 5.0 + p5.velocity * 1.0));
     assert!((&out1.tau_d - expect).amax() < 1e-12);
     // Changing the set D resets every reference.
     input.t = 0.02;
@@ -378,16 +455,32 @@ fn appendix_a_frames() {
     let opp = [mk(Vector3::x(), 0), mk(-Vector3::x(), 1)];
     assert!((median_normal(&opp).unwrap() - Vector3::x()).norm() < 1e-12);
     // A.2–A.3: right-handed, first axis n_m, second the projected proximo-distal axis.
-    let r = Matrix3::from_columns(&[Vector3::x(), Vector3::new(0.1, 1.0, 0.3).normalize(), Vector3::z()]);
+    let r = Matrix3::from_columns(&[
+        Vector3::x(),
+        Vector3::new(0.1, 1.0, 0.3).normalize(),
+        Vector3::z(),
+    ]);
     let f = hand_frame(&n_m, &r);
     assert!((f.transpose() * f - Matrix3::identity()).amax() < 1e-12);
     assert!((f.determinant() - 1.0).abs() < 1e-12);
     assert!((f.column(0) - n_m).norm() < 1e-12);
     assert!(f.column(1).dot(&Vector3::y()) > 0.9);
     // A.4–A.6: the reference step is tangential, of length G when saturated.
-    let (p_r, dist) = tangential_reference(&Vector3::zeros(), &Vector3::new(0.3, 0.0, -0.2), &n_m, 0.02, 0.05);
+    let (p_r, dist) = tangential_reference(
+        &Vector3::zeros(),
+        &Vector3::new(0.3, 0.0, -0.2),
+        &n_m,
+        0.02,
+        0.05,
+    );
     assert!((dist - 0.3).abs() < 1e-12);
     assert!((p_r - Vector3::new(0.02, 0.0, 0.0)).norm() < 1e-12);
-    let (p_r, _) = tangential_reference(&Vector3::zeros(), &Vector3::new(0.01, 0.0, 0.5), &n_m, 0.02, 0.05);
+    let (p_r, _) = tangential_reference(
+        &Vector3::zeros(),
+        &Vector3::new(0.01, 0.0, 0.5),
+        &n_m,
+        0.02,
+        0.05,
+    );
     assert!((p_r - Vector3::new(0.01 * 0.02 / 0.05, 0.0, 0.0)).norm() < 1e-12);
 }

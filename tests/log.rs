@@ -68,6 +68,7 @@ fn header() -> RunHeader {
         options_toml: "[control]\nkp = 3.5\n".into(),
         robot_json: "{\"links\":[]}".into(),
         model_xml: "<mujoco model=\"t\"/>".into(),
+        task_json: "{}".into(),
         object_pos: [0.5, -0.1, 0.02],
         object_quat: [1.0, 0.0, 0.0, 0.0],
     }
@@ -425,7 +426,7 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
             assert_eq!(m.metadata["dt"], "0.001");
             assert_eq!(m.metadata["object_pos"], "[0.5,-0.1,0.02]");
             assert_eq!(m.metadata["model_xml"], "<mujoco model=\"t\"/>");
-            assert_eq!(m.metadata.len(), 14);
+            assert_eq!(m.metadata.len(), 15);
         }
         other => panic!("not a metadata record: {other:?}"),
     }

@@ -66,7 +66,10 @@ fn posture_touching(target: V3) -> Vec<f64> {
         [-1.0, -1.0, 0.5],
         IDENTITY,
     );
-    exp1::tuck_thumb(&mut world.robot);
+    exp1::set_thumb_posture(
+        &mut world.robot,
+        &palpate::scenario::Exp1Options::default().thumb_posture,
+    );
     let robot = world.robot.clone();
     let mut sim = Sim::new(world.load().unwrap(), robot.clone(), SkinOptions::default()).unwrap();
     let q0 = pressing_posture(&robot);
@@ -210,7 +213,10 @@ fn a_fingertip_pressed_on_a_box_top_is_sensed_at_the_right_place_and_force() {
         [target.x, target.y, top - half[2]],
         IDENTITY,
     );
-    exp1::tuck_thumb(&mut world.robot);
+    exp1::set_thumb_posture(
+        &mut world.robot,
+        &palpate::scenario::Exp1Options::default().thumb_posture,
+    );
     for force in [1.0, 0.3] {
         let p = press(&world, &q, force, 1.5);
         check_pressed(&p, force, top, &format!("box, {force} N"));
@@ -229,7 +235,10 @@ fn a_fingertip_pressed_on_the_floor_plane_is_sensed_at_the_right_place_and_force
         [-1.0, -1.0, 0.5],
         IDENTITY,
     );
-    exp1::tuck_thumb(&mut world.robot);
+    exp1::set_thumb_posture(
+        &mut world.robot,
+        &palpate::scenario::Exp1Options::default().thumb_posture,
+    );
     let p = press(&world, &q, 1.0, 1.5);
     check_pressed(&p, 1.0, 0.0, "floor, 1 N");
 }
@@ -273,14 +282,14 @@ fn with_contact_force(f: f64) -> RunConfig {
             contact_force: f,
             ..ContactOptions::default()
         },
-        ..RunConfig::default()
+        ..RunConfig::preset("exp1")
     }
 }
 
 #[test]
 fn exp1_presses_its_desired_contacts_with_about_the_commanded_force() {
     let dir = tempfile::tempdir().unwrap();
-    let (result, log) = run_exp1(dir.path(), "exp1.mcap", 3.0, RunConfig::default());
+    let (result, log) = run_exp1(dir.path(), "exp1.mcap", 3.0, RunConfig::preset("exp1"));
     assert_eq!(result.steps, 3000);
     assert_eq!(log.steps.len(), 3000);
     for s in &log.steps {
@@ -307,9 +316,10 @@ fn exp1_presses_its_desired_contacts_with_about_the_commanded_force() {
         "mean desired contact force {mean:.3} N for f_n = 0.5 N"
     );
 
-    // The same run commanding twice the force presses harder, within the same band; without
-    // the contact force task the fingers hardly press at all. (Reversing the task's sign pulls
-    // the desired links off the surface, which also fails the band.)
+    // The contact force follows the commanded f_n: the same run commanding 0 and 1 N gives
+    // a mean that moves by about the commanded change. (With the Exp 1 gains the arm's own
+    // motion presses too, so f_n = 0 does not give zero; a reversed or missing contact task
+    // makes the force fall, or stay flat, as f_n rises.)
     let (_, strong) = run_exp1(dir.path(), "strong.mcap", 3.0, with_contact_force(1.0));
     let (strong_mean, _) = desired_contact_force(&strong.steps);
     let (_, none) = run_exp1(dir.path(), "none.mcap", 3.0, with_contact_force(0.0));
@@ -317,20 +327,18 @@ fn exp1_presses_its_desired_contacts_with_about_the_commanded_force() {
     println!(
         "f_n = 1.0 N: mean {strong_mean:.3} N; f_n = 0: mean {none_mean:.3} N over {none_count} contacts"
     );
+    let low_slope = (mean - none_mean) / 0.5;
+    let high_slope = (strong_mean - mean) / 0.5;
     assert!(
-        (0.8..=1.6).contains(&strong_mean) && strong_mean > mean + 0.2,
-        "f_n 0.5 -> 1.0 N: mean force {mean:.3} -> {strong_mean:.3} N"
-    );
-    assert!(
-        none_mean < 0.25,
-        "f_n = 0 still gives {none_mean:.3} N (f_n = 0.5: {mean:.3} N)"
+        (0.3..=1.6).contains(&low_slope) && (0.3..=1.6).contains(&high_slope),
+        "mean force {none_mean:.3} / {mean:.3} / {strong_mean:.3} N for f_n = 0 / 0.5 / 1.0 N"
     );
 }
 
 #[test]
 fn the_log_of_a_real_run_reads_back_to_the_run_and_is_a_foxglove_mcap() {
     let dir = tempfile::tempdir().unwrap();
-    let (result, log) = run_exp1(dir.path(), "exp1.mcap", 1.0, RunConfig::default());
+    let (result, log) = run_exp1(dir.path(), "exp1.mcap", 1.0, RunConfig::preset("exp1"));
 
     // The steps read back give exactly the run's summary.
     let mut builder = SummaryBuilder::new();
@@ -362,11 +370,11 @@ fn the_log_of_a_real_run_reads_back_to_the_run_and_is_a_foxglove_mcap() {
     assert_eq!((h.dt, h.duration, h.seed), (0.001, 1.0, 0));
     let robot: RobotSpec = serde_json::from_str(&h.robot_json).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let setup = exp1::setup(HandKind::Allegro, 0, &RunConfig::default(), &mut rng).unwrap();
+    let setup = exp1::setup(HandKind::Allegro, &RunConfig::preset("exp1"), &mut rng).unwrap();
     assert_eq!(robot, setup.world.robot);
     assert_eq!(
         RunConfig::from_toml(&h.options_toml).unwrap(),
-        RunConfig::default()
+        RunConfig::preset("exp1")
     );
     assert_eq!(h.model_xml, setup.world.xml);
 
@@ -409,7 +417,7 @@ fn the_log_of_a_real_run_reads_back_to_the_run_and_is_a_foxglove_mcap() {
 #[test]
 fn the_log_of_a_real_run_ends_with_its_footer() {
     let dir = tempfile::tempdir().unwrap();
-    let (result, log) = run_exp1(dir.path(), "exp1.mcap", 0.2, RunConfig::default());
+    let (result, log) = run_exp1(dir.path(), "exp1.mcap", 0.2, RunConfig::preset("exp1"));
     let footer = log.footer.expect("a footer at the end of a complete run");
     assert_eq!(footer.steps, result.steps);
     assert!((footer.sim_time_s - result.sim_time).abs() < 1e-9);
@@ -506,7 +514,7 @@ fn check_null_space(what: &str, dynamics: &[DynamicsFrame], steps: &[StepFrame])
 #[test]
 fn the_null_space_property_holds_offline_on_the_logged_dynamics() {
     let dir = tempfile::tempdir().unwrap();
-    let mut config = RunConfig::default();
+    let mut config = RunConfig::preset("exp1");
     config.log.log_dynamics = true;
     let (_, log) = run_exp1(dir.path(), "dyn.mcap", 2.0, config);
     let (desired, _) = check_null_space("exp1 log", &log.dynamics, &log.steps);
@@ -522,9 +530,9 @@ fn the_null_space_property_holds_offline_for_undesired_contacts() {
     use palpate::log::{LogWriter, WriterOptions};
     use palpate::scenario::{dynamics_frame, step_frame};
 
-    let cfg = RunConfig::default();
+    let cfg = RunConfig::preset("exp1");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let setup = exp1::setup(HandKind::Allegro, 0, &cfg, &mut rng).unwrap();
+    let setup = exp1::setup(HandKind::Allegro, &cfg, &mut rng).unwrap();
     let robot = setup.world.robot.clone();
     let desired: Vec<usize> = ["index_link3", "middle_link3", "ring_link3"]
         .iter()
@@ -554,6 +562,7 @@ fn the_null_space_property_holds_offline_for_undesired_contacts() {
         options_toml: cfg.to_toml(),
         robot_json: serde_json::to_string(&robot).unwrap(),
         model_xml: String::new(),
+        task_json: String::new(),
         object_pos: setup.world.object_pos,
         object_quat: setup.world.object_quat,
     };

@@ -12,7 +12,8 @@ pub fn bench(steps: usize, sim_seconds: f64) -> Result<(), CliError> {
     ))?;
     if sim_seconds > 0.0 {
         let dir = std::env::temp_dir().join(format!("palpate-bench-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).map_err(|e| CliError(format!("cannot create {}: {e}", dir.display())))?;
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| CliError(format!("cannot create {}: {e}", dir.display())))?;
         let out = dir.join("exp1.mcap");
         let req = RunRequest {
             scenario: Scenario::Exp1,

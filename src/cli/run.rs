@@ -33,7 +33,9 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         let (k, v) = kv
             .split_once('=')
             .ok_or_else(|| CliError(format!("--set expects key=value, got '{kv}'")))?;
-        config.set(k.trim(), v.trim()).map_err(|e| CliError::from_err(&e))?;
+        config
+            .set(k.trim(), v.trim())
+            .map_err(|e| CliError::from_err(&e))?;
     }
     if a.log_dynamics {
         config.log.log_dynamics = true;

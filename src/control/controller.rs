@@ -169,7 +169,13 @@ impl Controller {
         check_vec("bias", &input.bias, n)?;
         check_mat("mass", &input.mass, n, n)?;
         check_mat("ee.jac", &input.ee.jac, 6, n)?;
-        if input.ee.pos.iter().chain(input.ee.rot.iter()).any(|x| !x.is_finite()) {
+        if input
+            .ee
+            .pos
+            .iter()
+            .chain(input.ee.rot.iter())
+            .any(|x| !x.is_finite())
+        {
             return Err(ControlError::NonFinite("ee"));
         }
         for c in &input.contacts {
@@ -222,7 +228,10 @@ impl Controller {
 
         // Contact Jacobians nᵀJ (as columns) and τ_c (Eq. 14).
         let row_of = |link: usize| {
-            let c = contacts.iter().find(|c| c.link == link).expect("contact of a set link");
+            let c = contacts
+                .iter()
+                .find(|c| c.link == link)
+                .expect("contact of a set link");
             c.jac.tr_mul(&c.normal)
         };
         let rows_cd: Vec<DVector<f64>> = sets.c_and_d.iter().map(|&l| row_of(l)).collect();
@@ -306,8 +315,8 @@ impl Controller {
             let pushed = dir * acc[i] < 0.0 || dir * input.qd[i] < 0.0;
             if dist < opts.limit_margin && pushed {
                 limit_rows.push(i);
-                tau_limits[i] = dir * opts.limit_kp * (opts.limit_margin - dist)
-                    - opts.limit_kd * input.qd[i];
+                tau_limits[i] =
+                    dir * opts.limit_kp * (opts.limit_margin - dist) - opts.limit_kd * input.qd[i];
             }
         }
         let tau_task = if limit_rows.is_empty() {

@@ -135,10 +135,21 @@ pub fn tangential_reference(
     (p_r, norm)
 }
 
+/// The rotation vector (axis × angle, |angle| ≤ π) of a rotation matrix, robust to round-off
+/// (through the unit quaternion, never NaN for a finite, nearly orthonormal input).
+pub fn angle_axis(m: &Matrix3<f64>) -> Vector3<f64> {
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*m));
+    let v = q.scaled_axis();
+    if v.iter().all(|x| x.is_finite()) {
+        v
+    } else {
+        Vector3::zeros()
+    }
+}
+
 /// Moves the rotation `from` towards `to` by at most `max_angle` (rad) along the geodesic.
 pub fn rotate_towards(from: &Matrix3<f64>, to: &Matrix3<f64>, max_angle: f64) -> Matrix3<f64> {
-    let rel = Rotation3::from_matrix_unchecked(from.transpose() * to);
-    let axis_angle = rel.scaled_axis();
+    let axis_angle = angle_axis(&(from.transpose() * to));
     let angle = axis_angle.norm();
     if angle <= max_angle || angle < 1e-12 {
         return *to;
@@ -149,6 +160,7 @@ pub fn rotate_towards(from: &Matrix3<f64>, to: &Matrix3<f64>, max_angle: f64) ->
 
 /// Cartesian impedance wrench (Eqs. A.7–A.9): stiffness given in the end-effector frame by
 /// its diagonal, isotropic damping, zero reference velocity.
+#[allow(clippy::too_many_arguments)]
 fn impedance_wrench(
     ee: &EndEffector,
     velocity: &Vector6<f64>,
@@ -162,8 +174,7 @@ fn impedance_wrench(
     let r = &ee.rot;
     let p_err_local = r.transpose() * (ref_pos - ee.pos);
     let force = r * p_err_local.component_mul(&kp_local) - velocity.fixed_rows::<3>(0) * dp;
-    let rel = Rotation3::from_matrix_unchecked(r.transpose() * ref_rot);
-    let psi = rel.scaled_axis();
+    let psi = angle_axis(&(r.transpose() * ref_rot));
     let torque = r * psi.component_mul(&kr_local) - velocity.fixed_rows::<3>(3) * dr;
     let mut w = Vector6::zeros();
     w.fixed_rows_mut::<3>(0).copy_from(&force);
@@ -246,7 +257,9 @@ pub fn exploration_step(
     let wrench = impedance_wrench(
         ee, &velocity, &ref_pos, &ref_rot, kp_local, kr_local, opts.dp, opts.dr,
     );
-    let tau = ee.jac.tr_mul(&DVector::from_column_slice(wrench.as_slice()));
+    let tau = ee
+        .jac
+        .tr_mul(&DVector::from_column_slice(wrench.as_slice()));
     ExplorationOutput {
         tau,
         ref_pos,

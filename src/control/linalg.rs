@@ -12,10 +12,31 @@ pub struct Chol {
     l: Vec<f64>,
     /// Lᵀ row-major: row i holds L[i..n][i] at i·n.
     lt: Vec<f64>,
+    /// 1 / L[i][i]: the solves multiply instead of dividing on their dependency chain.
+    inv_diag: Vec<f64>,
 }
 
+/// Dot product with four independent accumulators: a single running sum is bound by the
+/// floating-point add latency, which dominated the triangular solves.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 impl Chol {
@@ -24,16 +45,21 @@ impl Chol {
         let n = a.nrows();
         debug_assert_eq!(n, a.ncols());
         let mut l = vec![0.0; n * n];
+        let mut inv_diag = vec![0.0; n];
+        let src = a.as_slice();
         for i in 0..n {
             for j in 0..=i {
-                let s = a[(i, j)] - dot(&l[i * n..i * n + j], &l[j * n..j * n + j]);
+                // a is symmetric: a[(i, j)] = a[(j, i)], contiguous in column-major order.
+                let s = src[i * n + j] - dot(&l[i * n..i * n + j], &l[j * n..j * n + j]);
                 if i == j {
                     if !(s > 0.0) || !s.is_finite() {
                         return None;
                     }
-                    l[i * n + i] = s.sqrt();
+                    let d = s.sqrt();
+                    l[i * n + i] = d;
+                    inv_diag[i] = 1.0 / d;
                 } else {
-                    l[i * n + j] = s / l[j * n + j];
+                    l[i * n + j] = s * inv_diag[j];
                 }
             }
         }
@@ -43,7 +69,7 @@ impl Chol {
                 lt[j * n + i] = l[i * n + j];
             }
         }
-        Some(Self { n, l, lt })
+        Some(Self { n, l, lt, inv_diag })
     }
 
     /// Size n.
@@ -63,15 +89,13 @@ impl Chol {
         let n = self.n;
         // L y = b.
         for i in 0..n {
-            let row = &self.l[i * n..i * n + i + 1];
-            let s = dot(&row[..i], &b[..i]);
-            b[i] = (b[i] - s) / row[i];
+            let s = dot(&self.l[i * n..i * n + i], &b[..i]);
+            b[i] = (b[i] - s) * self.inv_diag[i];
         }
         // Lᵀ x = y.
         for i in (0..n).rev() {
-            let row = &self.lt[i * n + i..(i + 1) * n];
-            let s = dot(&row[1..], &b[i + 1..n]);
-            b[i] = (b[i] - s) / row[0];
+            let s = dot(&self.lt[i * n + i + 1..(i + 1) * n], &b[i + 1..n]);
+            b[i] = (b[i] - s) * self.inv_diag[i];
         }
     }
 
@@ -82,11 +106,24 @@ impl Chol {
         out
     }
 
-    /// A⁻¹ B for every column of B.
+    /// A⁻¹ B for every column of B. The columns advance together, row by row, so their
+    /// independent dependency chains overlap in the processor.
     pub fn solve_columns(&self, mut b: DMatrix<f64>) -> DMatrix<f64> {
         let n = self.n;
-        for c in b.as_mut_slice().chunks_exact_mut(n) {
-            self.solve_in_place(c);
+        let data = b.as_mut_slice();
+        for i in 0..n {
+            let row = &self.l[i * n..i * n + i];
+            for c in data.chunks_exact_mut(n) {
+                let s = dot(row, &c[..i]);
+                c[i] = (c[i] - s) * self.inv_diag[i];
+            }
+        }
+        for i in (0..n).rev() {
+            let row = &self.lt[i * n + i + 1..(i + 1) * n];
+            for c in data.chunks_exact_mut(n) {
+                let s = dot(row, &c[i + 1..n]);
+                c[i] = (c[i] - s) * self.inv_diag[i];
+            }
         }
         b
     }

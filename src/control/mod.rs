@@ -23,8 +23,8 @@ pub use controller::{ArmTask, ControlOutput, Controller, ControllerState};
 pub use desired::{exploration_velocity, DesiredPoint, DesiredReference};
 pub use error::ControlError;
 pub use exploration::{
-    exploration_step, hand_frame, median_normal, rotate_towards, tangential_reference, ExplorationState,
-    ExploreTask, Phase,
+    angle_axis, exploration_step, hand_frame, median_normal, rotate_towards, tangential_reference,
+    ExplorationState, ExploreTask, Phase,
 };
 pub use input::{Contact, ControlInput, EndEffector, PointKinematics};
 pub use options::{ContactOptions, ControllerOptions, ExplorationOptions};

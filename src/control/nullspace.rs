@@ -29,9 +29,57 @@ impl Inertia {
         self.chol.solve_vec(v)
     }
 
+    /// M⁻¹ B for every column of B (N×k).
+    pub fn solve_matrix(&self, b: DMatrix<f64>) -> DMatrix<f64> {
+        self.chol.solve_columns(b)
+    }
+
     /// M⁻¹ Jᵀ for a task Jacobian J (m×N); returns N×m.
     pub fn solve_jt(&self, jac: &DMatrix<f64>) -> DMatrix<f64> {
         self.chol.solve_columns(jac.transpose())
+    }
+}
+
+/// The (pseudo-)inverse of a task inertia A = J M⁻¹ Jᵀ: its Cholesky factor when A is well
+/// conditioned, else the eigen-decomposition pseudo-inverse as a matrix.
+#[derive(Debug, Clone)]
+pub enum TaskInverse {
+    /// A is well conditioned: A⁻¹ v by two triangular solves.
+    Factor(Chol),
+    /// A is singular or ill conditioned: A⁺ as a matrix.
+    Pinv(DMatrix<f64>),
+}
+
+impl TaskInverse {
+    /// Decides how to invert `a` (see [`symmetric_pinv`] for the criterion).
+    pub fn new(a: &DMatrix<f64>, tolerance: f64) -> Self {
+        let m = a.nrows();
+        let diag_max = a.diagonal().iter().cloned().fold(0.0_f64, f64::max);
+        if !(diag_max > 0.0) || !diag_max.is_finite() {
+            return TaskInverse::Pinv(DMatrix::zeros(m, m));
+        }
+        if let Some(chol) = Chol::new(a) {
+            if chol.min_pivot() > tolerance.sqrt() * diag_max {
+                return TaskInverse::Factor(chol);
+            }
+        }
+        TaskInverse::Pinv(symmetric_pinv_eigen(a, tolerance))
+    }
+
+    /// A⁺ v.
+    pub fn apply(&self, v: &DVector<f64>) -> DVector<f64> {
+        match self {
+            TaskInverse::Factor(c) => c.solve_vec(v),
+            TaskInverse::Pinv(p) => p * v,
+        }
+    }
+
+    /// A⁺ as a matrix.
+    pub fn matrix(&self) -> DMatrix<f64> {
+        match self {
+            TaskInverse::Factor(c) => c.inverse(),
+            TaskInverse::Pinv(p) => p.clone(),
+        }
     }
 }
 
@@ -41,8 +89,8 @@ pub struct Projector {
     jac: DMatrix<f64>,
     /// M⁻¹ Jᵀ (N×m).
     minv_jt: DMatrix<f64>,
-    /// A⁺ (m×m).
-    a_pinv: DMatrix<f64>,
+    /// A⁺.
+    a_pinv: TaskInverse,
 }
 
 impl Projector {
@@ -51,7 +99,7 @@ impl Projector {
         Self {
             jac: DMatrix::zeros(0, dof),
             minv_jt: DMatrix::zeros(dof, 0),
-            a_pinv: DMatrix::zeros(0, 0),
+            a_pinv: TaskInverse::Pinv(DMatrix::zeros(0, 0)),
         }
     }
 
@@ -70,7 +118,7 @@ impl Projector {
             return Self::identity(jac.ncols());
         }
         let a = &jac * &minv_jt;
-        let a_pinv = symmetric_pinv(&a, tolerance);
+        let a_pinv = TaskInverse::new(&a, tolerance);
         Self {
             jac,
             minv_jt,
@@ -94,7 +142,7 @@ impl Projector {
             return (tau.clone(), DVector::zeros(0));
         }
         let task_acc = self.minv_jt.tr_mul(tau);
-        let lambda = &self.a_pinv * task_acc;
+        let lambda = self.a_pinv.apply(&task_acc);
         (tau - self.jac.tr_mul(&lambda), lambda)
     }
 
@@ -112,7 +160,7 @@ impl Projector {
         if self.rows() == 0 {
             return DMatrix::identity(n, n);
         }
-        let jbar_t = &self.a_pinv * self.minv_jt.transpose();
+        let jbar_t = self.a_pinv.matrix() * self.minv_jt.transpose();
         DMatrix::identity(n, n) - self.jac.tr_mul(&jbar_t)
     }
 }
@@ -124,17 +172,7 @@ impl Projector {
 /// `tolerance × max diagonal` (a well-conditioned task), the exact inverse from the factor
 /// is returned; otherwise the eigen-decomposition decides which directions to keep.
 pub fn symmetric_pinv(a: &DMatrix<f64>, tolerance: f64) -> DMatrix<f64> {
-    let m = a.nrows();
-    let diag_max = a.diagonal().iter().cloned().fold(0.0_f64, f64::max);
-    if !(diag_max > 0.0) || !diag_max.is_finite() {
-        return DMatrix::zeros(m, m);
-    }
-    if let Some(chol) = Chol::new(a) {
-        if chol.min_pivot() > tolerance.sqrt() * diag_max {
-            return chol.inverse();
-        }
-    }
-    symmetric_pinv_eigen(a, tolerance)
+    TaskInverse::new(a, tolerance).matrix()
 }
 
 /// The eigen-decomposition path of [`symmetric_pinv`].
@@ -184,11 +222,21 @@ pub fn contact_projection(
     iterate: bool,
 ) -> ContactProjection {
     let dof = tau0.len();
-    // M⁻¹ of every row and of τ_0, once: the iterations below only recombine them.
-    let minv_desired: Vec<DVector<f64>> = desired_rows.iter().map(|r| inertia.solve_vec(r)).collect();
-    let minv_undesired: Vec<DVector<f64>> =
-        undesired_rows.iter().map(|r| inertia.solve_vec(r)).collect();
-    let minv_tau0 = inertia.solve_vec(tau0);
+    // M⁻¹ of every row and of τ_0, in one multi-column solve: the iterations below only
+    // recombine them.
+    let all: Vec<&DVector<f64>> = desired_rows
+        .iter()
+        .chain(undesired_rows)
+        .chain(std::iter::once(tau0))
+        .collect();
+    let rhs = DMatrix::from_fn(dof, all.len(), |r, c| all[c][r]);
+    let solved = inertia.solve_matrix(rhs);
+    let column = |c: usize| -> DVector<f64> { solved.column(c).into_owned() };
+    let minv_desired: Vec<DVector<f64>> = (0..desired_rows.len()).map(column).collect();
+    let minv_undesired: Vec<DVector<f64>> = (0..undesired_rows.len())
+        .map(|i| column(desired_rows.len() + i))
+        .collect();
+    let minv_tau0 = column(all.len() - 1);
     let mut blocking: Vec<usize> = (0..undesired_rows.len())
         .filter(|&i| undesired_rows[i].dot(&minv_tau0) > 0.0)
         .collect();
@@ -196,7 +244,11 @@ pub fn contact_projection(
         let picked: Vec<(&DVector<f64>, &DVector<f64>)> = desired_rows
             .iter()
             .zip(&minv_desired)
-            .chain(blocking.iter().map(|&i| (&undesired_rows[i], &minv_undesired[i])))
+            .chain(
+                blocking
+                    .iter()
+                    .map(|&i| (&undesired_rows[i], &minv_undesired[i])),
+            )
             .collect();
         let mut jac = DMatrix::zeros(picked.len(), dof);
         let mut minv_jt = DMatrix::zeros(dof, picked.len());

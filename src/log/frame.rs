@@ -39,6 +39,10 @@ pub struct RunHeader {
     pub robot_json: String,
     /// The full MJCF of the simulated world (empty for hardware logs).
     pub model_xml: String,
+    /// The scenario's task as JSON: desired links, approach target, waypoints and start
+    /// pose (what a replay needs besides the options). Empty when unknown.
+    #[serde(default)]
+    pub task_json: String,
     /// Object pose in the world: position (m) and quaternion (w, x, y, z).
     #[serde(deserialize_with = "lenient")]
     pub object_pos: [f64; 3],

@@ -415,6 +415,7 @@ fn placeholder_header() -> RunHeader {
         options_toml: String::new(),
         robot_json: String::new(),
         model_xml: String::new(),
+        task_json: String::new(),
         object_pos: [0.0; 3],
         object_quat: [1.0, 0.0, 0.0, 0.0],
     }

@@ -86,6 +86,10 @@ pub fn run_header() -> Value {
                 "model_xml",
                 string("MJCF of the simulated world (empty for hardware)"),
             ),
+            (
+                "task_json",
+                string("The scenario's task as JSON (desired links, waypoints)"),
+            ),
             ("object_pos", fixed(3, "Object position in the world (m)")),
             ("object_quat", fixed(4, "Object orientation (w, x, y, z)")),
         ],
@@ -291,6 +295,7 @@ mod tests {
             options_toml: String::new(),
             robot_json: String::new(),
             model_xml: String::new(),
+            task_json: String::new(),
             object_pos: [0.0; 3],
             object_quat: [0.0; 4],
         })

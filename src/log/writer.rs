@@ -225,17 +225,47 @@ fn mcap_error(path: &Path, e: McapError) -> LogError {
     }
 }
 
+/// One message on its way to the sink: already encoded, or a step frame the writer thread
+/// encodes itself (so JSON encoding runs beside the simulation, not in its loop).
+enum Item {
+    Bytes(MessageHeader, Vec<u8>),
+    Step(MessageHeader, Box<StepFrame>),
+}
+
 /// What the caller's thread asks the writer thread to do.
 enum Command {
-    Message(MessageHeader, Vec<u8>),
+    Message(Item),
     /// Messages travel in batches to the writer thread, to wake it less often.
-    Batch(Vec<(MessageHeader, Vec<u8>)>),
+    Batch(Vec<Item>),
     Metadata(Metadata),
     Flush,
 }
 
+/// Encodes and writes one item; returns the byte buffer for reuse.
+fn write_item<W: Write + Seek>(
+    sink: &mut Sink<W>,
+    item: Item,
+    scratch: &mut Vec<u8>,
+) -> LogResult<Option<Vec<u8>>> {
+    match item {
+        Item::Bytes(header, data) => {
+            sink.write(&header, &data)?;
+            Ok(Some(data))
+        }
+        Item::Step(header, frame) => {
+            scratch.clear();
+            serde_json::to_writer(&mut *scratch, &*frame).map_err(|source| LogError::Encode {
+                channel: topic::STEP,
+                source,
+            })?;
+            sink.write(&header, scratch)?;
+            Ok(None)
+        }
+    }
+}
+
 /// Messages per batch sent to the writer thread.
-const BATCH: usize = 16;
+const BATCH: usize = 64;
 
 /// Where messages go: straight into the MCAP writer, or through a queue to a thread that
 /// owns it.
@@ -244,7 +274,7 @@ enum Backend<W: Write + Seek + Send + 'static> {
     Inline(Box<Sink<W>>, Vec<u8>),
     Thread {
         /// Messages not yet sent to the writer thread.
-        pending: Vec<(MessageHeader, Vec<u8>)>,
+        pending: Vec<Item>,
         queue: SyncSender<Command>,
         /// Buffers coming back from the writer thread, reused for the next messages.
         spare: Receiver<Vec<u8>>,
@@ -259,17 +289,20 @@ fn writer_thread<W: Write + Seek>(
     queue: Receiver<Command>,
     spare: Sender<Vec<u8>>,
 ) -> LogResult<Finished<W>> {
+    let mut scratch = Vec::new();
     for command in queue {
         match command {
-            Command::Message(header, data) => {
-                sink.write(&header, &data)?;
+            Command::Message(item) => {
                 // The caller may be gone already; then the buffer is simply freed.
-                let _ = spare.send(data);
+                if let Some(data) = write_item(&mut sink, item, &mut scratch)? {
+                    let _ = spare.send(data);
+                }
             }
             Command::Batch(messages) => {
-                for (header, data) in messages {
-                    sink.write(&header, &data)?;
-                    let _ = spare.send(data);
+                for item in messages {
+                    if let Some(data) = write_item(&mut sink, item, &mut scratch)? {
+                        let _ = spare.send(data);
+                    }
                 }
             }
             Command::Metadata(metadata) => sink.metadata(&metadata)?,
@@ -311,14 +344,17 @@ impl<W: Write + Seek + Send + 'static> Backend<W> {
     fn send(&mut self, path: &Path, command: Command) -> LogResult<()> {
         match self {
             Backend::Inline(sink, spare) => match command {
-                Command::Message(header, data) => {
-                    let result = sink.write(&header, &data);
-                    *spare = data;
-                    result
+                Command::Message(item) => {
+                    let mut scratch = Vec::new();
+                    if let Some(data) = write_item(sink, item, &mut scratch)? {
+                        *spare = data;
+                    }
+                    Ok(())
                 }
                 Command::Batch(messages) => {
-                    for (header, data) in messages {
-                        sink.write(&header, &data)?;
+                    let mut scratch = Vec::new();
+                    for item in messages {
+                        write_item(sink, item, &mut scratch)?;
                     }
                     Ok(())
                 }
@@ -327,8 +363,8 @@ impl<W: Write + Seek + Send + 'static> Backend<W> {
             },
             Backend::Thread { pending, queue, .. } => {
                 let sent = match command {
-                    Command::Message(header, data) => {
-                        pending.push((header, data));
+                    Command::Message(item) => {
+                        pending.push(item);
                         if pending.len() < BATCH {
                             return Ok(());
                         }
@@ -509,7 +545,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
         let mut chan = chan;
         let header = chan.header(t_ns);
         self.backend
-            .send(&self.path, Command::Message(header, data))?;
+            .send(&self.path, Command::Message(Item::Bytes(header, data)))?;
         Ok(chan)
     }
 
@@ -533,36 +569,74 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
         self.check_open("a step")?;
         let t_ns = nanos(frame.t);
         self.ch.step = self.put(topic::STEP, self.ch.step, t_ns, frame)?;
+        self.after_step(frame, t_ns)
+    }
+
+    /// [`Self::write_step`] taking the frame by value: with the writer thread, the frame is
+    /// encoded there, off the caller's loop.
+    pub fn write_step_owned(&mut self, frame: StepFrame) -> LogResult<()> {
+        self.check_open("a step")?;
+        let t_ns = nanos(frame.t);
+        if matches!(self.backend, Backend::Thread { .. }) {
+            let mut chan = self.ch.step;
+            let header = chan.header(t_ns);
+            self.ch.step = chan;
+            // The cloud and arrows only need the contacts and the time; the step goes first,
+            // as on the inline path.
+            let t = frame.t;
+            let contacts = frame.contacts.clone();
+            self.backend.send(
+                &self.path,
+                Command::Message(Item::Step(header, Box::new(frame))),
+            )?;
+            self.after_contacts(t, &contacts, t_ns)
+        } else {
+            self.ch.step = self.put(topic::STEP, self.ch.step, t_ns, &frame)?;
+            self.after_step(&frame, t_ns)
+        }
+    }
+
+    /// Bookkeeping after a step: statistics, tactile cloud and arrows.
+    fn after_step(&mut self, frame: &StepFrame, t_ns: u64) -> LogResult<()> {
+        self.after_contacts(frame.t, &frame.contacts, t_ns)
+    }
+
+    fn after_contacts(
+        &mut self,
+        t: f64,
+        contacts: &[super::ContactRecord],
+        t_ns: u64,
+    ) -> LogResult<()> {
         self.stats.steps += 1;
 
-        for c in &frame.contacts {
+        for c in contacts {
             self.cloud.insert(c.pos);
         }
-        if frame.t >= self.next_cloud_t || !frame.t.is_finite() {
-            self.next_cloud_t = frame.t + self.opts.cloud_period_s;
-            let t = Time::from_nanos(t_ns);
+        if t >= self.next_cloud_t || !t.is_finite() {
+            self.next_cloud_t = t + self.opts.cloud_period_s;
+            let stamp = Time::from_nanos(t_ns);
             if self.cloud.take_changed() {
                 let mut text = std::mem::take(&mut self.text);
                 text.clear();
                 foxglove::encode_points(self.cloud.points(), &mut text);
-                let msg = foxglove::point_cloud(t, topic::WORLD_FRAME, &text);
+                let msg = foxglove::point_cloud(stamp, topic::WORLD_FRAME, &text);
                 let result = self.put(topic::TACTILE_CLOUD, self.ch.cloud, t_ns, &msg);
                 self.text = text;
                 self.ch.cloud = result?;
                 self.stats.cloud_messages += 1;
             }
             // An empty update is written once after the last contact, to clear the arrows.
-            if !frame.contacts.is_empty() || self.arrows_shown {
+            if !contacts.is_empty() || self.arrows_shown {
                 let msg = foxglove::contact_arrows(
-                    t,
+                    stamp,
                     topic::WORLD_FRAME,
-                    &frame.contacts,
+                    contacts,
                     &self.opts.arrows,
                 );
                 self.ch.contacts =
                     self.put(topic::TACTILE_CONTACTS, self.ch.contacts, t_ns, &msg)?;
                 self.stats.contact_messages += 1;
-                self.arrows_shown = !frame.contacts.is_empty();
+                self.arrows_shown = !contacts.is_empty();
             }
         }
         Ok(())

@@ -3,4 +3,6 @@ mod stats;
 mod summary;
 
 pub use stats::{Running, Stats};
-pub use summary::{summarize_log, AvgForceStats, ContactStats, MaxForceStats, Summary, SummaryBuilder};
+pub use summary::{
+    summarize_log, AvgForceStats, ContactStats, MaxForceStats, Summary, SummaryBuilder,
+};

@@ -174,7 +174,11 @@ impl Summary {
             self.steps,
             self.sim_time_s,
             wall,
-            if self.truncated { " (log truncated)" } else { "" },
+            if self.truncated {
+                " (log truncated)"
+            } else {
+                ""
+            },
             self.contacts.mean,
             self.contacts.std,
             self.contacts.min,

@@ -76,17 +76,31 @@ impl Default for Exp1Options {
 impl Exp1Options {
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
-        let finite = self.object_pos.iter().chain(&self.thumb_posture).all(|x| x.is_finite())
+        let finite = self
+            .object_pos
+            .iter()
+            .chain(&self.thumb_posture)
+            .all(|x| x.is_finite())
             && self.start_height.is_finite()
             && self.start_setback.is_finite()
-            && self.azimuths_deg.iter().chain(&self.elevations_deg).all(|x| x.is_finite());
+            && self
+                .azimuths_deg
+                .iter()
+                .chain(&self.elevations_deg)
+                .all(|x| x.is_finite());
         if !finite {
             return Err("exp1 options must be finite numbers".into());
         }
         if self.waypoints == 0 || self.azimuths_deg.is_empty() || self.elevations_deg.is_empty() {
-            return Err("exp1.waypoints, exp1.azimuths_deg and exp1.elevations_deg must not be empty".into());
+            return Err(
+                "exp1.waypoints, exp1.azimuths_deg and exp1.elevations_deg must not be empty"
+                    .into(),
+            );
         }
-        if !(self.waypoint_radius > 0.0) || !(self.jitter >= 0.0) || !(self.azimuth_jitter_deg >= 0.0) {
+        if !(self.waypoint_radius > 0.0)
+            || !(self.jitter >= 0.0)
+            || !(self.azimuth_jitter_deg >= 0.0)
+        {
             return Err("exp1.waypoint_radius must be > 0 and the jitters >= 0".into());
         }
         Ok(())
@@ -205,7 +219,16 @@ impl RunConfig {
             path: "<text>".into(),
             message: message.trim().replace('\n', "; "),
         };
-        let overlay: toml::Table = toml::from_str(text).map_err(|e| parse(e.message().to_string()))?;
+        let overlay: toml::Table = toml::from_str(text).map_err(|e| {
+            let at = e
+                .span()
+                .map(|s| {
+                    let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
+                    format!(" (line {line})")
+                })
+                .unwrap_or_default();
+            parse(format!("{}{at}", e.message()))
+        })?;
         let mut merged = toml::Table::try_from(base).map_err(|e| parse(e.to_string()))?;
         merge(&mut merged, overlay);
         let cfg: RunConfig = toml::Value::Table(merged)
@@ -218,7 +241,9 @@ impl RunConfig {
             return Err(ConfigError::Invalid("log.viz_rate_hz must be > 0".into()));
         }
         if !(cfg.skin.threshold >= 0.0) || !cfg.skin.threshold.is_finite() {
-            return Err(ConfigError::Invalid("skin.threshold must be finite and >= 0".into()));
+            return Err(ConfigError::Invalid(
+                "skin.threshold must be finite and >= 0".into(),
+            ));
         }
         cfg.exp1.validate().map_err(ConfigError::Invalid)?;
         Ok(cfg)
@@ -228,7 +253,9 @@ impl RunConfig {
     /// (`0.8`, `true`, `"text"`); unknown keys and wrong types are errors.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), ConfigError> {
         let (table, field) = key.split_once('.').ok_or_else(|| {
-            ConfigError::Invalid(format!("option key '{key}' must be table.field, e.g. control.contact_force"))
+            ConfigError::Invalid(format!(
+                "option key '{key}' must be table.field, e.g. control.contact_force"
+            ))
         })?;
         let text = format!("[{table}]\n{field} = {value}\n");
         *self = Self::from_toml_over(self, &text).map_err(|e| ConfigError::Set {

@@ -36,7 +36,8 @@ pub fn waypoints(c: &Vector3<f64>, o: &Exp1Options, rng: &mut ChaCha8Rng) -> Vec
     let mut jit = |s: f64| if s > 0.0 { rng.gen_range(-s..=s) } else { 0.0 };
     (0..o.waypoints)
         .map(|k| {
-            let az = (o.azimuths_deg[k % o.azimuths_deg.len()] + jit(o.azimuth_jitter_deg)).to_radians();
+            let az =
+                (o.azimuths_deg[k % o.azimuths_deg.len()] + jit(o.azimuth_jitter_deg)).to_radians();
             let el = o.elevations_deg[k % o.elevations_deg.len()].to_radians();
             let dir = Vector3::new(az.cos() * el.cos(), az.sin() * el.cos(), el.sin());
             c + dir * o.waypoint_radius + Vector3::new(jit(o.jitter), jit(o.jitter), jit(o.jitter))
@@ -53,7 +54,10 @@ pub fn setup(hand: HandKind, cfg: &RunConfig, rng: &mut ChaCha8Rng) -> Result<Se
     let c = Vector3::from(o.object_pos);
     let top = world.object_top_z();
     let (jx, jy) = if o.jitter > 0.0 {
-        (rng.gen_range(-o.jitter..=o.jitter), rng.gen_range(-o.jitter..=o.jitter))
+        (
+            rng.gen_range(-o.jitter..=o.jitter),
+            rng.gen_range(-o.jitter..=o.jitter),
+        )
     } else {
         (0.0, 0.0)
     };

@@ -6,4 +6,4 @@ mod run;
 
 pub use config::{ConfigError, Exp1Options, LogOptions, RunConfig};
 pub use record::{dynamics_frame, step_frame};
-pub use run::{run, RunError, RunRequest, RunResult, Scenario, Setup};
+pub use run::{run, setup, RunError, RunRequest, RunResult, Scenario, Setup, TaskRecord};

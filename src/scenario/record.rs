@@ -85,7 +85,9 @@ pub fn dynamics_frame(step: u64, input: &ControlInput, out: &ControlOutput) -> D
         step,
         t: input.t,
         n,
-        mass: (0..n).flat_map(|r| (0..n).map(move |c| m[(r, c)])).collect(),
+        mass: (0..n)
+            .flat_map(|r| (0..n).map(move |c| m[(r, c)]))
+            .collect(),
         j_c_and_d: out.rows_c_and_d.iter().map(vec).collect(),
         j_c_minus_d: out.rows_c_minus_d.iter().map(vec).collect(),
         tau0: vec(&out.tau0),

@@ -10,8 +10,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::{dynamics_frame, exp1, step_frame, RunConfig};
 use crate::control::{ArmTask, ControlError, Controller, Structure};
-use crate::metrics::{Summary, SummaryBuilder};
 use crate::log::{LogError, LogWriter, RunFooter, RunHeader, WriterOptions};
+use crate::metrics::{Summary, SummaryBuilder};
 use crate::model::{HandKind, ModelError, World};
 use crate::sim::{Sim, SimError};
 
@@ -57,6 +57,64 @@ pub struct Setup {
     pub task: ArmTask,
     /// The set D of desired links.
     pub desired: Vec<usize>,
+}
+
+/// The serialisable form of a [`Setup`]'s task, stored in the log header.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TaskRecord {
+    /// `explore` or `none`.
+    pub arm_task: String,
+    /// The set D (link indices).
+    pub desired_links: Vec<usize>,
+    /// Approach target (m).
+    pub approach_target: [f64; 3],
+    /// Waypoints p_f (m).
+    pub waypoints: Vec<[f64; 3]>,
+    /// End-effector start position (m).
+    pub start_pos: [f64; 3],
+    /// End-effector start orientation, row-major.
+    pub start_rot: [f64; 9],
+}
+
+impl TaskRecord {
+    /// As JSON text.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("task record serialises")
+    }
+}
+
+impl Setup {
+    /// The task in serialisable form.
+    pub fn task_record(&self) -> TaskRecord {
+        let v3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
+        let (arm_task, approach_target, waypoints) = match &self.task {
+            ArmTask::Explore(t) => (
+                "explore",
+                v3(&t.approach_target),
+                t.waypoints.iter().map(v3).collect(),
+            ),
+            ArmTask::None => ("none", [0.0; 3], Vec::new()),
+        };
+        let r = &self.start_rot;
+        TaskRecord {
+            arm_task: arm_task.to_string(),
+            desired_links: self.desired.clone(),
+            approach_target,
+            waypoints,
+            start_pos: v3(&self.start_pos),
+            start_rot: [
+                r[(0, 0)],
+                r[(0, 1)],
+                r[(0, 2)],
+                r[(1, 0)],
+                r[(1, 1)],
+                r[(1, 2)],
+                r[(2, 0)],
+                r[(2, 1)],
+                r[(2, 2)],
+            ],
+        }
+    }
 }
 
 /// What to run.
@@ -146,7 +204,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
     // Start posture: rest posture for the hand, IK for the arm.
     let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
     let ik = sim.solve_ik(&q0, &setup.start_pos, &setup.start_rot, 300)?;
-    if ik.pos_error > 0.01 {
+    if !(ik.pos_error <= 0.01) {
         return Err(RunError::Invalid(format!(
             "start pose unreachable (IK error {:.1} mm)",
             ik.pos_error * 1e3
@@ -170,10 +228,16 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         options_toml: req.config.to_toml(),
         robot_json: serde_json::to_string(&robot).expect("robot spec serialises"),
         model_xml: setup.world.xml.clone(),
+        task_json: setup.task_record().to_json(),
         object_pos: setup.world.object_pos,
         object_quat: setup.world.object_quat,
     };
-    let mut writer = LogWriter::create(&req.out, &header, &sim.scene_bodies(), WriterOptions::default())?;
+    let mut writer = LogWriter::create(
+        &req.out,
+        &header,
+        &sim.scene_bodies(),
+        WriterOptions::default(),
+    )?;
 
     let steps = (req.duration / dt).round() as u64;
     let viz_every = ((1.0 / req.config.log.viz_rate_hz) / dt).round().max(1.0) as u64;
@@ -211,7 +275,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         let snap = sim.snapshot();
         let frame = step_frame(step, &robot, &input, &out, &snap);
         summary.push(&frame);
-        writer.write_step(&frame)?;
+        writer.write_step_owned(frame)?;
         if req.config.log.log_dynamics {
             writer.write_dynamics(&dynamics_frame(step, &input, &out))?;
         }

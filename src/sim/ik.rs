@@ -1,6 +1,8 @@
 //! Inverse kinematics of the end-effector by damped least squares on MuJoCo's Jacobians,
 //! used once to place the arm at a scenario's start pose (never inside the control loop).
-use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+use crate::control::angle_axis;
 
 use super::Sim;
 
@@ -34,9 +36,11 @@ impl Sim {
             self.set_joint_positions(&q)?;
             let input = self.control_input(&[], &[]);
             let e_p = pos - input.ee.pos;
-            let rel = Rotation3::from_matrix_unchecked(input.ee.rot.transpose() * rot);
-            let e_r = input.ee.rot * rel.scaled_axis();
+            let e_r = input.ee.rot * angle_axis(&(input.ee.rot.transpose() * rot));
             errs = (e_p.norm(), e_r.norm());
+            if !errs.0.is_finite() || !errs.1.is_finite() {
+                break;
+            }
             if errs.0 < 1e-5 && errs.1 < 1e-4 {
                 break;
             }

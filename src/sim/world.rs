@@ -50,11 +50,18 @@ pub struct Sim {
     mass_buf: Vec<f64>,
 }
 
-fn find(model: &MjModel, kind: MjtObjBase, label: &'static str, name: &str) -> Result<usize, SimError> {
-    model.name_to_id(kind, name).ok_or_else(|| SimError::Missing {
-        kind: label,
-        name: name.to_string(),
-    })
+fn find(
+    model: &MjModel,
+    kind: MjtObjBase,
+    label: &'static str,
+    name: &str,
+) -> Result<usize, SimError> {
+    model
+        .name_to_id(kind, name)
+        .ok_or_else(|| SimError::Missing {
+            kind: label,
+            name: name.to_string(),
+        })
 }
 
 /// Row-major 3×3 MuJoCo matrix to nalgebra.
@@ -93,7 +100,12 @@ impl Sim {
             let b = find(&model, MjtObjBase::mjOBJ_BODY, "body", &l.name)?;
             body_link[b] = Some(i);
             link_body.push(b);
-            center_site.push(find(&model, MjtObjBase::mjOBJ_SITE, "site", &l.center_site)?);
+            center_site.push(find(
+                &model,
+                MjtObjBase::mjOBJ_SITE,
+                "site",
+                &l.center_site,
+            )?);
         }
         let ee_site = find(&model, MjtObjBase::mjOBJ_SITE, "site", &robot.ee_site)?;
         let object_body = model.name_to_id(MjtObjBase::mjOBJ_BODY, "object");
@@ -191,7 +203,13 @@ impl Sim {
     pub fn step2(&mut self) -> Result<(), SimError> {
         self.data.step2();
         let t = self.data.time();
-        if self.data.qpos().iter().chain(self.data.qvel()).any(|x| !x.is_finite()) {
+        if self
+            .data
+            .qpos()
+            .iter()
+            .chain(self.data.qvel())
+            .any(|x| !x.is_finite())
+        {
             return Err(SimError::Diverged { t });
         }
         Ok(())
@@ -199,11 +217,20 @@ impl Sim {
 
     /// Number of MuJoCo warnings raised so far (all kinds).
     pub fn warnings(&self) -> u64 {
-        self.data.warning().iter().map(|w| w.number.max(0) as u64).sum()
+        self.data
+            .warning()
+            .iter()
+            .map(|w| w.number.max(0) as u64)
+            .sum()
     }
 
     /// Positional (3×N) and rotational (3×N) Jacobians restricted to the robot's dofs.
-    fn jacobians(&self, point: &Vector3<f64>, body: usize, rot: bool) -> (DMatrix<f64>, DMatrix<f64>) {
+    fn jacobians(
+        &self,
+        point: &Vector3<f64>,
+        body: usize,
+        rot: bool,
+    ) -> (DMatrix<f64>, DMatrix<f64>) {
         let nv = self.data.model().ffi().nv as usize;
         let (jp, jr) = self.data.jac(true, rot, &[point.x, point.y, point.z], body);
         let n = self.dof_adr.len();
@@ -226,7 +253,8 @@ impl Sim {
         let nv = self.data.model().ffi().nv as usize;
         let q = DVector::from_iterator(n, self.qpos_adr.iter().map(|&a| self.data.qpos()[a]));
         let qd = DVector::from_iterator(n, self.dof_adr.iter().map(|&a| self.data.qvel()[a]));
-        let bias = DVector::from_iterator(n, self.dof_adr.iter().map(|&a| self.data.qfrc_bias()[a]));
+        let bias =
+            DVector::from_iterator(n, self.dof_adr.iter().map(|&a| self.data.qfrc_bias()[a]));
         let mut buf = std::mem::take(&mut self.mass_buf);
         self.data.full_m(&mut buf).expect("mass buffer sized nv×nv");
         let mass = DMatrix::from_fn(n, n, |r, c| buf[self.dof_adr[r] * nv + self.dof_adr[c]]);
