@@ -17,7 +17,8 @@ pub struct ContactOptions {
     /// d_d: damping of the desired-point impedance (N·s/m). Paper: 1 N·s/m (Eq. 15).
     pub desired_damping: f64,
     /// λ: speed of the desired points' references (m/s) in Eq. 18. The paper gives no value;
-    /// 0.05 m/s matches the 5 cm/s it uses for grasping.
+    /// ours, chosen on Exp 1 (0.05 m/s, the speed the paper uses for grasping, gave about one
+    /// contact fewer on average).
     pub desired_speed: f64,
     /// Largest distance between a desired point and its reference (m); the integrated
     /// reference is clamped to it. The authors' code used 0.05 m.
@@ -55,7 +56,7 @@ impl Default for ContactOptions {
             contact_force: 0.5,
             desired_stiffness: 5.0,
             desired_damping: 1.0,
-            desired_speed: 0.05,
+            desired_speed: 0.1,
             max_gap: 0.05,
             rest_kp: 0.1,
             rest_kd: 0.005,
