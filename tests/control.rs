@@ -389,7 +389,8 @@ fn desired_references_integrate_and_reset() {
     let p1 = out1.desired_points.iter().find(|d| d.link == 4).unwrap();
     let moved = p1.reference - p1.pos;
     assert!((moved - p1.velocity * 0.01).norm() < 1e-12);
-    assert!((p1.velocity.norm() - 0.05).abs() < 1e-12, "|v^j| = λ");
+    let lambda = ControllerOptions::default().control.desired_speed;
+    assert!((p1.velocity.norm() - lambda).abs() < 1e-12, "|v^j| = λ");
     // Eq. 15: the desired point is pulled along its reference: τ_d = Jᵀ (k x_e + d (v − J q̇)).
     let pk = input.points[4].as_ref().unwrap();
     let pk5 = input.points[5].as_ref().unwrap();
