@@ -58,6 +58,8 @@ pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), Stri
         .take(5)
         .collect();
     contact_links.extend(undesired);
+    // The skin reports contacts sorted by link.
+    contact_links.sort_unstable();
     let all: Vec<usize> = (0..robot.links.len()).collect();
     let kin = sim.control_input(&[], &all);
     let mut input = sim.control_input(&[], &desired);

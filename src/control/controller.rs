@@ -217,9 +217,16 @@ impl Controller {
         let dt = self.state.t_prev.map_or(0.0, |tp| (input.t - tp).max(0.0));
 
         // Sets. Contacts are sorted by link so every output is in a canonical order.
-        let mut contacts = input.contacts.clone();
-        contacts.sort_by_key(|c| c.link);
-        contacts.dedup_by_key(|c| c.link);
+        // (The skin already reports them sorted, one per link: then no copy is made.)
+        let sorted = input.contacts.windows(2).all(|w| w[0].link < w[1].link);
+        let contacts: std::borrow::Cow<'_, [super::Contact]> = if sorted {
+            std::borrow::Cow::Borrowed(&input.contacts)
+        } else {
+            let mut c = input.contacts.clone();
+            c.sort_by_key(|c| c.link);
+            c.dedup_by_key(|c| c.link);
+            std::borrow::Cow::Owned(c)
+        };
         let contact_links: Vec<usize> = contacts.iter().map(|c| c.link).collect();
         let mut desired = input.desired.clone();
         desired.sort_unstable();

@@ -41,32 +41,49 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 impl Chol {
     /// Factorises the lower triangle of `a`; `None` when a pivot is not positive or finite.
+    ///
+    /// Right-looking (outer-product) form on a column-major copy: every update is an axpy
+    /// over a contiguous column, which the compiler vectorises.
     pub fn new(a: &DMatrix<f64>) -> Option<Self> {
         let n = a.nrows();
         debug_assert_eq!(n, a.ncols());
-        let mut l = vec![0.0; n * n];
+        // Column-major working copy; after step k, column k holds L[k..n][k].
+        let mut w = a.as_slice().to_vec();
         let mut inv_diag = vec![0.0; n];
-        let src = a.as_slice();
-        for i in 0..n {
-            for j in 0..=i {
-                // a is symmetric: a[(i, j)] = a[(j, i)], contiguous in column-major order.
-                let s = src[i * n + j] - dot(&l[i * n..i * n + j], &l[j * n..j * n + j]);
-                if i == j {
-                    if !(s > 0.0) || !s.is_finite() {
-                        return None;
-                    }
-                    let d = s.sqrt();
-                    l[i * n + i] = d;
-                    inv_diag[i] = 1.0 / d;
-                } else {
-                    l[i * n + j] = s * inv_diag[j];
+        for k in 0..n {
+            let d = w[k * n + k];
+            if !(d > 0.0) || !d.is_finite() {
+                return None;
+            }
+            let d = d.sqrt();
+            let inv = 1.0 / d;
+            inv_diag[k] = inv;
+            w[k * n + k] = d;
+            for x in &mut w[k * n + k + 1..(k + 1) * n] {
+                *x *= inv;
+            }
+            // Trailing update of the lower triangle: A[j..n][j] -= L[j..n][k] · L[j][k].
+            let (head, tail) = w.split_at_mut((k + 1) * n);
+            let col_k = &head[k * n..(k + 1) * n];
+            for j in (k + 1)..n {
+                let ljk = col_k[j];
+                if ljk == 0.0 {
+                    continue;
+                }
+                let dst = &mut tail[(j - k - 1) * n + j..(j - k) * n];
+                for (x, l) in dst.iter_mut().zip(&col_k[j..n]) {
+                    *x -= l * ljk;
                 }
             }
         }
+        // L row-major (l) and Lᵀ row-major (lt = L column-major).
+        let mut l = vec![0.0; n * n];
         let mut lt = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..=i {
-                lt[j * n + i] = l[i * n + j];
+        for j in 0..n {
+            for i in j..n {
+                let v = w[j * n + i];
+                l[i * n + j] = v;
+                lt[j * n + i] = v;
             }
         }
         Some(Self { n, l, lt, inv_diag })
