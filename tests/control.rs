@@ -485,3 +485,26 @@ fn appendix_a_frames() {
     );
     assert!((p_r - Vector3::new(0.01 * 0.02 / 0.05, 0.0, 0.0)).norm() < 1e-12);
 }
+
+#[test]
+fn angle_axis_is_robust_to_round_off_and_matches_rotations() {
+    // A rotation whose trace rounds above 3 (seen from MuJoCo matrices) must give ~0, not NaN.
+    let nearly = Matrix3::identity() * (1.0 + 4e-16);
+    let v = angle_axis(&nearly);
+    assert!(v.iter().all(|x| x.is_finite()) && v.norm() < 1e-7);
+    // Rotation vectors round-trip, including close to π.
+    for axis_angle in [
+        Vector3::new(0.3, -0.2, 0.1),
+        Vector3::new(0.0, 0.0, 3.1),
+        Vector3::new(-1.2, 2.0, 0.5).normalize() * 2.9,
+    ] {
+        let r = nalgebra::Rotation3::from_scaled_axis(axis_angle);
+        assert!((angle_axis(r.matrix()) - axis_angle).norm() < 1e-9);
+    }
+    // rotate_towards moves by at most the step, along the geodesic.
+    let a = Matrix3::identity();
+    let b = *nalgebra::Rotation3::from_scaled_axis(Vector3::new(0.0, 0.0, 1.0)).matrix();
+    let mid = rotate_towards(&a, &b, 0.25);
+    assert!((angle_axis(&mid) - Vector3::new(0.0, 0.0, 0.25)).norm() < 1e-12);
+    assert_eq!(rotate_towards(&a, &b, 2.0), b);
+}
