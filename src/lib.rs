@@ -9,15 +9,18 @@
 //! - [`sim`] steps MuJoCo, reads the simulated tactile skin and fills the controller's input;
 //! - [`scenario`] holds the experiments (waypoints, seeds, durations) and the run loop;
 //! - [`log`] writes and reads the MCAP logs (our own JSON channels plus Foxglove schemas);
-//! - [`metrics`] computes per-run figures from a log alone.
+//! - [`metrics`] computes per-run figures from a log alone;
+//! - [`plot`] draws the paper's figures from logs (SVG, PNG).
 // `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bench;
 pub mod control;
+pub mod experiment;
 pub mod log;
 pub mod metrics;
 pub mod model;
+pub mod plot;
 pub mod scenario;
 pub mod sim;
 

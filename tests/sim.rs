@@ -250,6 +250,8 @@ fn run_exp1(dir: &Path, name: &str, duration: f64, config: RunConfig) -> (RunRes
     let out = dir.join(name);
     let req = RunRequest {
         scenario: Scenario::Exp1,
+        object: None,
+        method: palpate::scenario::Method::Active,
         seed: 0,
         duration,
         hand: HandKind::Allegro,

@@ -17,6 +17,8 @@ pub fn bench(steps: usize, sim_seconds: f64) -> Result<(), CliError> {
         let out = dir.join("exp1.mcap");
         let req = RunRequest {
             scenario: Scenario::Exp1,
+            object: None,
+            method: palpate::scenario::Method::Active,
             seed: 0,
             duration: sim_seconds,
             hand: HandKind::Allegro,

@@ -1,6 +1,9 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own file and returns a
 //! [`CliError`]; `main` prints it on one line and exits non-zero.
 mod bench;
+mod experiment;
+mod export;
+mod figure;
 mod run;
 mod summary;
 
@@ -54,8 +57,16 @@ pub struct Cli {
 enum Command {
     /// Run a scenario in simulation and log it to MCAP.
     Run {
-        /// Scenario: exp1 (explore the `spheres` shape, section 5.1.1).
+        /// Scenario: exp1 (explore the `spheres` shape, section 5.1.1), exp2 (inside of a cup,
+        /// 5.1.2), exp3 (`create` or `mailbox` with hand1/hand2, 5.1.3).
         scenario: String,
+        /// Object (default: spheres for exp1, cup1 for exp2, create for exp3).
+        #[arg(long)]
+        object: Option<String>,
+        /// Hand controller: active, or for exp2 the baselines low-compliance and
+        /// high-compliance (Table 2).
+        #[arg(long, default_value = "active")]
+        controller: String,
         /// Seed of the scenario's randomness (waypoints, start pose).
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -102,6 +113,54 @@ enum Command {
         #[arg(long, default_value_t = 5.0)]
         sim_seconds: f64,
     },
+    /// Run a whole experiment grid in parallel (resumable), then write its results table.
+    Experiment {
+        /// exp1 (10 seeds), exp2 (4 cups × 3 controllers × seeds), exp3 (2 objects × 2 hands ×
+        /// seeds).
+        experiment: String,
+        /// Folder for the logs and results (created).
+        #[arg(long)]
+        out_dir: PathBuf,
+        /// Seeds per cell (default: 10 for exp1, 3 otherwise).
+        #[arg(long)]
+        seeds: Option<u64>,
+        /// Parallel runs (default: the number of cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Simulated seconds per run (default: 50 for exp1 and exp3, 25 for exp2).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// TOML file with options for every run.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override one option, e.g. `--set control.contact_force=0.8` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Hide the progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Draw a figure from run logs: fig5 (Exp 1), fig9 (Exp 2), fig13 (Exp 3), timeline.
+    Figure {
+        /// fig5, fig9, fig13 or timeline.
+        figure: String,
+        /// The MCAP logs of the runs (exactly one for timeline).
+        runs: Vec<PathBuf>,
+        /// Output image: .svg or .png.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write a log's per-step table (contacts, forces, phase) for other tools.
+    Export {
+        /// The MCAP log.
+        file: PathBuf,
+        /// csv (parquet needs the polars feature, not built yet).
+        #[arg(long, default_value = "csv")]
+        format: String,
+        /// Output file (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// Runs the parsed command.
@@ -109,6 +168,8 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Run {
             scenario,
+            object,
+            controller,
             seed,
             duration,
             hand,
@@ -120,6 +181,8 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             set,
         } => run::run(run::RunArgs {
             scenario,
+            object,
+            controller,
             seed,
             duration,
             hand,
@@ -132,5 +195,26 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         }),
         Command::Summary { file, json } => summary::summary(&file, json),
         Command::Bench { steps, sim_seconds } => bench::bench(steps, sim_seconds),
+        Command::Experiment {
+            experiment,
+            out_dir,
+            seeds,
+            jobs,
+            duration,
+            config,
+            set,
+            quiet,
+        } => experiment::experiment(experiment::ExperimentArgs {
+            experiment,
+            out_dir,
+            seeds,
+            jobs,
+            duration,
+            config,
+            set,
+            quiet,
+        }),
+        Command::Figure { figure, runs, out } => figure::figure(&figure, &runs, &out),
+        Command::Export { file, format, out } => export::export(&file, &format, out.as_deref()),
     }
 }

@@ -3,7 +3,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use palpate::model::HandKind;
-use palpate::scenario::{run as run_scenario, RunConfig, RunRequest, Scenario};
+use palpate::scenario::{run as run_scenario, Method, RunConfig, RunRequest, Scenario};
 
 use super::CliError;
 
@@ -19,6 +19,8 @@ pub struct RunArgs {
     pub json: bool,
     pub quiet: bool,
     pub set: Vec<String>,
+    pub object: Option<String>,
+    pub controller: String,
 }
 
 pub fn run(a: RunArgs) -> Result<(), CliError> {
@@ -40,8 +42,11 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     if a.log_dynamics {
         config.log.log_dynamics = true;
     }
+    let method: Method = a.controller.parse().map_err(|e| CliError::from_err(&e))?;
     let req = RunRequest {
         scenario,
+        object: a.object.clone(),
+        method,
         seed: a.seed,
         duration: a.duration,
         hand,

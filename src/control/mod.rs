@@ -8,6 +8,7 @@
 //! Conventions: contact normals point from the link into the environment, so the contact
 //! Jacobian of Eq. 2 is `nᵀJ`, τ_c = Σ Jᵀn f_n presses, and Eq. 9's "≤ 0" means the projected
 //! torques never push an undesired contact further into the surface.
+mod arm_pose;
 mod controller;
 mod desired;
 mod error;
@@ -18,7 +19,9 @@ pub mod nullspace;
 mod options;
 mod sets;
 mod structure;
+mod subchain;
 
+pub use arm_pose::{arm_pose_torque, joint_pd, ArmPoseOptions};
 pub use controller::{ArmTask, ControlOutput, Controller, ControllerState};
 pub use desired::{exploration_velocity, DesiredPoint, DesiredReference};
 pub use error::ControlError;
@@ -30,3 +33,4 @@ pub use input::{Contact, ControlInput, EndEffector, PointKinematics};
 pub use options::{ContactOptions, ControllerOptions, ExplorationOptions};
 pub use sets::ContactSets;
 pub use structure::Structure;
+pub use subchain::SubChain;

@@ -1,8 +1,24 @@
 //! Figures computed from logs alone.
+//!
+//! - [`steps`]: the per-step statistics of a run, one row per step ([`StepTable`]);
+//! - [`aggregate`]: statistics over steps, per run and per group of runs (mean, std,
+//!   quantiles, histograms, box plots);
+//! - [`export`]: the step table as CSV (`palpate export`);
+//! - `summary`: the per-run [`Summary`] of `palpate summary`;
+//! - `stats`: streaming moments ([`Running`]).
+pub mod aggregate;
+pub mod export;
 mod stats;
+pub mod steps;
 mod summary;
 
+pub use aggregate::{
+    group_by, pooled_values, quantile, quantile_sorted, BoxStats, Describe, Histogram,
+    HistogramError, RunAggregate,
+};
+pub use export::{export_log, write_csv, ExportError, ExportFormat};
 pub use stats::{Running, Stats};
+pub use steps::{RunSteps, StepColumn, StepRow, StepTable};
 pub use summary::{
     summarize_log, AvgForceStats, ContactStats, MaxForceStats, Summary, SummaryBuilder,
 };

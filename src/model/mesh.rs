@@ -4,7 +4,9 @@
 //!
 //! Faces are counter-clockwise seen from outside, so the normal `(b − a) × (c − a)` points
 //! out of the solid.
+use super::primitive::SurfacePoint;
 use nalgebra::{UnitQuaternion, Vector3};
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -150,6 +152,123 @@ impl TriMesh {
         m
     }
 
+    /// Adds a vertex and returns its index.
+    pub fn push_vertex(&mut self, p: [f64; 3]) -> u32 {
+        self.vertices.push(p);
+        self.vertices.len() as u32 - 1
+    }
+
+    /// Adds the quads joining the vertex rows `a` and `b` (same length), each split in two
+    /// triangles `(a_j, a_{j+1}, b_{j+1})`, `(a_j, b_{j+1}, b_j)`; `closed` also joins the
+    /// last vertices to the first. The faces' normal is `(a_{j+1} − a_j) × (b_j − a_j)`:
+    /// going along `a` with `b` on the left, the normal points up.
+    pub fn strip(&mut self, a: &[u32], b: &[u32], closed: bool) {
+        assert_eq!(a.len(), b.len(), "strip rows differ in length");
+        let n = a.len();
+        let quads = if closed { n } else { n.saturating_sub(1) };
+        for j in 0..quads {
+            let j1 = (j + 1) % n;
+            self.faces.push([a[j], a[j1], b[j1]]);
+            self.faces.push([a[j], b[j1], b[j]]);
+        }
+    }
+
+    /// Fills the planar closed loop `ring` (vertex indices) towards `centre`, from which it
+    /// must be star-shaped: `rings − 1` scaled copies of the loop, then a fan at the centre.
+    /// The normal points towards the viewer who sees the loop counter-clockwise.
+    pub fn fill_star(&mut self, ring: &[u32], centre: [f64; 3], rings: usize) {
+        let rings = rings.max(1);
+        let outer: Vec<[f64; 3]> = ring.iter().map(|&k| self.vertices[k as usize]).collect();
+        let mut prev = ring.to_vec();
+        for k in (1..rings).rev() {
+            let f = k as f64 / rings as f64;
+            let next: Vec<u32> = outer
+                .iter()
+                .map(|q| {
+                    let p = std::array::from_fn(|i| centre[i] + f * (q[i] - centre[i]));
+                    self.push_vertex(p)
+                })
+                .collect();
+            self.strip(&prev, &next, true);
+            prev = next;
+        }
+        let c = self.push_vertex(centre);
+        let n = prev.len();
+        for j in 0..n {
+            self.faces.push([prev[j], prev[(j + 1) % n], c]);
+        }
+    }
+
+    /// Whether the mesh is a closed, consistently oriented surface: every directed edge
+    /// occurs exactly once and its reverse exactly once (each edge shared by exactly two
+    /// faces that traverse it in opposite directions). Edges are identified by vertex
+    /// index, so coincident but distinct vertices count as a crack.
+    pub fn is_closed(&self) -> bool {
+        let mut count = std::collections::HashMap::<(u32, u32), u32>::new();
+        for f in &self.faces {
+            for k in 0..3 {
+                *count.entry((f[k], f[(k + 1) % 3])).or_default() += 1;
+            }
+        }
+        count
+            .iter()
+            .all(|(&(a, b), &c)| c == 1 && a != b && count.get(&(b, a)) == Some(&1))
+    }
+
+    /// Centroid of the enclosed solid (uniform density), for a closed outward-facing mesh.
+    pub fn solid_centroid(&self) -> [f64; 3] {
+        let mut vol = 0.0;
+        let mut sum = Vector3::zeros();
+        for i in 0..self.faces.len() {
+            let [a, b, c] = self.triangle(i);
+            let dv = v(a).dot(&v(b).cross(&v(c))) / 6.0;
+            vol += dv;
+            sum += (v(a) + v(b) + v(c)) * (dv / 4.0);
+        }
+        let c = sum / vol;
+        [c.x, c.y, c.z]
+    }
+
+    /// Unit normal of face `i` (zero for a degenerate face).
+    pub fn face_normal(&self, i: usize) -> [f64; 3] {
+        let [a, b, c] = self.triangle(i);
+        let n = (v(b) - v(a)).cross(&(v(c) - v(a)));
+        let l = n.norm();
+        if l > 0.0 {
+            [n.x / l, n.y / l, n.z / l]
+        } else {
+            [0.0; 3]
+        }
+    }
+
+    /// `n` points drawn uniformly by area from the triangles, each with its face's
+    /// normal; deterministic for a given random number generator state.
+    pub fn sample<R: Rng>(&self, n: usize, rng: &mut R) -> Vec<SurfacePoint> {
+        let mut cum = Vec::with_capacity(self.faces.len());
+        let mut total = 0.0;
+        for i in 0..self.faces.len() {
+            total += self.face_area(i);
+            cum.push(total);
+        }
+        if total <= 0.0 {
+            return Vec::new();
+        }
+        (0..n)
+            .map(|_| {
+                let x = rng.gen_range(0.0..total);
+                let i = cum.partition_point(|&c| c <= x).min(cum.len() - 1);
+                let [a, b, c] = self.triangle(i);
+                let (r1, r2): (f64, f64) = (rng.gen_range(0.0..1.0), rng.gen_range(0.0..1.0));
+                let s = r1.sqrt();
+                let (wa, wb, wc) = (1.0 - s, s * (1.0 - r2), s * r2);
+                SurfacePoint {
+                    pos: std::array::from_fn(|k| wa * a[k] + wb * b[k] + wc * c[k]),
+                    normal: self.face_normal(i),
+                }
+            })
+            .collect()
+    }
+
     /// The surface of the box `[−h, h]` with `counts[k]` subdivisions along axis k.
     pub fn box_grid(h: [f64; 3], counts: [usize; 3]) -> TriMesh {
         let mut m = TriMesh::default();
@@ -197,6 +316,35 @@ mod tests {
         let m = TriMesh::box_grid([0.5; 3], [2, 3, 4]);
         assert!((m.area() - 6.0).abs() < 1e-12);
         assert!((m.signed_volume() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn closed_prism_from_strips_and_star_fills() {
+        // A square prism: side strip bottom → top, top filled counter-clockwise, bottom
+        // filled clockwise.
+        let sq = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let mut m = TriMesh::default();
+        let lo: Vec<u32> = sq
+            .iter()
+            .map(|p| m.push_vertex([p[0], p[1], 0.0]))
+            .collect();
+        let hi: Vec<u32> = sq
+            .iter()
+            .map(|p| m.push_vertex([p[0], p[1], 2.0]))
+            .collect();
+        m.strip(&lo, &hi, true);
+        m.fill_star(&hi, [0.5, 0.5, 2.0], 3);
+        let rev: Vec<u32> = lo.iter().rev().copied().collect();
+        m.fill_star(&rev, [0.5, 0.5, 0.0], 2);
+        assert!(m.is_closed());
+        assert!((m.signed_volume() - 2.0).abs() < 1e-12);
+        assert!((m.area() - 10.0).abs() < 1e-12);
+        let c = m.solid_centroid();
+        assert!((c[0] - 0.5).abs() < 1e-12 && (c[2] - 1.0).abs() < 1e-12);
+        // One flipped face breaks it, and so do unshared vertices.
+        m.faces[0].swap(0, 1);
+        assert!(!m.is_closed());
+        assert!(!TriMesh::box_grid([0.5; 3], [1, 1, 1]).is_closed());
     }
 
     #[test]

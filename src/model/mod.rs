@@ -5,21 +5,31 @@
 //! Files, one concept each: [`arm`] and [`hand`] hold the kinematic and inertial tables and
 //! build the robot's body tree (`body.rs`), from which both the MJCF ([`world`]) and the
 //! [`RobotSpec`] ([`robot_spec`]) are derived; [`object`] describes objects as unions of
-//! [`Primitive`]s (`primitive.rs`) with their exact surface as a [`TriMesh`] (`mesh.rs`).
+//! [`Primitive`]s (`primitive.rs`) with their exact surface as a [`TriMesh`] (`mesh.rs`);
+//! objects whose pieces only approximate a concave shape keep an analytic [`Surface`]
+//! ([`cup`], [`pocketed_disk`], [`arched_box`]) for their ground truth.
 //! Only [`World::load`] touches MuJoCo; nothing here does file I/O.
+pub mod arched_box;
 pub mod arm;
 mod body;
+pub mod cup;
 pub mod hand;
 pub mod mesh;
 mod mjcf;
 pub mod object;
+pub mod pocketed_disk;
 pub mod primitive;
 mod robot;
+pub mod surface;
 pub mod world;
 
+pub use arched_box::ArchedBox;
+pub use cup::{CupProfile, CupShape};
 pub use hand::{finger_count, finger_names};
 pub use mesh::TriMesh;
 pub use object::{builtin_object, builtin_object_names, MeshOptions, ObjectSpec};
+pub use pocketed_disk::PocketedDisk;
 pub use primitive::{Primitive, SurfacePoint};
 pub use robot::{robot_spec, HandKind, JointSpec, LinkPart, LinkSpec, ModelError, RobotSpec};
+pub use surface::Surface;
 pub use world::{world_xml, IntoObjectSpec, World};

@@ -11,8 +11,17 @@
 //! builder starts from [`DEFAULT_OBJECT_MASS`] and the origin and keeps what it is given
 //! with [`ObjectSpec::mass`] / [`ObjectSpec::com`]; [`ObjectSpec::estimated_com`] computes
 //! the uniform-density centroid of the union if needed.
+//!
+//! Concave objects whose pieces only approximate the shape (the cups, `create`) and objects
+//! whose union of pieces would give a ragged mesh (`mailbox`) carry an analytic
+//! [`Surface`]: it gives their collision pieces ([`ObjectSpec::from_surface`]) and their
+//! ground truth ([`ObjectSpec::truth_mesh`], [`ObjectSpec::sample_surface`]).
+use super::arched_box::ArchedBox;
+use super::cup::{CupProfile, CupShape};
 use super::mesh::TriMesh;
+use super::pocketed_disk::PocketedDisk;
 use super::primitive::{Primitive, SurfacePoint};
+use super::surface::Surface;
 use super::ModelError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -43,6 +52,10 @@ pub struct ObjectSpec {
     pub mass: f64,
     /// Centre of mass in the object frame (m), for the metrics.
     pub com: [f64; 3],
+    /// The exact surface, when the primitives only approximate it; `None` means the
+    /// surface is the union of the primitives.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface: Option<Surface>,
 }
 
 /// Default mass of a user object (kg).
@@ -56,7 +69,45 @@ impl ObjectSpec {
             primitives: Vec::new(),
             mass: DEFAULT_OBJECT_MASS,
             com: [0.0; 3],
+            surface: None,
         }
+    }
+
+    /// An object given by its exact surface: the collision primitives are the surface's
+    /// convex pieces, the centre of mass is the uniform-density centroid of the solid the
+    /// surface encloses (from its mesh at 5 mm edges).
+    pub fn from_surface(name: impl Into<String>, surface: Surface, mass: f64) -> Self {
+        ObjectSpec {
+            name: name.into(),
+            primitives: surface.primitives(),
+            mass,
+            com: surface.mesh(0.005).solid_centroid(),
+            surface: Some(surface),
+        }
+    }
+
+    /// The cup description if this object is a cup.
+    pub fn cup(&self) -> Option<&CupShape> {
+        match &self.surface {
+            Some(Surface::Cup(c)) => Some(c),
+            _ => None,
+        }
+    }
+
+    /// Height of a cup's rim above the object origin (m); `None` if not a cup.
+    pub fn rim_height(&self) -> Option<f64> {
+        self.cup().map(CupShape::rim_height)
+    }
+
+    /// Height of a cup's inner floor above the object origin (m); `None` if not a cup.
+    pub fn floor_height(&self) -> Option<f64> {
+        self.cup().map(CupShape::floor_height)
+    }
+
+    /// A cup's inner radius at height `z` (object frame, m): `None` if not a cup or if `z`
+    /// is below the floor or above the rim.
+    pub fn inner_radius_at(&self, z: f64) -> Option<f64> {
+        self.cup().and_then(|c| c.inner_radius_at(z))
     }
 
     /// Adds a primitive.
@@ -158,10 +209,14 @@ impl ObjectSpec {
         self.truth_mesh_with(&MeshOptions::default())
     }
 
-    /// The ground-truth surface: each primitive's triangulated surface without the
-    /// triangles whose centroid lies inside another primitive. Vertices lie on the exact
-    /// surface; along the intersection curves the mesh is ragged by up to one triangle.
+    /// The ground-truth surface. With a [`Surface`], its closed mesh. Otherwise each
+    /// primitive's triangulated surface without the triangles whose centroid lies inside
+    /// another primitive. Vertices lie on the exact surface; along the intersection curves
+    /// of a union the mesh is ragged by up to one triangle.
     pub fn truth_mesh_with(&self, opts: &MeshOptions) -> TriMesh {
+        if let Some(s) = &self.surface {
+            return s.mesh(opts.max_edge);
+        }
         let mut out = TriMesh::default();
         for (k, p) in self.primitives.iter().enumerate() {
             let mut m = p.triangulate(opts.max_edge);
@@ -175,9 +230,14 @@ impl ObjectSpec {
     /// `n` points drawn uniformly by area from the exact union surface, with outward
     /// normals; deterministic for a given `seed`. Each draw picks a primitive with
     /// probability proportional to its area, a uniform point on it, and rejects the point if
-    /// it lies inside another primitive.
+    /// it lies inside another primitive. With a [`Surface`], the points are drawn by area
+    /// from its [`truth_mesh`](Self::truth_mesh), with the faces' normals (within the chord
+    /// sag, below 0.02 mm, of the exact surface).
     pub fn sample_surface(&self, n: usize, seed: u64) -> Vec<SurfacePoint> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        if self.surface.is_some() {
+            return self.truth_mesh().sample(n, &mut rng);
+        }
         let areas: Vec<f64> = self.primitives.iter().map(|p| p.area()).collect();
         let total: f64 = areas.iter().sum();
         let mut out = Vec::with_capacity(n);
@@ -244,7 +304,9 @@ impl ObjectSpec {
 
 /// Names of the built-in objects.
 pub fn builtin_object_names() -> &'static [&'static str] {
-    &["spheres", "sphere"]
+    &[
+        "spheres", "sphere", "cup1", "cup2", "cup3", "cup4", "create", "mailbox",
+    ]
 }
 
 /// A built-in object by name.
@@ -252,6 +314,9 @@ pub fn builtin_object(name: &str) -> Result<ObjectSpec, ModelError> {
     match name {
         "spheres" => Ok(spheres()),
         "sphere" => Ok(ObjectSpec::new("sphere").sphere([0.0; 3], 0.07).mass(0.3)),
+        "cup1" | "cup2" | "cup3" | "cup4" => Ok(cup(name)),
+        "create" => Ok(create()),
+        "mailbox" => Ok(mailbox()),
         _ => Err(ModelError::UnknownObject {
             name: name.to_string(),
             known: builtin_object_names().join(", "),
@@ -275,3 +340,79 @@ fn spheres() -> ObjectSpec {
 
 /// Centre of mass of `spheres` (uniform density), from `estimated_com(400)`.
 const SPHERES_COM: [f64; 3] = [0.011211, 0.007611, 0.009954];
+
+/// Wall and base thickness of the built-in cups (m).
+const CUP_WALL: f64 = 0.005;
+/// Mass of a built-in cup (kg): a ceramic mug.
+const CUP_MASS: f64 = 0.35;
+
+/// The built-in cups, all open, with a 5 mm wall and base (origin at the centre of the
+/// base's bottom, z up the axis):
+/// - `cup1`: straight, inner diameter 14 cm, 12 cm high;
+/// - `cup2`: tapered, inner diameter 10 cm at the floor and 15 cm at the rim, 12 cm high;
+/// - `cup3`: a bowl, half an ellipse from a 7 cm flat floor to 15 cm at the rim, 10 cm high;
+/// - `cup4`: waisted, inner diameter 14 cm at the floor, 12.4 cm at 6 cm height and
+///   15.2 cm at the rim, 13 cm high.
+fn cup(name: &str) -> ObjectSpec {
+    let (profile, height) = match name {
+        "cup1" => (CupProfile::Straight { radius: 0.07 }, 0.12),
+        "cup2" => (
+            CupProfile::Tapered {
+                bottom: 0.05,
+                top: 0.075,
+            },
+            0.12,
+        ),
+        "cup3" => (
+            CupProfile::Bowl {
+                rim: 0.075,
+                floor: 0.035,
+            },
+            0.10,
+        ),
+        _ => (
+            CupProfile::Waisted {
+                bottom: 0.07,
+                waist: 0.062,
+                top: 0.076,
+                waist_height: 0.06,
+            },
+            0.13,
+        ),
+    };
+    let shape = CupShape {
+        profile,
+        height,
+        wall: CUP_WALL,
+        base: CUP_WALL,
+    };
+    ObjectSpec::from_surface(name, Surface::Cup(shape), CUP_MASS)
+}
+
+/// An iRobot-Create-like disk, 34 cm across and 7 cm high, with a kidney-shaped dust-bin
+/// pocket 4 cm deep on the −x side: between radii 8 and 14.5 cm, about 12 × 7.5 cm
+/// (see [`PocketedDisk`]). Origin at the centre of the bottom face; 3.6 kg.
+fn create() -> ObjectSpec {
+    let disk = PocketedDisk {
+        radius: 0.17,
+        height: 0.07,
+        depth: 0.04,
+        pocket_inner: 0.08,
+        pocket_outer: 0.145,
+        spokes: 64,
+        pocket_spokes: 4,
+    };
+    ObjectSpec::from_surface("create", Surface::PocketedDisk(disk), 3.6)
+}
+
+/// A curbside mailbox: 48 cm long (x), 16 cm wide (y), 23 cm high, a 15 cm box under a
+/// half-cylinder of radius 8 cm, with sharp edges. Origin at the centre of the bottom face;
+/// 4.5 kg.
+fn mailbox() -> ObjectSpec {
+    let b = ArchedBox {
+        length: 0.48,
+        width: 0.16,
+        body_height: 0.15,
+    };
+    ObjectSpec::from_surface("mailbox", Surface::ArchedBox(b), 4.5)
+}

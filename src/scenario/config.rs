@@ -107,6 +107,85 @@ impl Exp1Options {
     }
 }
 
+/// Options of Exp 2 (exploring the inside of a cup with the arm position-controlled).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Exp2Options {
+    /// Position of the cup's base centre in the world (m).
+    pub object_pos: [f64; 3],
+    /// Height of the fingertips above the rim at the start (m).
+    pub start_clearance: f64,
+    /// Lowering speed of the hand (m/s).
+    pub lower_speed: f64,
+    /// The hand stops going down when the fingertips are this far above the cup's base (m).
+    pub bottom_clearance: f64,
+    /// Rotation about the cup's axis once every finger touches (degrees).
+    pub rotate_deg: f64,
+    /// Rotation speed (degrees/s).
+    pub rotate_speed_deg: f64,
+    /// Lifting speed (m/s).
+    pub lift_speed: f64,
+    /// Seeded perturbation of the cup's position (m, uniform ±, horizontal).
+    pub jitter: f64,
+    /// Rest flexion of the hand's flexion joints before contact (rad): "all joints slightly
+    /// bent"; also the rest posture of the active method and the baselines' PD target.
+    pub rest_flexion: f64,
+    /// Arm pose control.
+    pub arm: crate::control::ArmPoseOptions,
+    /// PD gains (kp, kd) of the low-compliance baseline (Table 2).
+    pub low_compliance: [f64; 2],
+    /// PD gains (kp, kd) of the high-compliance baseline (Table 2).
+    pub high_compliance: [f64; 2],
+}
+
+impl Default for Exp2Options {
+    fn default() -> Self {
+        Self {
+            object_pos: [0.60, 0.0, 0.10],
+            start_clearance: 0.03,
+            lower_speed: 0.02,
+            bottom_clearance: 0.02,
+            rotate_deg: 90.0,
+            rotate_speed_deg: 10.0,
+            lift_speed: 0.02,
+            jitter: 0.005,
+            rest_flexion: 0.3,
+            arm: crate::control::ArmPoseOptions::default(),
+            low_compliance: [0.05, 0.01],
+            high_compliance: [0.005, 0.01],
+        }
+    }
+}
+
+/// Options of Exp 3 (exploring `create` and `mailbox` with `hand1` and `hand2`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Exp3Options {
+    /// Position of the `create` disk's bottom centre (m).
+    pub create_pos: [f64; 3],
+    /// Position of the `mailbox`'s bottom centre (m).
+    pub mailbox_pos: [f64; 3],
+    /// Number of waypoints.
+    pub waypoints: usize,
+    /// Seeded perturbation of the waypoints and the start position (m).
+    pub jitter: f64,
+    /// Height of the end-effector above the object's top at the start (m); higher than
+    /// Exp 1's because the flat tops put the curled fingertips lower.
+    pub start_height: f64,
+}
+
+impl Default for Exp3Options {
+    fn default() -> Self {
+        Self {
+            create_pos: [0.62, 0.0, 0.15],
+            mailbox_pos: [0.62, 0.0, 0.10],
+            waypoints: 6,
+            jitter: 0.02,
+            start_height: 0.10,
+        }
+    }
+}
+
 /// Everything a run can be configured with.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -121,6 +200,10 @@ pub struct RunConfig {
     pub log: LogOptions,
     /// Exp 1 (`[exp1]`).
     pub exp1: Exp1Options,
+    /// Exp 2 (`[exp2]`).
+    pub exp2: Exp2Options,
+    /// Exp 3 (`[exp3]`).
+    pub exp3: Exp3Options,
 }
 
 /// Recursively overlays `over` onto `base` (tables merge, other values replace).
@@ -177,7 +260,7 @@ impl RunConfig {
     /// ≈ 0.7 N). Every other option keeps its default.
     pub fn preset(scenario: &str) -> Self {
         let mut cfg = RunConfig::default();
-        if scenario == "exp1" {
+        if scenario == "exp1" || scenario == "exp3" {
             cfg.exploration.kp = 40.0;
             cfg.exploration.dp = 30.0;
             cfg.exploration.kr = 3.0;

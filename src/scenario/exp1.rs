@@ -47,11 +47,32 @@ pub fn waypoints(c: &Vector3<f64>, o: &Exp1Options, rng: &mut ChaCha8Rng) -> Vec
 
 /// Builds Exp 1 for a hand; `rng` is seeded with the run's seed.
 pub fn setup(hand: HandKind, cfg: &RunConfig, rng: &mut ChaCha8Rng) -> Result<Setup, ModelError> {
-    let o = &cfg.exp1;
-    let object = builtin_object("spheres")?;
+    let c = Vector3::from(cfg.exp1.object_pos);
+    explore_setup(hand, "spheres", &cfg.exp1, Some(c), rng)
+}
+
+/// An exploration of `object` in the manner of Exp 1 (also used by Exp 3), around `centre`
+/// (default: the centre of the object's bounding box).
+pub fn explore_setup(
+    hand: HandKind,
+    object: &str,
+    o: &Exp1Options,
+    centre: Option<Vector3<f64>>,
+    rng: &mut ChaCha8Rng,
+) -> Result<Setup, ModelError> {
+    let object = builtin_object(object)?;
     let mut world = World::new(hand, object, o.object_pos, [1.0, 0.0, 0.0, 0.0]);
     set_thumb_posture(&mut world.robot, &o.thumb_posture);
-    let c = Vector3::from(o.object_pos);
+    let (lo, hi) = world.object_aabb();
+    // The object's centre: its bounding box's, so that a shape whose origin is at its base
+    // is explored around its middle.
+    let c = centre.unwrap_or_else(|| {
+        Vector3::new(
+            0.5 * (lo[0] + hi[0]),
+            0.5 * (lo[1] + hi[1]),
+            0.5 * (lo[2] + hi[2]),
+        )
+    });
     let top = world.object_top_z();
     let (jx, jy) = if o.jitter > 0.0 {
         (

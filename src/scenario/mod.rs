@@ -1,9 +1,17 @@
 //! The experiments and the run loop that drives the simulation, the controller and the log.
 mod config;
 pub mod exp1;
+pub mod exp2;
+pub mod exp3;
+mod method;
+mod policy;
 mod record;
 mod run;
 
-pub use config::{ConfigError, Exp1Options, LogOptions, RunConfig};
+pub use config::{ConfigError, Exp1Options, Exp2Options, Exp3Options, LogOptions, RunConfig};
+pub use method::{Method, UnknownMethod};
+pub use policy::Policy;
 pub use record::{dynamics_frame, step_frame};
-pub use run::{run, setup, RunError, RunRequest, RunResult, Scenario, Setup, TaskRecord};
+pub use run::{
+    error_chain, run, setup, RunError, RunRequest, RunResult, Scenario, Setup, TaskRecord,
+};

@@ -8,28 +8,45 @@ use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{dynamics_frame, exp1, step_frame, RunConfig};
-use crate::control::{ArmTask, ControlError, Controller, Structure};
+use super::exp2::{CupDriver, CupPlan};
+use super::policy::{CupPolicy, HandPolicy, Policy};
+use super::{exp1, exp2, exp3, step_frame, Method, RunConfig};
+use crate::control::{ArmTask, ControlError, Controller, Structure, SubChain};
 use crate::log::{LogError, LogWriter, RunFooter, RunHeader, WriterOptions};
 use crate::metrics::{Summary, SummaryBuilder};
-use crate::model::{HandKind, ModelError, World};
+use crate::model::{HandKind, LinkPart, ModelError, World};
 use crate::sim::{Sim, SimError};
 
 /// The built-in scenarios.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Scenario {
     /// Exp 1: exploration of the `spheres` shape.
     Exp1,
+    /// Exp 2: the inside of a cup, arm position-controlled.
+    Exp2,
+    /// Exp 3: exploration of `create` and `mailbox` with `hand1` and `hand2`.
+    Exp3,
 }
 
 impl Scenario {
     /// All scenarios.
-    pub const ALL: [Scenario; 1] = [Scenario::Exp1];
+    pub const ALL: [Scenario; 3] = [Scenario::Exp1, Scenario::Exp2, Scenario::Exp3];
 
     /// The name used on the command line and in logs.
     pub fn name(self) -> &'static str {
         match self {
             Scenario::Exp1 => "exp1",
+            Scenario::Exp2 => "exp2",
+            Scenario::Exp3 => "exp3",
+        }
+    }
+
+    /// The object used when none is given.
+    pub fn default_object(self) -> &'static str {
+        match self {
+            Scenario::Exp1 => "spheres",
+            Scenario::Exp2 => "cup1",
+            Scenario::Exp3 => "create",
         }
     }
 }
@@ -128,6 +145,10 @@ pub struct RunRequest {
     pub duration: f64,
     /// Hand variant.
     pub hand: HandKind,
+    /// Object (None: the scenario's default).
+    pub object: Option<String>,
+    /// Hand controller.
+    pub method: Method,
     /// Configuration.
     pub config: RunConfig,
     /// Output MCAP file.
@@ -155,7 +176,7 @@ pub struct RunResult {
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// Unknown scenario name.
-    #[error("unknown scenario '{0}' (expected one of: exp1)")]
+    #[error("unknown scenario '{0}' (expected one of: exp1, exp2, exp3)")]
     UnknownScenario(String),
     /// Model error.
     #[error(transparent)]
@@ -179,11 +200,48 @@ pub enum RunError {
     Invalid(String),
 }
 
-/// Builds the scenario's setup.
-pub fn setup(req: &RunRequest) -> Result<Setup, RunError> {
+/// An error with its chain of causes on one line.
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut msg = e.to_string();
+    let mut src = e.source();
+    while let Some(s) = src {
+        let m = s.to_string();
+        if !msg.contains(&m) {
+            msg.push_str(": ");
+            msg.push_str(&m);
+        }
+        src = s.source();
+    }
+    msg
+}
+
+/// Builds the scenario's setup (and, for Exp 2, the cup plan).
+pub fn setup(req: &RunRequest) -> Result<(Setup, Option<CupPlan>), RunError> {
     let mut rng = ChaCha8Rng::seed_from_u64(req.seed);
+    let object = req
+        .object
+        .clone()
+        .unwrap_or_else(|| req.scenario.default_object().to_string());
+    if req.method != Method::Active && req.scenario != Scenario::Exp2 {
+        return Err(RunError::Invalid(format!(
+            "controller '{}' is only defined for exp2 (the arm is position-controlled there)",
+            req.method
+        )));
+    }
     match req.scenario {
-        Scenario::Exp1 => Ok(exp1::setup(req.hand, &req.config, &mut rng)?),
+        Scenario::Exp1 => {
+            if object != "spheres" {
+                return Err(RunError::Invalid(format!(
+                    "exp1 explores 'spheres', not '{object}'"
+                )));
+            }
+            Ok((exp1::setup(req.hand, &req.config, &mut rng)?, None))
+        }
+        Scenario::Exp2 => {
+            let (s, plan) = exp2::setup(req.hand, &object, &req.config, &mut rng)?;
+            Ok((s, Some(plan)))
+        }
+        Scenario::Exp3 => Ok((exp3::setup(req.hand, &object, &req.config, &mut rng)?, None)),
     }
 }
 
@@ -195,7 +253,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
             req.duration
         )));
     }
-    let setup = setup(req)?;
+    let (setup, cup) = setup(req)?;
     let robot = setup.world.robot.clone();
     let model = setup.world.load()?;
     let dt = model.opt().timestep;
@@ -212,14 +270,56 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
     }
 
     let options = req.config.controller();
-    let mut controller = Controller::new(Structure::new(&robot), options, setup.task.clone())
-        .map_err(|source| RunError::Control { t: 0.0, source })?;
+    let control_err = |source| RunError::Control { t: 0.0, source };
+    let mut policy = match &cup {
+        None => Policy::Whole(Box::new(
+            Controller::new(Structure::new(&robot), options, setup.task.clone())
+                .map_err(control_err)?,
+        )),
+        Some(plan) => {
+            // The fingertips' drop below the end-effector at the start posture.
+            let tips: Vec<usize> = (0..robot.links.len())
+                .filter(|&l| matches!(robot.links[l].part, LinkPart::Finger { segment: 3, .. }))
+                .collect();
+            let kin = sim.control_input(&[], &tips);
+            let lowest = tips
+                .iter()
+                .filter_map(|&l| kin.points[l].as_ref().map(|p| p.pos.z))
+                .fold(f64::INFINITY, f64::min);
+            let tip_drop = (kin.ee.pos.z - lowest).max(0.0) + 0.012;
+            let driver =
+                CupDriver::new(plan.clone(), &robot, kin.ee.pos, setup.start_rot, tip_drop);
+            let hand = match req.method {
+                Method::Active => {
+                    let sub = SubChain::hand(&robot);
+                    let ctrl = Controller::new(Structure::new(sub.spec()), options, ArmTask::None)
+                        .map_err(control_err)?;
+                    HandPolicy::Active(Box::new(ctrl), sub)
+                }
+                Method::LowCompliance => HandPolicy::Pd {
+                    kp: plan.opts.low_compliance[0],
+                    kd: plan.opts.low_compliance[1],
+                },
+                Method::HighCompliance => HandPolicy::Pd {
+                    kp: plan.opts.high_compliance[0],
+                    kd: plan.opts.high_compliance[1],
+                },
+            };
+            Policy::Cup(Box::new(CupPolicy {
+                driver,
+                hand,
+                structure: Structure::new(&robot),
+                arm: plan.opts.arm.clone(),
+                posture: ik.q[..robot.n_arm].to_vec(),
+            }))
+        }
+    };
 
     let header = RunHeader {
         program: "palpate".into(),
         version: crate::VERSION.into(),
         scenario: req.scenario.name().into(),
-        controller: "active".into(),
+        controller: req.method.name().into(),
         hand: req.hand.name().into(),
         object: setup.world.object.name.clone(),
         seed: req.seed,
@@ -261,7 +361,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         let skin = sim.read_skin();
         sim.step1();
         let input = sim.control_input(&skin, &setup.desired);
-        let out = match controller.step(&input) {
+        let (out, phase) = match policy.step(&input) {
             Ok(out) => out,
             Err(source) => {
                 outcome = Err(RunError::Control { t: input.t, source });
@@ -273,11 +373,12 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
             break;
         }
         let snap = sim.snapshot();
-        let frame = step_frame(step, &robot, &input, &out, &snap);
+        let mut frame = step_frame(step, &robot, &input, &out, &snap);
+        frame.phase = phase;
         summary.push(&frame);
         writer.write_step_owned(frame)?;
         if req.config.log.log_dynamics {
-            writer.write_dynamics(&dynamics_frame(step, &input, &out))?;
+            writer.write_dynamics(&policy.dynamics(step, &input, &out))?;
         }
         if step % viz_every == 0 {
             writer.write_poses(input.t, &sim.body_poses())?;

@@ -1,0 +1,104 @@
+//! `palpate experiment`: the whole grid of an experiment, its results table and figures.
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use palpate::experiment::{
+    default_duration, default_seeds, run_experiment, to_csv, to_markdown, ExperimentOptions,
+    RunOutcome,
+};
+use palpate::scenario::{RunConfig, Scenario};
+
+use super::CliError;
+
+/// Arguments of `palpate experiment`.
+pub struct ExperimentArgs {
+    pub experiment: String,
+    pub out_dir: PathBuf,
+    pub seeds: Option<u64>,
+    pub jobs: Option<usize>,
+    pub duration: Option<f64>,
+    pub config: Option<PathBuf>,
+    pub set: Vec<String>,
+    pub quiet: bool,
+}
+
+fn write(path: &std::path::Path, text: &str) -> Result<(), CliError> {
+    std::fs::write(path, text)
+        .map_err(|e| CliError(format!("cannot write {}: {e}", path.display())))
+}
+
+pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
+    let scenario: Scenario = a.experiment.parse().map_err(|e| CliError::from_err(&e))?;
+    let preset = RunConfig::preset(scenario.name());
+    let mut config = match &a.config {
+        Some(p) => RunConfig::from_file_over(&preset, p).map_err(|e| CliError::from_err(&e))?,
+        None => preset,
+    };
+    for kv in &a.set {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| CliError(format!("--set expects key=value, got '{kv}'")))?;
+        config
+            .set(k.trim(), v.trim())
+            .map_err(|e| CliError::from_err(&e))?;
+    }
+    let jobs = a.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let opts = ExperimentOptions {
+        scenario,
+        out_dir: a.out_dir.clone(),
+        seeds: a.seeds.unwrap_or_else(|| default_seeds(scenario)),
+        jobs,
+        duration: a.duration.unwrap_or_else(|| default_duration(scenario)),
+        config,
+        progress: !a.quiet && std::io::stderr().is_terminal(),
+    };
+    let started = std::time::Instant::now();
+    let report = run_experiment(&opts).map_err(|e| CliError::from_err(&e))?;
+    let wall = started.elapsed().as_secs_f64();
+    let (mut ran, mut skipped, mut failed) = (0, 0, Vec::new());
+    for (r, o) in &report.runs {
+        match o {
+            RunOutcome::Ran(_) => ran += 1,
+            RunOutcome::Skipped(_) => skipped += 1,
+            RunOutcome::Failed(msg) => failed.push(format!("{}: {msg}", r.label())),
+        }
+    }
+    let dir = &a.out_dir;
+    write(&dir.join("results.csv"), &to_csv(&report.table))?;
+    let md = to_markdown(&report.table);
+    write(&dir.join("results.md"), &md)?;
+    let json = serde_json::json!({
+        "experiment": scenario.name(),
+        "seeds": opts.seeds,
+        "duration_s": opts.duration,
+        "jobs": opts.jobs,
+        "wall_time_s": wall,
+        "ran": ran,
+        "skipped": skipped,
+        "failed": failed,
+        "groups": report.table,
+    });
+    write(
+        &dir.join("results.json"),
+        &serde_json::to_string_pretty(&json).expect("results serialise"),
+    )?;
+    super::print_line(&md)?;
+    super::print_line(&format!(
+        "{} runs: {ran} ran, {skipped} up to date, {} failed; {wall:.1} s wall with {} jobs; results in {}",
+        report.runs.len(),
+        failed.len(),
+        opts.jobs,
+        dir.display()
+    ))?;
+    for f in &failed {
+        eprintln!("failed: {f}");
+    }
+    if failed.len() == report.runs.len() && !failed.is_empty() {
+        return Err(CliError(format!("every run of {} failed", scenario.name())));
+    }
+    Ok(())
+}

@@ -1,0 +1,15 @@
+//! `palpate figure`: the paper's figures (fig5, fig9, fig13) or a run's timeline, from logs.
+use std::path::{Path, PathBuf};
+
+use palpate::plot::{make_figure, FigureKind};
+
+use super::CliError;
+
+pub fn figure(name: &str, runs: &[PathBuf], out: &Path) -> Result<(), CliError> {
+    let kind: FigureKind = name.parse().map_err(|e| CliError::from_err(&e))?;
+    let damage = make_figure(kind, runs, out).map_err(|e| CliError::from_err(&e))?;
+    for d in damage {
+        eprintln!("warning: {d} (the steps before it were used)");
+    }
+    super::print_line(&format!("figure written to {}", out.display()))
+}

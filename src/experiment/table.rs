@@ -1,0 +1,171 @@
+//! The results table of an experiment in the paper's Table 3 layout: per object, controller
+//! and hand, mean ± std over all time steps of all seeds of the contacts per step and the
+//! maximum and average contact force per step; written as CSV, Markdown and JSON.
+use std::fmt::Write as _;
+
+use serde::{Deserialize, Serialize};
+
+use super::{GridRun, RunOutcome};
+
+/// Mean and standard deviation pooled over the time steps of several runs.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct PooledStats {
+    /// Pooled mean.
+    pub mean: f64,
+    /// Pooled (population) standard deviation.
+    pub std: f64,
+    /// Number of samples (steps).
+    pub n: u64,
+}
+
+impl PooledStats {
+    /// Pools per-run (n, mean, std) triples exactly: the mean and variance of the union.
+    pub fn pool(parts: &[(u64, f64, f64)]) -> Self {
+        let n: u64 = parts.iter().map(|p| p.0).sum();
+        if n == 0 {
+            return Self::default();
+        }
+        let nf = n as f64;
+        let mean = parts.iter().map(|&(k, m, _)| k as f64 * m).sum::<f64>() / nf;
+        let second = parts
+            .iter()
+            .map(|&(k, m, s)| k as f64 * (s * s + m * m))
+            .sum::<f64>()
+            / nf;
+        Self {
+            mean,
+            std: (second - mean * mean).max(0.0).sqrt(),
+            n,
+        }
+    }
+}
+
+/// One row of the table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupRow {
+    /// Object.
+    pub object: String,
+    /// Hand controller.
+    pub controller: String,
+    /// Hand variant.
+    pub hand: String,
+    /// Runs that contributed.
+    pub runs: usize,
+    /// Runs that failed.
+    pub failed: usize,
+    /// Contacts per step.
+    pub contacts: PooledStats,
+    /// Maximum contact force per step (N), steps with a contact.
+    pub max_force_n: PooledStats,
+    /// Average contact force per step (N), steps with a contact.
+    pub avg_force_n: PooledStats,
+}
+
+/// Groups the runs by (object, controller, hand), in grid order.
+pub fn results_table(runs: &[(GridRun, RunOutcome)]) -> Vec<GroupRow> {
+    let mut keys: Vec<(String, String, String)> = Vec::new();
+    for (r, _) in runs {
+        let k = (
+            r.object.clone(),
+            r.method.name().to_string(),
+            r.hand.name().to_string(),
+        );
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    keys.into_iter()
+        .map(|(object, controller, hand)| {
+            let group: Vec<&RunOutcome> = runs
+                .iter()
+                .filter(|(r, _)| {
+                    r.object == object && r.method.name() == controller && r.hand.name() == hand
+                })
+                .map(|(_, o)| o)
+                .collect();
+            let summaries: Vec<_> = group
+                .iter()
+                .filter_map(|o| match o {
+                    RunOutcome::Ran(s) | RunOutcome::Skipped(s) => Some(s),
+                    RunOutcome::Failed(_) => None,
+                })
+                .collect();
+            let contacts: Vec<_> = summaries
+                .iter()
+                .map(|s| (s.steps, s.contacts.mean, s.contacts.std))
+                .collect();
+            let maxf: Vec<_> = summaries
+                .iter()
+                .map(|s| (s.steps_in_contact, s.max_force_n.mean, s.max_force_n.std))
+                .collect();
+            let avgf: Vec<_> = summaries
+                .iter()
+                .map(|s| (s.steps_in_contact, s.avg_force_n.mean, s.avg_force_n.std))
+                .collect();
+            GroupRow {
+                object,
+                controller,
+                hand,
+                runs: summaries.len(),
+                failed: group.len() - summaries.len(),
+                contacts: PooledStats::pool(&contacts),
+                max_force_n: PooledStats::pool(&maxf),
+                avg_force_n: PooledStats::pool(&avgf),
+            }
+        })
+        .collect()
+}
+
+/// The table as CSV.
+pub fn to_csv(rows: &[GroupRow]) -> String {
+    let mut s = String::from(
+        "object,controller,hand,runs,failed,contacts_mean,contacts_std,max_force_mean_n,max_force_std_n,avg_force_mean_n,avg_force_std_n\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
+            r.object,
+            r.controller,
+            r.hand,
+            r.runs,
+            r.failed,
+            r.contacts.mean,
+            r.contacts.std,
+            r.max_force_n.mean,
+            r.max_force_n.std,
+            r.avg_force_n.mean,
+            r.avg_force_n.std
+        );
+    }
+    s
+}
+
+/// The table as Markdown, in the layout of the paper's Table 3.
+pub fn to_markdown(rows: &[GroupRow]) -> String {
+    let mut s = String::from(
+        "| Object | Controller | Hand | Runs | Contacts per step | Max force per step (N) | Avg force per step (N) |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {}{} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} |",
+            r.object,
+            r.controller,
+            r.hand,
+            r.runs,
+            if r.failed > 0 {
+                format!(" ({} failed)", r.failed)
+            } else {
+                String::new()
+            },
+            r.contacts.mean,
+            r.contacts.std,
+            r.max_force_n.mean,
+            r.max_force_n.std,
+            r.avg_force_n.mean,
+            r.avg_force_n.std
+        );
+    }
+    s
+}

@@ -1,0 +1,240 @@
+//! Exp 2 (section 5.1.2): the inside of a cup. The arm is position-controlled: the hand,
+//! fingers pointing down, is lowered vertically into the cup's centre until every finger
+//! touches (or the fingertips near the base), rotated slowly about the cup's axis, then
+//! lifted out. The hand runs the active controller or one of the compliance baselines.
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use super::Setup;
+use crate::control::{ArmTask, Contact};
+use crate::model::{builtin_object, HandKind, LinkPart, ModelError, RobotSpec, World};
+use crate::scenario::{Exp2Options, RunConfig};
+
+/// The orientation with the fingers pointing down and the palm facing +x.
+pub fn fingers_down() -> Matrix3<f64> {
+    let x = Vector3::new(1.0, 0.0, 0.0);
+    let y = Vector3::new(0.0, 0.0, -1.0);
+    Matrix3::from_columns(&[x, y, x.cross(&y)])
+}
+
+/// Geometry of one cup run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CupPlan {
+    /// The cup's axis (a vertical line through this point).
+    pub axis: Vector3<f64>,
+    /// Height of the cup's rim (m).
+    pub rim_z: f64,
+    /// Height of the inside of the cup's base (m).
+    pub base_z: f64,
+    /// Options.
+    pub opts: Exp2Options,
+}
+
+/// Phase of the cup driver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CupPhase {
+    /// Going down until every finger touches.
+    Lower,
+    /// Turning about the cup's axis.
+    Rotate,
+    /// Going up out of the cup.
+    Lift,
+    /// Holding above the cup.
+    Done,
+}
+
+impl CupPhase {
+    /// Name used in logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            CupPhase::Lower => "lower",
+            CupPhase::Rotate => "rotate",
+            CupPhase::Lift => "lift",
+            CupPhase::Done => "done",
+        }
+    }
+}
+
+/// The higher-level controller of Exp 2: the end-effector reference over time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CupDriver {
+    plan: CupPlan,
+    /// Fingers (LinkPart finger index) that must touch before the rotation starts (all but
+    /// the thumb).
+    fingers: Vec<usize>,
+    /// Finger of each robot link (None for arm and palm).
+    finger_of: Vec<Option<usize>>,
+    phase: CupPhase,
+    start_pos: Vector3<f64>,
+    start_rot: Matrix3<f64>,
+    ref_pos: Vector3<f64>,
+    angle: f64,
+    min_z: f64,
+    t_prev: Option<f64>,
+}
+
+impl CupDriver {
+    /// A driver starting at the end-effector pose `start_pos`/`start_rot`, whose fingertips
+    /// hang `tip_drop` below the end-effector.
+    pub fn new(
+        plan: CupPlan,
+        robot: &RobotSpec,
+        start_pos: Vector3<f64>,
+        start_rot: Matrix3<f64>,
+        tip_drop: f64,
+    ) -> Self {
+        let finger_of: Vec<Option<usize>> = robot
+            .links
+            .iter()
+            .map(|l| match l.part {
+                LinkPart::Finger { finger, .. } => Some(finger),
+                _ => None,
+            })
+            .collect();
+        // The fingers that must touch before the rotation: every finger but the thumb, which
+        // sits on the palmar side and may never reach the wall.
+        let mut fingers: Vec<usize> = robot
+            .links
+            .iter()
+            .filter_map(|l| match l.part {
+                LinkPart::Finger {
+                    finger,
+                    thumb: false,
+                    ..
+                } => Some(finger),
+                _ => None,
+            })
+            .collect();
+        fingers.sort_unstable();
+        fingers.dedup();
+        let min_z = plan.base_z + plan.opts.bottom_clearance + tip_drop;
+        Self {
+            plan,
+            fingers,
+            finger_of,
+            phase: CupPhase::Lower,
+            start_pos,
+            start_rot,
+            ref_pos: start_pos,
+            angle: 0.0,
+            min_z,
+            t_prev: None,
+        }
+    }
+
+    /// The phase.
+    pub fn phase(&self) -> CupPhase {
+        self.phase
+    }
+
+    /// Advances to time `t` given the contacts; returns the end-effector reference.
+    pub fn step(&mut self, t: f64, contacts: &[Contact]) -> (Vector3<f64>, Matrix3<f64>) {
+        let dt = self.t_prev.map_or(0.0, |tp| (t - tp).max(0.0));
+        self.t_prev = Some(t);
+        let o = &self.plan.opts;
+        match self.phase {
+            CupPhase::Lower => {
+                let all_touch = self.fingers.iter().all(|f| {
+                    contacts
+                        .iter()
+                        .any(|c| self.finger_of.get(c.link).copied().flatten() == Some(*f))
+                });
+                self.ref_pos.z -= o.lower_speed * dt;
+                if all_touch || self.ref_pos.z <= self.min_z {
+                    self.ref_pos.z = self.ref_pos.z.max(self.min_z);
+                    self.phase = CupPhase::Rotate;
+                }
+            }
+            CupPhase::Rotate => {
+                let target = o.rotate_deg.to_radians();
+                let step = o.rotate_speed_deg.to_radians() * dt;
+                self.angle =
+                    (self.angle + step.copysign(target)).clamp(-target.abs(), target.abs());
+                if (self.angle - target).abs() < 1e-12 {
+                    self.phase = CupPhase::Lift;
+                }
+            }
+            CupPhase::Lift => {
+                self.ref_pos.z += o.lift_speed * dt;
+                if self.ref_pos.z >= self.start_pos.z {
+                    self.ref_pos.z = self.start_pos.z;
+                    self.phase = CupPhase::Done;
+                }
+            }
+            CupPhase::Done => {}
+        }
+        let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), self.angle);
+        let axis = self.plan.axis;
+        let rel = self.ref_pos - Vector3::new(axis.x, axis.y, self.ref_pos.z);
+        let pos = Vector3::new(axis.x, axis.y, self.ref_pos.z) + rz * rel;
+        (pos, rz.matrix() * self.start_rot)
+    }
+}
+
+/// Sets every flexion joint of the hand (j1–j3) to `flexion` and abductions to 0 as rest and
+/// initial posture; the thumb's rotation joint (j0) goes to the middle of its range.
+pub fn set_hand_rest(robot: &mut RobotSpec, flexion: f64) {
+    for j in robot.joints.iter_mut().skip(robot.n_arm) {
+        let v = if j.name.ends_with("_j0") {
+            if j.name.starts_with("thumb") {
+                0.5 * (j.lower + j.upper)
+            } else {
+                0.0
+            }
+        } else {
+            flexion
+        };
+        let v = v.clamp(j.lower, j.upper);
+        j.rest = v;
+        j.initial = v;
+    }
+}
+
+/// Builds Exp 2 on `object` (a cup) for a hand.
+pub fn setup(
+    hand: HandKind,
+    object: &str,
+    cfg: &RunConfig,
+    rng: &mut ChaCha8Rng,
+) -> Result<(Setup, CupPlan), ModelError> {
+    let o = &cfg.exp2;
+    let spec = builtin_object(object)?;
+    let mut pos = o.object_pos;
+    if o.jitter > 0.0 {
+        pos[0] += rng.gen_range(-o.jitter..=o.jitter);
+        pos[1] += rng.gen_range(-o.jitter..=o.jitter);
+    }
+    let mut world = World::new(hand, spec, pos, [1.0, 0.0, 0.0, 0.0]);
+    set_hand_rest(&mut world.robot, o.rest_flexion);
+    let (lo, hi) = world.object_aabb();
+    // Rim and inner floor from the cup's description (bounding box for other objects).
+    let rim_z = world.object.rim_height().map_or(hi[2], |h| pos[2] + h);
+    let base_z = world.object.floor_height().map_or(lo[2], |h| pos[2] + h);
+    let axis = Vector3::new(pos[0], pos[1], 0.0);
+    let robot = &world.robot;
+    let desired = (0..robot.links.len())
+        .filter(
+            |&i| matches!(robot.links[i].part, LinkPart::Finger { segment, .. } if segment >= 1),
+        )
+        .collect();
+    let plan = CupPlan {
+        axis,
+        rim_z,
+        base_z,
+        opts: o.clone(),
+    };
+    // The fingertips hang about 12 cm below the end-effector; the run loop measures the
+    // exact drop after placing the arm and the driver starts from there.
+    let start = Vector3::new(pos[0], pos[1], rim_z + o.start_clearance + 0.125);
+    Ok((
+        Setup {
+            world,
+            start_pos: start,
+            start_rot: fingers_down(),
+            task: ArmTask::None,
+            desired,
+        },
+        plan,
+    ))
+}

@@ -1,0 +1,178 @@
+//! What drives the robot in a run: the active controller on the whole robot (Exp 1 and 3),
+//! or, for Exp 2, the position-controlled arm with a hand controller (active on the hand
+//! alone, or a compliance baseline). Every policy returns a full-robot
+//! [`ControlOutput`] so the log looks the same whatever drove the run.
+use nalgebra::DVector;
+
+use super::exp2::CupDriver;
+use crate::control::{
+    arm_pose_torque, joint_pd, ArmPoseOptions, ContactSets, ControlError, ControlInput,
+    ControlOutput, Controller, DesiredPoint, Phase, Structure, SubChain,
+};
+use crate::log::DynamicsFrame;
+
+/// How the hand is controlled under a position-controlled arm.
+#[derive(Debug, Clone)]
+pub enum HandPolicy {
+    /// The multi-contact controller on the hand alone.
+    Active(Box<Controller>, SubChain),
+    /// A joint PD to the rest posture with these gains.
+    Pd {
+        /// P gain (N·m/rad).
+        kp: f64,
+        /// D gain (N·m·s/rad).
+        kd: f64,
+    },
+}
+
+/// The policy of a run.
+#[derive(Debug, Clone)]
+pub enum Policy {
+    /// The multi-contact controller on the whole robot.
+    Whole(Box<Controller>),
+    /// Exp 2: position-controlled arm, hand policy.
+    Cup(Box<CupPolicy>),
+}
+
+/// The parts of the Exp 2 policy.
+#[derive(Debug, Clone)]
+pub struct CupPolicy {
+    /// The reference generator.
+    pub driver: CupDriver,
+    /// The hand's controller.
+    pub hand: HandPolicy,
+    /// The whole robot's structure (for the logged sets).
+    pub structure: Structure,
+    /// Arm gains.
+    pub arm: ArmPoseOptions,
+    /// Arm posture for the null space (the start posture).
+    pub posture: Vec<f64>,
+}
+
+impl Policy {
+    /// One step; also returns the phase name for the log.
+    pub fn step(&mut self, input: &ControlInput) -> Result<(ControlOutput, String), ControlError> {
+        match self {
+            Policy::Whole(c) => {
+                let out = c.step(input)?;
+                let phase = out.phase.name().to_string();
+                Ok((out, phase))
+            }
+            Policy::Cup(cup) => {
+                let CupPolicy {
+                    driver,
+                    hand,
+                    structure,
+                    arm,
+                    posture,
+                } = &mut **cup;
+                let n = input.q.len();
+                let n_arm = structure.n_arm;
+                let (ref_pos, ref_rot) = driver.step(input.t, &input.contacts);
+                let tau_arm = arm_pose_torque(input, n_arm, &ref_pos, &ref_rot, posture, arm)?;
+                let mut arm_bias = input.bias.clone();
+                arm_bias.rows_mut(n_arm, n - n_arm).fill(0.0);
+                let links: Vec<usize> = input.contacts.iter().map(|c| c.link).collect();
+                let mut out = match hand {
+                    HandPolicy::Active(ctrl, sub) => {
+                        let h = ctrl.step(&sub.restrict(input))?;
+                        let sets = ContactSets {
+                            c_and_d: sub.expand_links(&h.sets.c_and_d),
+                            c_minus_d: {
+                                // Contacts on the arm are outside the hand's sets: undesired.
+                                let mut v = sub.expand_links(&h.sets.c_minus_d);
+                                v.extend(links.iter().filter(|&&l| sub.sub_link(l).is_none()));
+                                v.sort_unstable();
+                                v
+                            },
+                            d_minus_c: sub.expand_links(&h.sets.d_minus_c),
+                            k: sub.expand_joints(&h.sets.k),
+                        };
+                        ControlOutput {
+                            tau: sub.expand(&h.tau),
+                            tau_c: sub.expand(&h.tau_c),
+                            tau_d: sub.expand(&h.tau_d),
+                            tau_r: sub.expand(&h.tau_r),
+                            tau_e: DVector::zeros(n),
+                            tau_null: sub.expand(&h.tau_null),
+                            tau_limits: sub.expand(&h.tau_limits),
+                            tau_bias: input.bias.clone(),
+                            sets,
+                            blocking: sub.expand_links(&h.blocking),
+                            desired_points: h
+                                .desired_points
+                                .iter()
+                                .map(|d| DesiredPoint {
+                                    link: sub.full_link(d.link),
+                                    ..*d
+                                })
+                                .collect(),
+                            ee_ref_pos: ref_pos,
+                            ee_ref_rot: ref_rot,
+                            median_normal: None,
+                            waypoint: 0,
+                            phase: Phase::Explore,
+                            rows_c_and_d: h.rows_c_and_d,
+                            rows_c_minus_d: h.rows_c_minus_d,
+                            tau0: h.tau0,
+                        }
+                    }
+                    HandPolicy::Pd { kp, kd } => {
+                        let tau_r = joint_pd(input, n_arm..n, &structure.rest, *kp, *kd);
+                        let mut hand_bias = input.bias.clone();
+                        hand_bias.rows_mut(0, n_arm).fill(0.0);
+                        let sets = ContactSets::new(structure, &links, &input.desired);
+                        ControlOutput {
+                            tau: &tau_r + hand_bias,
+                            tau_c: DVector::zeros(n),
+                            tau_d: DVector::zeros(n),
+                            tau_r: tau_r.clone(),
+                            tau_e: DVector::zeros(n),
+                            tau_null: tau_r,
+                            tau_limits: DVector::zeros(n),
+                            tau_bias: input.bias.clone(),
+                            sets: ContactSets {
+                                k: (n_arm..n).collect(),
+                                ..sets
+                            },
+                            blocking: Vec::new(),
+                            desired_points: Vec::new(),
+                            ee_ref_pos: ref_pos,
+                            ee_ref_rot: ref_rot,
+                            median_normal: None,
+                            waypoint: 0,
+                            phase: Phase::Explore,
+                            rows_c_and_d: Vec::new(),
+                            rows_c_minus_d: Vec::new(),
+                            tau0: DVector::zeros(0),
+                        }
+                    }
+                };
+                // The arm: its pose task and its own bias compensation.
+                out.tau += &tau_arm + &arm_bias;
+                out.tau_e = tau_arm;
+                if out.tau.iter().any(|x| !x.is_finite()) {
+                    return Err(ControlError::NonFinite("output torque"));
+                }
+                Ok((out, driver.phase().name().to_string()))
+            }
+        }
+    }
+
+    /// The dynamics record of a step. For the whole robot: M and the contact rows. For Exp 2
+    /// with the active hand: the hand's block of M and the hand's rows (the arm is the
+    /// hand's fixed base there, so the null-space property holds for that sub-robot).
+    pub fn dynamics(&self, step: u64, input: &ControlInput, out: &ControlOutput) -> DynamicsFrame {
+        match self {
+            Policy::Cup(cup) => match &cup.hand {
+                HandPolicy::Active(_, sub) => {
+                    let mut f = super::dynamics_frame(step, &sub.restrict(input), out);
+                    f.n_tau0 = f.n_tau0[cup.structure.n_arm..].to_vec();
+                    f
+                }
+                HandPolicy::Pd { .. } => super::dynamics_frame(step, input, out),
+            },
+            Policy::Whole(_) => super::dynamics_frame(step, input, out),
+        }
+    }
+}

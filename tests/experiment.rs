@@ -1,0 +1,138 @@
+//! The experiment runner and its table: pooled statistics, grouping, resuming and failure
+//! isolation; the Exp 2 reference generator's phases.
+use nalgebra::{DMatrix, Matrix3, Vector3};
+use palpate::control::Contact;
+use palpate::experiment::{grid, run_experiment, ExperimentOptions, PooledStats, RunOutcome};
+use palpate::model::{robot_spec, HandKind, LinkPart};
+use palpate::scenario::exp2::{CupDriver, CupPhase, CupPlan};
+use palpate::scenario::{Exp2Options, Method, RunConfig, Scenario};
+
+#[test]
+fn pooled_statistics_equal_those_of_the_concatenated_samples() {
+    let a = [1.0, 2.0, 4.0, 8.0];
+    let b = [3.0, 3.0, 5.0];
+    let c = [10.0];
+    let stats = |x: &[f64]| {
+        let n = x.len() as f64;
+        let m = x.iter().sum::<f64>() / n;
+        let v = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / n;
+        (x.len() as u64, m, v.sqrt())
+    };
+    let all: Vec<f64> = a.iter().chain(&b).chain(&c).copied().collect();
+    let pooled = PooledStats::pool(&[stats(&a), stats(&b), stats(&c)]);
+    let (n, m, s) = stats(&all);
+    assert_eq!(pooled.n, n);
+    assert!((pooled.mean - m).abs() < 1e-12);
+    assert!((pooled.std - s).abs() < 1e-12);
+    assert_eq!(PooledStats::pool(&[]), PooledStats::default());
+}
+
+#[test]
+fn grids_have_the_paper_layout() {
+    let g = grid(Scenario::Exp2, 2);
+    assert_eq!(g.len(), 4 * 3 * 2);
+    assert!(g
+        .iter()
+        .any(|r| r.object == "cup4" && r.method == Method::HighCompliance));
+    let g = grid(Scenario::Exp3, 1);
+    assert_eq!(g.len(), 4);
+    assert!(g
+        .iter()
+        .all(|r| matches!(r.hand, HandKind::Hand1 | HandKind::Hand2)));
+    assert_eq!(grid(Scenario::Exp1, 10).len(), 10);
+}
+
+#[test]
+fn runner_resumes_and_isolates_failures() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = ExperimentOptions {
+        scenario: Scenario::Exp1,
+        out_dir: dir.path().to_path_buf(),
+        seeds: 2,
+        jobs: 2,
+        duration: 0.2,
+        config: RunConfig::preset("exp1"),
+        progress: false,
+    };
+    // Seed 1's log path is taken by a folder: that run fails, seed 0 still runs.
+    let runs = grid(Scenario::Exp1, 2);
+    std::fs::create_dir_all(runs[1].log_path(dir.path())).unwrap();
+    let first = run_experiment(&opts).unwrap();
+    assert!(matches!(first.runs[0].1, RunOutcome::Ran(_)));
+    match &first.runs[1].1 {
+        RunOutcome::Failed(msg) => assert!(msg.contains("s1.mcap"), "{msg}"),
+        other => panic!("expected a failure, got {other:?}"),
+    }
+    assert_eq!(first.table.len(), 1);
+    assert_eq!(first.table[0].runs, 1);
+    assert_eq!(first.table[0].failed, 1);
+    // Rerun: seed 0 is up to date, with the same figures.
+    let second = run_experiment(&opts).unwrap();
+    match (&first.runs[0].1, &second.runs[0].1) {
+        (RunOutcome::Ran(a), RunOutcome::Skipped(b)) => {
+            assert_eq!(a.contacts, b.contacts);
+            assert_eq!(a.steps, 200);
+        }
+        other => panic!("expected ran then skipped, got {other:?}"),
+    }
+    // A changed configuration is not up to date.
+    let mut changed = opts.clone();
+    changed.config.control.contact_force = 0.6;
+    let third = run_experiment(&changed).unwrap();
+    assert!(matches!(third.runs[0].1, RunOutcome::Ran(_)));
+}
+
+fn contact_on(link: usize) -> Contact {
+    Contact {
+        link,
+        pos: Vector3::zeros(),
+        normal: Vector3::x(),
+        force: 0.5,
+        jac: DMatrix::zeros(3, 23),
+    }
+}
+
+#[test]
+fn cup_driver_lowers_until_every_finger_touches_then_rotates_and_lifts() {
+    let robot = robot_spec(HandKind::Allegro);
+    let opts = Exp2Options::default();
+    let plan = CupPlan {
+        axis: Vector3::new(0.6, 0.0, 0.0),
+        rim_z: 0.22,
+        base_z: 0.11,
+        opts: opts.clone(),
+    };
+    let start = Vector3::new(0.6, 0.0, 0.4);
+    let mut d = CupDriver::new(plan, &robot, start, Matrix3::identity(), 0.12);
+    // Without contacts it goes down at the lowering speed.
+    let (p, _) = d.step(0.0, &[]);
+    assert_eq!(p, start);
+    let (p, _) = d.step(1.0, &[]);
+    assert!((p.z - (0.4 - opts.lower_speed)).abs() < 1e-12);
+    assert_eq!(d.phase(), CupPhase::Lower);
+    // One contact per finger: rotation starts.
+    let tips: Vec<Contact> = (0..robot.links.len())
+        .filter(|&l| matches!(robot.links[l].part, LinkPart::Finger { segment: 3, .. }))
+        .map(contact_on)
+        .collect();
+    assert_eq!(tips.len(), 4);
+    d.step(1.5, &tips[..2]);
+    assert_eq!(d.phase(), CupPhase::Lower, "two fingers are not all");
+    // Index, middle and ring touch (the thumb need not).
+    d.step(2.0, &tips[..3]);
+    assert_eq!(d.phase(), CupPhase::Rotate);
+    let z_contact = d.step(2.0, &tips).0.z;
+    // Rotation about the vertical axis at the given speed, position on the axis kept.
+    let (p, r) = d.step(4.0, &tips);
+    let expect = (2.0 * opts.rotate_speed_deg).to_radians();
+    let angle = r[(1, 0)].atan2(r[(0, 0)]);
+    assert!((angle - expect).abs() < 1e-9);
+    assert!((p.z - z_contact).abs() < 1e-12 && (p.x - 0.6).abs() < 1e-12);
+    // After the full angle it lifts back to the start height, then holds.
+    let t_rot_end = 2.0 + opts.rotate_deg / opts.rotate_speed_deg;
+    d.step(t_rot_end + 0.01, &tips);
+    assert_eq!(d.phase(), CupPhase::Lift);
+    let (p, _) = d.step(t_rot_end + 100.0, &[]);
+    assert_eq!(d.phase(), CupPhase::Done);
+    assert!((p.z - start.z).abs() < 1e-12);
+}
