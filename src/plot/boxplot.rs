@@ -148,10 +148,8 @@ impl BoxPlotChart {
                 } else {
                     String::new()
                 }
-            } else if y_span >= 5.0 {
-                format!("{v:.1}")
             } else {
-                format!("{v:.2}")
+                style::tick_label(*v)
             }
         };
         let y_ticks = if counts {

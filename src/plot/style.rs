@@ -46,3 +46,11 @@ pub fn ensure_font() {
         let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
     });
 }
+
+/// A tick label: the value rounded to 6 decimals in its shortest form (`0`, `0.5`, `0.02`,
+/// `12`). plotters puts ticks on multiples of 1, 2 or 5 × 10ᵏ, so this is exact.
+pub fn tick_label(v: f64) -> String {
+    let r = (v * 1e6).round() / 1e6;
+    // Avoid `-0`.
+    format!("{}", if r == 0.0 { 0.0 } else { r })
+}

@@ -169,20 +169,11 @@ impl TimelineChart {
                 } else {
                     String::new()
                 }
-            } else if y_span >= 5.0 {
-                format!("{v:.1}")
             } else {
-                format!("{v:.2}")
+                style::tick_label(*v)
             }
         };
-        let t_span = x.end - x.start;
-        let x_fmt = |v: &f64| {
-            if t_span >= 5.0 {
-                format!("{v:.0}")
-            } else {
-                format!("{v:.1}")
-            }
-        };
+        let x_fmt = |v: &f64| style::tick_label(*v);
         chart
             .configure_mesh()
             .x_desc("time (s)")
@@ -207,9 +198,17 @@ impl TimelineChart {
             // the panel where a chattering signal turns back sharply.
             let line = ShapeStyle::from(colour).stroke_width(1);
             let stretches = decimate(&self.t, &s.values, MAX_BUCKETS);
+            // A stretch of one sample (a force defined on a single step) is a dot.
+            let (dots, lines): (Vec<_>, Vec<_>) = stretches.into_iter().partition(|s| s.len() == 1);
+            chart
+                .draw_series(
+                    dots.into_iter()
+                        .map(|p| Circle::new(p[0], 1, colour.filled())),
+                )
+                .map_err(DrawError::from_err)?;
             let anno = chart
                 .draw_series(
-                    stretches
+                    lines
                         .into_iter()
                         .map(|points| PathElement::new(points, line)),
                 )

@@ -119,6 +119,10 @@ pub struct Exp2Options {
     pub lower_speed: f64,
     /// The hand stops going down when the fingertips are this far above the cup's base (m).
     pub bottom_clearance: f64,
+    /// The rotation starts only once the end-effector (base of the middle finger) is at most
+    /// this far above the rim (m), to keep the proximal links off the rim. Default 1 m: off
+    /// (at 0.01 m the hand jams deeper in the cup and every method presses harder).
+    pub insertion: f64,
     /// Rotation about the cup's axis once every finger touches (degrees).
     pub rotate_deg: f64,
     /// Rotation speed (degrees/s).
@@ -145,6 +149,7 @@ impl Default for Exp2Options {
             start_clearance: 0.03,
             lower_speed: 0.02,
             bottom_clearance: 0.02,
+            insertion: 1.0,
             rotate_deg: 90.0,
             rotate_speed_deg: 10.0,
             lift_speed: 0.02,

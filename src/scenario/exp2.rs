@@ -141,7 +141,9 @@ impl CupDriver {
                         .any(|c| self.finger_of.get(c.link).copied().flatten() == Some(*f))
                 });
                 self.ref_pos.z -= o.lower_speed * dt;
-                if all_touch || self.ref_pos.z <= self.min_z {
+                // Deep enough that the proximal links are inside the cup, not on its rim.
+                let inside = self.ref_pos.z <= self.plan.rim_z + o.insertion;
+                if (all_touch && inside) || self.ref_pos.z <= self.min_z {
                     self.ref_pos.z = self.ref_pos.z.max(self.min_z);
                     self.phase = CupPhase::Rotate;
                 }
