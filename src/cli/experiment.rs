@@ -6,6 +6,7 @@ use palpate::experiment::{
     default_duration, default_seeds, run_experiment, to_csv, to_markdown, ExperimentOptions,
     RunOutcome,
 };
+use palpate::plot::{make_figure, FigureKind};
 use palpate::scenario::{RunConfig, Scenario};
 
 use super::CliError;
@@ -86,7 +87,32 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
         &dir.join("results.json"),
         &serde_json::to_string_pretty(&json).expect("results serialise"),
     )?;
+    // The experiment's figure, from the logs of the runs that succeeded.
+    let logs: Vec<PathBuf> = report
+        .runs
+        .iter()
+        .filter(|(_, o)| !matches!(o, RunOutcome::Failed(_)))
+        .map(|(r, _)| r.log_path(dir))
+        .collect();
+    let kind = match scenario {
+        Scenario::Exp1 => FigureKind::Fig5,
+        Scenario::Exp2 => FigureKind::Fig9,
+        Scenario::Exp3 => FigureKind::Fig13,
+    };
+    let mut figures = Vec::new();
+    if !logs.is_empty() {
+        for ext in ["svg", "png"] {
+            let out = dir.join(format!("{}.{ext}", kind.name()));
+            match make_figure(kind, &logs, &out) {
+                Ok(_) => figures.push(out.display().to_string()),
+                Err(e) => eprintln!("warning: no {} figure: {e}", kind.name()),
+            }
+        }
+    }
     super::print_line(&md)?;
+    if !figures.is_empty() {
+        super::print_line(&format!("figures: {}", figures.join(", ")))?;
+    }
     super::print_line(&format!(
         "{} runs: {ran} ran, {skipped} up to date, {} failed; {wall:.1} s wall with {} jobs; results in {}",
         report.runs.len(),
