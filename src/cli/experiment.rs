@@ -6,7 +6,7 @@ use palpate::experiment::{
     default_duration, default_seeds, run_experiment, to_csv, to_markdown, ExperimentOptions,
     RunOutcome,
 };
-use palpate::plot::{make_figure, FigureKind};
+use palpate::plot::{build, load_runs, FigureKind};
 use palpate::scenario::{RunConfig, Scenario};
 
 use super::CliError;
@@ -101,12 +101,19 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
     };
     let mut figures = Vec::new();
     if !logs.is_empty() {
-        for ext in ["svg", "png"] {
-            let out = dir.join(format!("{}.{ext}", kind.name()));
-            match make_figure(kind, &logs, &out) {
-                Ok(_) => figures.push(out.display().to_string()),
-                Err(e) => eprintln!("warning: no {} figure: {e}", kind.name()),
+        // Read the logs once, draw both formats.
+        let drawn = load_runs(&logs).and_then(|runs| build(kind, &runs));
+        match drawn {
+            Ok(figure) => {
+                for ext in ["svg", "png"] {
+                    let out = dir.join(format!("{}.{ext}", kind.name()));
+                    match figure.save(&out) {
+                        Ok(()) => figures.push(out.display().to_string()),
+                        Err(e) => eprintln!("warning: cannot write {}: {e}", out.display()),
+                    }
+                }
             }
+            Err(e) => eprintln!("warning: no {} figure: {e}", kind.name()),
         }
     }
     super::print_line(&md)?;
