@@ -162,6 +162,67 @@ impl Default for Exp2Options {
     }
 }
 
+impl Exp2Options {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("exp2.lower_speed", self.lower_speed),
+            ("exp2.rotate_speed_deg", self.rotate_speed_deg),
+            ("exp2.lift_speed", self.lift_speed),
+        ];
+        for (k, v) in positive {
+            if !(v > 0.0) || !v.is_finite() {
+                return Err(format!("{k} must be finite and > 0, got {v}"));
+            }
+        }
+        let finite = self.object_pos.iter().all(|x| x.is_finite())
+            && [
+                self.start_clearance,
+                self.bottom_clearance,
+                self.insertion,
+                self.rotate_deg,
+                self.rest_flexion,
+            ]
+            .iter()
+            .all(|x| x.is_finite());
+        if !finite || !(self.jitter >= 0.0) {
+            return Err("exp2 options must be finite and exp2.jitter >= 0".into());
+        }
+        let gains = self.low_compliance.iter().chain(&self.high_compliance);
+        let arm = &self.arm;
+        let arm_gains = [
+            arm.kp,
+            arm.dp,
+            arm.kr,
+            arm.dr,
+            arm.posture_kp,
+            arm.posture_kd,
+        ];
+        if !gains.chain(&arm_gains).all(|g| g.is_finite() && *g >= 0.0) {
+            return Err("exp2 gains must be finite and >= 0".into());
+        }
+        Ok(())
+    }
+}
+
+impl Exp3Options {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = self
+            .create_pos
+            .iter()
+            .chain(&self.mailbox_pos)
+            .all(|x| x.is_finite())
+            && self.start_height.is_finite();
+        if !finite || self.waypoints == 0 || !(self.jitter >= 0.0) {
+            return Err(
+                "exp3 options must be finite, exp3.waypoints >= 1, exp3.jitter >= 0".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
 /// Options of Exp 3 (exploring `create` and `mailbox` with `hand1` and `hand2`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -334,6 +395,8 @@ impl RunConfig {
             ));
         }
         cfg.exp1.validate().map_err(ConfigError::Invalid)?;
+        cfg.exp2.validate().map_err(ConfigError::Invalid)?;
+        cfg.exp3.validate().map_err(ConfigError::Invalid)?;
         Ok(cfg)
     }
 
