@@ -136,3 +136,32 @@ fn cup_driver_lowers_until_every_finger_touches_then_rotates_and_lifts() {
     assert_eq!(d.phase(), CupPhase::Done);
     assert!((p.z - start.z).abs() < 1e-12);
 }
+
+#[test]
+fn unknown_experiment_and_bad_options_are_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [
+        vec!["experiment", "exp9", "--out-dir"],
+        vec!["experiment", "exp1", "--seeds", "0", "--out-dir"],
+        vec![
+            "experiment",
+            "exp2",
+            "--set",
+            "exp2.lower_speed=-1",
+            "--out-dir",
+        ],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_palpate"))
+            .args(&args)
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.starts_with("error: ") && err.trim().lines().count() == 1,
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"));
+    }
+}

@@ -134,6 +134,10 @@ pub struct Exp2Options {
     /// Rest flexion of the hand's flexion joints before contact (rad): "all joints slightly
     /// bent"; also the rest posture of the active method and the baselines' PD target.
     pub rest_flexion: f64,
+    /// Rest angle of the index's first joint, opposite for the ring finger (rad). At −0.3 the
+    /// outer fingers enter the cup clear of its rim; at 0 the ring finger's proximal link
+    /// rides on the rim during the rotation and every method presses with 10 N and more.
+    pub adduction: f64,
     /// Arm pose control.
     pub arm: crate::control::ArmPoseOptions,
     /// PD gains (kp, kd) of the low-compliance baseline (Table 2).
@@ -155,6 +159,7 @@ impl Default for Exp2Options {
             lift_speed: 0.02,
             jitter: 0.005,
             rest_flexion: 0.3,
+            adduction: -0.3,
             arm: crate::control::ArmPoseOptions::default(),
             low_compliance: [0.05, 0.01],
             high_compliance: [0.005, 0.01],

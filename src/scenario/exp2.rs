@@ -174,13 +174,18 @@ impl CupDriver {
     }
 }
 
-/// Sets every flexion joint of the hand (j1–j3) to `flexion` and abductions to 0 as rest and
-/// initial posture; the thumb's rotation joint (j0) goes to the middle of its range.
-pub fn set_hand_rest(robot: &mut RobotSpec, flexion: f64) {
+/// Sets every flexion joint of the hand (j1–j3) to `flexion` as rest and initial posture,
+/// the first joint of the index to `adduction` and of the ring (and little) finger to
+/// `−adduction` (the middle finger's to 0); the thumb's j0 goes to the middle of its range.
+pub fn set_hand_rest(robot: &mut RobotSpec, flexion: f64, adduction: f64) {
     for j in robot.joints.iter_mut().skip(robot.n_arm) {
         let v = if j.name.ends_with("_j0") {
             if j.name.starts_with("thumb") {
                 0.5 * (j.lower + j.upper)
+            } else if j.name.starts_with("index") {
+                adduction
+            } else if j.name.starts_with("ring") || j.name.starts_with("little") {
+                -adduction
             } else {
                 0.0
             }
@@ -208,7 +213,7 @@ pub fn setup(
         pos[1] += rng.gen_range(-o.jitter..=o.jitter);
     }
     let mut world = World::new(hand, spec, pos, [1.0, 0.0, 0.0, 0.0]);
-    set_hand_rest(&mut world.robot, o.rest_flexion);
+    set_hand_rest(&mut world.robot, o.rest_flexion, o.adduction);
     let (lo, hi) = world.object_aabb();
     // Rim and inner floor from the cup's description (bounding box for other objects).
     let rim_z = world.object.rim_height().map_or(hi[2], |h| pos[2] + h);
