@@ -7,7 +7,7 @@ use palpate::experiment::{
     RunOutcome,
 };
 use palpate::plot::{build, load_runs, FigureKind};
-use palpate::scenario::{RunConfig, Scenario};
+use palpate::scenario::Scenario;
 
 use super::CliError;
 
@@ -30,19 +30,7 @@ fn write(path: &std::path::Path, text: &str) -> Result<(), CliError> {
 
 pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
     let scenario: Scenario = a.experiment.parse().map_err(|e| CliError::from_err(&e))?;
-    let preset = RunConfig::preset(scenario.name());
-    let mut config = match &a.config {
-        Some(p) => RunConfig::from_file_over(&preset, p).map_err(|e| CliError::from_err(&e))?,
-        None => preset,
-    };
-    for kv in &a.set {
-        let (k, v) = kv
-            .split_once('=')
-            .ok_or_else(|| CliError(format!("--set expects key=value, got '{kv}'")))?;
-        config
-            .set(k.trim(), v.trim())
-            .map_err(|e| CliError::from_err(&e))?;
-    }
+    let config = super::load_config(scenario, a.config.as_deref(), &a.set)?;
     let jobs = a.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())

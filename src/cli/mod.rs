@@ -19,18 +19,32 @@ pub struct CliError(pub String);
 impl CliError {
     /// From any error, with its chain of causes joined.
     pub fn from_err(e: &dyn std::error::Error) -> Self {
-        let mut msg = e.to_string();
-        let mut src = e.source();
-        while let Some(s) = src {
-            let s_msg = s.to_string();
-            if !msg.contains(&s_msg) {
-                msg.push_str(": ");
-                msg.push_str(&s_msg);
-            }
-            src = s.source();
-        }
-        CliError(msg)
+        CliError(palpate::scenario::error_chain(e))
     }
+}
+
+/// The configuration of a scenario's runs: its preset, then the `--config` file's keys,
+/// then each `--set key=value`.
+pub fn load_config(
+    scenario: palpate::scenario::Scenario,
+    file: Option<&std::path::Path>,
+    set: &[String],
+) -> Result<palpate::scenario::RunConfig, CliError> {
+    use palpate::scenario::RunConfig;
+    let preset = RunConfig::preset(scenario.name());
+    let mut config = match file {
+        Some(p) => RunConfig::from_file_over(&preset, p).map_err(|e| CliError::from_err(&e))?,
+        None => preset,
+    };
+    for kv in set {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| CliError(format!("--set expects key=value, got '{kv}'")))?;
+        config
+            .set(k.trim(), v.trim())
+            .map_err(|e| CliError::from_err(&e))?;
+    }
+    Ok(config)
 }
 
 /// Writes a line to standard output. A closed pipe (`palpate summary F | head`) ends the

@@ -3,7 +3,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use palpate::model::HandKind;
-use palpate::scenario::{run as run_scenario, Method, RunConfig, RunRequest, Scenario};
+use palpate::scenario::{run as run_scenario, Method, RunRequest, Scenario};
 
 use super::CliError;
 
@@ -26,19 +26,7 @@ pub struct RunArgs {
 pub fn run(a: RunArgs) -> Result<(), CliError> {
     let scenario: Scenario = a.scenario.parse().map_err(|e| CliError::from_err(&e))?;
     let hand: HandKind = a.hand.parse().map_err(|e| CliError::from_err(&e))?;
-    let preset = RunConfig::preset(scenario.name());
-    let mut config = match &a.config {
-        Some(p) => RunConfig::from_file_over(&preset, p).map_err(|e| CliError::from_err(&e))?,
-        None => preset,
-    };
-    for kv in &a.set {
-        let (k, v) = kv
-            .split_once('=')
-            .ok_or_else(|| CliError(format!("--set expects key=value, got '{kv}'")))?;
-        config
-            .set(k.trim(), v.trim())
-            .map_err(|e| CliError::from_err(&e))?;
-    }
+    let mut config = super::load_config(scenario, a.config.as_deref(), &a.set)?;
     if a.log_dynamics {
         config.log.log_dynamics = true;
     }

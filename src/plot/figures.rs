@@ -368,6 +368,20 @@ fn run_labels(runs: &[RunSteps]) -> Vec<String> {
         .collect()
 }
 
+/// The three-panel layout of Figures 5 and 13: contacts, maximum and average force.
+fn contacts_and_forces(panel: impl Fn(StepColumn, &str) -> Panel) -> Figure {
+    Figure {
+        size: (1800, 600),
+        rows: 1,
+        cols: 3,
+        panels: vec![
+            panel(StepColumn::Contacts, "Number of contacts"),
+            panel(StepColumn::MaxForce, "Maximum contact force"),
+            panel(StepColumn::AvgForce, "Average contact force"),
+        ],
+    }
+}
+
 /// Figure 5: contacts, maximum and average force over the steps of Exp 1 runs, one box per
 /// run and, for several runs, one for all of them.
 pub fn fig5(runs: &[RunSteps]) -> PlotResult<Figure> {
@@ -399,16 +413,7 @@ pub fn fig5(runs: &[RunSteps]) -> PlotResult<Figure> {
             counts: !col.is_force(),
         })
     };
-    Ok(Figure {
-        size: (1800, 600),
-        rows: 1,
-        cols: 3,
-        panels: vec![
-            panel(StepColumn::Contacts, "Number of contacts"),
-            panel(StepColumn::MaxForce, "Maximum contact force"),
-            panel(StepColumn::AvgForce, "Average contact force"),
-        ],
-    })
+    Ok(contacts_and_forces(panel))
 }
 
 /// Box panels with one group per `group` value (natural order) and one series per
@@ -540,16 +545,7 @@ pub fn fig13(runs: &[RunSteps]) -> PlotResult<Figure> {
             col.is_force().then(|| reference(force)).flatten(),
         )
     };
-    Ok(Figure {
-        size: (1800, 600),
-        rows: 1,
-        cols: 3,
-        panels: vec![
-            panel(StepColumn::Contacts, "Number of contacts"),
-            panel(StepColumn::MaxForce, "Maximum contact force"),
-            panel(StepColumn::AvgForce, "Average contact force"),
-        ],
-    })
+    Ok(contacts_and_forces(panel))
 }
 
 /// Contacts and forces over time for one run.
