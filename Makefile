@@ -1,4 +1,5 @@
-# The two entry points of the README. Both do the whole set-up first (MuJoCo runtime).
+# The two entry points of the README. Both do the whole set-up first (MuJoCo runtime,
+# libclang for qhull's bindgen); the tests also set up the Python venv with rosbags.
 .PHONY: setup demo test bench
 
 setup:
@@ -10,6 +11,7 @@ demo: setup
 	cargo run --release -- run exp1 --seed 0 --duration 50 --out out/exp1.mcap
 
 test: setup
+	./scripts/setup-python.sh
 	cargo test --no-fail-fast
 
 bench: setup

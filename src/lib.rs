@@ -15,12 +15,15 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bench;
+pub mod bag;
 pub mod control;
 pub mod experiment;
 pub mod log;
 pub mod metrics;
 pub mod model;
 pub mod plot;
+pub mod recon;
+pub mod replay;
 pub mod scenario;
 pub mod sim;
 

@@ -326,37 +326,59 @@ fn export_command_writes_csv_to_a_file_or_stdout() {
 }
 
 #[test]
-fn export_to_parquet_or_an_unknown_format_is_a_clear_error() {
+fn export_command_writes_parquet_that_reads_back_as_the_step_table() {
+    use polars::prelude::{DataType, SerReader};
     let dir = tempfile::tempdir().unwrap();
     write_log(&dir.path().join("run.mcap"), &header("exp1"), &frames());
-    for (format, expected) in [
-        (
-            "parquet",
-            "parquet export needs the polars feature, not built yet",
-        ),
-        ("xlsx", "unknown export format 'xlsx'"),
-    ] {
-        let out = palpate(
-            dir.path(),
-            &["export", "run.mcap", "--format", format, "--out", "x.out"],
-        );
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success());
-        assert!(err.starts_with(&format!("error: {expected}")), "{err}");
-        assert_eq!(err.lines().count(), 1, "{err}");
-        assert!(!err.contains("panicked"));
-        assert!(!dir.path().join("x.out").exists(), "nothing written");
-    }
+    let out = palpate(
+        dir.path(),
+        &["export", "run.mcap", "--format", "parquet", "--out", "steps.parquet"],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let file = std::fs::File::open(dir.path().join("steps.parquet")).unwrap();
+    let df = polars::prelude::ParquetReader::new(file).finish().unwrap();
+    let table = StepTable::from_frames(frames());
+    assert_eq!(df.height(), table.len());
+    let names: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
+    assert_eq!(names, StepTable::COLUMNS);
+    assert_eq!(df.column("contacts").unwrap().dtype(), &DataType::UInt32);
+    let ca = df.column("max_force").unwrap().f64().unwrap().clone();
+    let max_force: Vec<Option<f64>> = (0..df.height()).map(|i| ca.get(i)).collect();
+    assert_eq!(max_force, table.max_force, "nulls where no contact, exact floats");
+    let ca = df.column("phase").unwrap().str().unwrap().clone();
+    let phase: Vec<String> = (0..df.height())
+        .map(|i| ca.get(i).unwrap().to_string())
+        .collect();
+    assert_eq!(phase, table.phase);
+    assert!(df.equals_missing(&table.to_dataframe().unwrap()));
+}
+
+#[test]
+fn export_errors_are_clear_unknown_format_and_parquet_to_stdout() {
+    let dir = tempfile::tempdir().unwrap();
+    write_log(&dir.path().join("run.mcap"), &header("exp1"), &frames());
+    let out = palpate(
+        dir.path(),
+        &["export", "run.mcap", "--format", "xlsx", "--out", "x.out"],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.starts_with("error: unknown export format 'xlsx'"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!dir.path().join("x.out").exists(), "nothing written");
+    let out = palpate(dir.path(), &["export", "run.mcap", "--format", "parquet"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("give an output file with --out"), "{err}");
+    assert!(!err.contains("panicked"));
     assert!(matches!(
-        "parquet"
-            .parse::<ExportFormat>()
-            .map(|f| palpate::metrics::export_log(
-                &dir.path().join("run.mcap"),
-                f,
-                None,
-                &mut Vec::new()
-            )),
-        Ok(Err(ExportError::ParquetUnavailable))
+        palpate::metrics::export_log(
+            &dir.path().join("run.mcap"),
+            ExportFormat::Parquet,
+            None,
+            &mut Vec::new()
+        ),
+        Err(ExportError::ParquetNeedsFile)
     ));
     // A missing log.
     let out = palpate(dir.path(), &["export", "missing.mcap"]);

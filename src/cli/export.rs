@@ -1,4 +1,4 @@
-//! `palpate export`: a log's per-step table as CSV (parquet will come with polars).
+//! `palpate export`: a log's per-step table as CSV or Parquet.
 use std::path::Path;
 
 use palpate::metrics::{export_log, ExportError, ExportFormat};

@@ -4,6 +4,7 @@ mod bench;
 mod experiment;
 mod export;
 mod figure;
+mod replay;
 mod run;
 mod summary;
 
@@ -30,21 +31,9 @@ pub fn load_config(
     file: Option<&std::path::Path>,
     set: &[String],
 ) -> Result<palpate::scenario::RunConfig, CliError> {
-    use palpate::scenario::RunConfig;
-    let preset = RunConfig::preset(scenario.name());
-    let mut config = match file {
-        Some(p) => RunConfig::from_file_over(&preset, p).map_err(|e| CliError::from_err(&e))?,
-        None => preset,
-    };
-    for kv in set {
-        let (k, v) = kv
-            .split_once('=')
-            .ok_or_else(|| CliError(format!("--set expects key=value, got '{kv}'")))?;
-        config
-            .set(k.trim(), v.trim())
-            .map_err(|e| CliError::from_err(&e))?;
-    }
-    Ok(config)
+    palpate::scenario::RunConfig::preset(scenario.name())
+        .with_overrides(file, set)
+        .map_err(|e| CliError::from_err(&e))
 }
 
 /// Writes a line to standard output. A closed pipe (`palpate summary F | head`) ends the
@@ -118,14 +107,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Benchmarks: controller step time and simulation real-time factor.
+    /// Benchmarks: controller step time, simulation real-time factor, replay speed.
     Bench {
         /// Controller steps to time.
         #[arg(long, default_value_t = 20000)]
         steps: usize,
-        /// Simulated seconds of Exp 1 for the real-time factor (0 to skip).
+        /// Simulated seconds of Exp 1 for the real-time factor and the replay speed (0 to skip).
         #[arg(long, default_value_t = 5.0)]
         sim_seconds: f64,
+        /// Only time the open-loop replay of this log, and report the peak memory.
+        #[arg(long, value_name = "LOG")]
+        replay: Option<PathBuf>,
     },
     /// Run a whole experiment grid in parallel (resumable), then write its results table.
     Experiment {
@@ -164,11 +156,21 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Replay a log open-loop through the controller (changed options optional) and compare
+    /// the torques with the logged ones.
+    Replay(replay::ReplayArgs),
+    /// Re-simulate a logged run from its scenario, seed and options (changed optional).
+    Resim(replay::ResimArgs),
+    /// Compare two logs: channels, step fields and summary figures.
+    Diff(replay::DiffArgs),
+    /// Golden logs of data/golden: regenerate or check.
+    #[command(subcommand)]
+    Golden(replay::GoldenCommand),
     /// Write a log's per-step table (contacts, forces, phase) for other tools.
     Export {
         /// The MCAP log.
         file: PathBuf,
-        /// csv (parquet needs the polars feature, not built yet).
+        /// csv or parquet (parquet needs --out).
         #[arg(long, default_value = "csv")]
         format: String,
         /// Output file (default: standard output).
@@ -208,7 +210,11 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             set,
         }),
         Command::Summary { file, json } => summary::summary(&file, json),
-        Command::Bench { steps, sim_seconds } => bench::bench(steps, sim_seconds),
+        Command::Bench {
+            steps,
+            sim_seconds,
+            replay,
+        } => bench::bench(steps, sim_seconds, replay.as_deref()),
         Command::Experiment {
             experiment,
             out_dir,
@@ -229,6 +235,10 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             quiet,
         }),
         Command::Figure { figure, runs, out } => figure::figure(&figure, &runs, &out),
+        Command::Replay(args) => replay::replay(args),
+        Command::Resim(args) => replay::resim(args),
+        Command::Diff(args) => replay::diff(args),
+        Command::Golden(cmd) => replay::golden(cmd),
         Command::Export { file, format, out } => export::export(&file, &format, out.as_deref()),
     }
 }

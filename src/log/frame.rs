@@ -188,6 +188,26 @@ pub struct StepFrame {
     pub object_quat: [f64; 4],
 }
 
+/// One step of a replay through a (possibly changed) controller, on
+/// [`super::topic::REPLAY`]: the logged and the replayed torques side by side.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct ReplayFrame {
+    /// Step index.
+    pub step: u64,
+    /// Time (s).
+    #[serde(deserialize_with = "lenient")]
+    pub t: f64,
+    /// Torques of the original log (N·m).
+    #[serde(deserialize_with = "lenient")]
+    pub tau_logged: Vec<f64>,
+    /// Torques the replayed controller commanded (N·m).
+    #[serde(deserialize_with = "lenient")]
+    pub tau_replayed: Vec<f64>,
+    /// `tau_replayed − tau_logged` (N·m).
+    #[serde(deserialize_with = "lenient")]
+    pub tau_diff: Vec<f64>,
+}
+
 /// Per-step dynamics for offline verification of the null-space property (`--log-dynamics`).
 /// Matrices are row-major.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]

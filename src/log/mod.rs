@@ -38,8 +38,8 @@ pub mod writer;
 pub use cloud::TactileCloud;
 pub use error::{LogError, LogResult};
 pub use frame::{
-    BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, RunFooter, RunHeader, SceneBody,
-    ScenePrimitive, StepFrame,
+    BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, ReplayFrame, RunFooter, RunHeader,
+    SceneBody, ScenePrimitive, StepFrame,
 };
 pub use reader::{read_all, read_all_steps, LogContents, LogReader, LogRecord, ReaderOptions};
 pub use writer::{LogStats, LogWriter, WriterOptions};

@@ -68,6 +68,7 @@ pub struct LogReader<R: Read = BufReader<File>> {
     offset: u64,
     steps: u64,
     done: bool,
+    topics: std::collections::BTreeMap<String, u64>,
 }
 
 impl LogReader<BufReader<File>> {
@@ -105,6 +106,7 @@ impl<R: Read> LogReader<R> {
             offset: 0,
             steps: 0,
             done: false,
+            topics: std::collections::BTreeMap::new(),
         };
         loop {
             let message = match reader.next_message() {
@@ -142,6 +144,11 @@ impl<R: Read> LogReader<R> {
     /// The file (or label).
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Messages seen so far per channel (topic), every channel included, sorted by topic.
+    pub fn topic_counts(&self) -> &std::collections::BTreeMap<String, u64> {
+        &self.topics
     }
 
     /// Number of steps read so far.
@@ -261,7 +268,15 @@ impl<R: Read> LogReader<R> {
                     self.offset += read as u64;
                     self.reader.notify_read(read);
                 }
-                Some(Ok(MessageReadEvent::Message(message))) => return Some(Ok(message)),
+                Some(Ok(MessageReadEvent::Message(message))) => {
+                    match self.topics.get_mut(message.channel.topic.as_str()) {
+                        Some(n) => *n += 1,
+                        None => {
+                            self.topics.insert(message.channel.topic.clone(), 1);
+                        }
+                    }
+                    return Some(Ok(message));
+                }
                 Some(Err(e)) => {
                     self.done = true;
                     return Some(Err(self.damage(e)));

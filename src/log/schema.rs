@@ -235,10 +235,25 @@ pub fn run_footer() -> Value {
     ))
 }
 
+/// Schema of [`super::ReplayFrame`].
+pub fn replay_frame() -> Value {
+    root(object(
+        "palpate.ReplayFrame",
+        "One step of a replay: the logged and the replayed torques",
+        vec![
+            ("step", uint("Step index")),
+            ("t", num("Time (s)")),
+            ("tau_logged", nums("Torques of the original log (N·m)")),
+            ("tau_replayed", nums("Torques of the replayed controller (N·m)")),
+            ("tau_diff", nums("tau_replayed - tau_logged (N·m)")),
+        ],
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::frame::{
-        ContactRecord, DesiredPointRecord, DynamicsFrame, RunFooter, StepFrame,
+        ContactRecord, DesiredPointRecord, DynamicsFrame, ReplayFrame, RunFooter, StepFrame,
     };
     use super::*;
 
@@ -310,5 +325,7 @@ mod tests {
         })
         .unwrap();
         assert_eq!(keys(&f), schema_keys(&run_footer()));
+        let r = serde_json::to_value(ReplayFrame::default()).unwrap();
+        assert_eq!(keys(&r), schema_keys(&replay_frame()));
     }
 }

@@ -9,6 +9,8 @@ pub const DYNAMICS: &str = "/palpate/dynamics";
 /// The [`RunFooter`](super::RunFooter), once, after the last step (absent when the run was
 /// killed).
 pub const FOOTER: &str = "/palpate/footer";
+/// One [`ReplayFrame`](super::ReplayFrame) per step of a replay log (`palpate replay --out`).
+pub const REPLAY: &str = "/palpate/replay";
 /// `foxglove.FrameTransforms` from `world` to every body.
 pub const TF: &str = "/tf";
 /// `foxglove.SceneUpdate` with the shapes of every body, once, at t = 0.
@@ -24,6 +26,8 @@ pub const HEADER_SCHEMA: &str = "palpate.RunHeader";
 pub const STEP_SCHEMA: &str = "palpate.StepFrame";
 /// Schema name of [`DYNAMICS`].
 pub const DYNAMICS_SCHEMA: &str = "palpate.DynamicsFrame";
+/// Schema name of [`REPLAY`].
+pub const REPLAY_SCHEMA: &str = "palpate.ReplayFrame";
 /// Schema name of [`FOOTER`].
 pub const FOOTER_SCHEMA: &str = "palpate.RunFooter";
 

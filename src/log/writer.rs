@@ -24,7 +24,9 @@ use serde::Serialize;
 use super::cloud::TactileCloud;
 use super::error::{LogError, LogResult};
 use super::foxglove::{self, ArrowStyle, Time};
-use super::frame::{BodyPose, DynamicsFrame, RunFooter, RunHeader, SceneBody, StepFrame};
+use super::frame::{
+    BodyPose, DynamicsFrame, ReplayFrame, RunFooter, RunHeader, SceneBody, StepFrame,
+};
 use super::schema;
 use super::topic;
 
@@ -134,6 +136,7 @@ struct Channels {
     scene: Chan,
     cloud: Chan,
     contacts: Chan,
+    replay: Chan,
     footer: Chan,
 }
 
@@ -650,6 +653,13 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
         Ok(())
     }
 
+    /// Writes one [`ReplayFrame`] on [`topic::REPLAY`] (replay logs only).
+    pub fn write_replay(&mut self, frame: &ReplayFrame) -> LogResult<()> {
+        self.check_open("a replay frame")?;
+        self.ch.replay = self.put(topic::REPLAY, self.ch.replay, nanos(frame.t), frame)?;
+        Ok(())
+    }
+
     /// Writes the poses of the bodies at time `t` (s) as one `foxglove.FrameTransforms` from
     /// `world` on [`topic::TF`]. How often is the caller's choice (a visualisation rate).
     pub fn write_poses(&mut self, t: f64, poses: &[BodyPose]) -> LogResult<()> {
@@ -795,6 +805,7 @@ fn register_channels<W: Write + Seek>(sink: &mut Sink<W>) -> LogResult<Channels>
             foxglove::SCENE_UPDATE_SCHEMA,
             foxglove::scene_update_schema(),
         )?,
+        replay: add(topic::REPLAY, topic::REPLAY_SCHEMA, schema::replay_frame())?,
         footer: add(topic::FOOTER, topic::FOOTER_SCHEMA, schema::run_footer())?,
     })
 }

@@ -5,8 +5,8 @@
 //! `f64`), undefined forces (steps without contact) are empty cells, and a phase name is
 //! quoted when it holds a comma, a quote or a line break. Lines end with `\n`.
 //!
-//! Parquet is recognised but not available: it will come with the `polars` feature (see
-//! [`super::steps`]), and asking for it is [`ExportError::ParquetUnavailable`].
+//! Parquet: the table's polars DataFrame ([`StepTable::to_dataframe`]) with the same
+//! columns, zstd-compressed, undefined forces as nulls. Parquet needs a file (`--out`).
 //!
 //! This module writes what it is given; reading logs is [`StepTable::from_log`]'s job.
 use std::fmt::Write as _;
@@ -24,7 +24,7 @@ use crate::log::LogError;
 pub enum ExportFormat {
     /// Comma-separated values with a header row.
     Csv,
-    /// Apache Parquet (needs the `polars` feature, not built yet).
+    /// Apache Parquet, written by polars.
     Parquet,
 }
 
@@ -55,9 +55,17 @@ pub enum ExportError {
     /// A format name that is neither `csv` nor `parquet`.
     #[error("unknown export format '{0}' (expected csv or parquet)")]
     UnknownFormat(String),
-    /// Parquet was asked for.
-    #[error("parquet export needs the polars feature, not built yet")]
-    ParquetUnavailable,
+    /// Parquet was asked for without an output file.
+    #[error("parquet is binary: give an output file with --out")]
+    ParquetNeedsFile,
+    /// polars could not build or write the table.
+    #[error("cannot write {}: {message}", path.display())]
+    Parquet {
+        /// The output file.
+        path: PathBuf,
+        /// polars' reason.
+        message: String,
+    },
     /// The log could not be read.
     #[error(transparent)]
     Log(#[from] LogError),
@@ -122,17 +130,31 @@ fn push_field(line: &mut String, s: &str) {
 
 /// Reads the log at `log` and writes its step table in `format` to `out` (a file), or to
 /// `stdout` when `out` is `None`. Returns the damage of a damaged log, whose steps up to
-/// the damage were exported. Parquet fails before the log is read.
+/// the damage were exported. Parquet to standard output fails before the log is read.
 pub fn export_log(
     log: &Path,
     format: ExportFormat,
     out: Option<&Path>,
     stdout: &mut dyn Write,
 ) -> Result<Option<LogError>, ExportError> {
-    if format == ExportFormat::Parquet {
-        return Err(ExportError::ParquetUnavailable);
+    if format == ExportFormat::Parquet && out.is_none() {
+        return Err(ExportError::ParquetNeedsFile);
     }
     let (table, _header, damage) = StepTable::from_log(log)?;
+    if let (ExportFormat::Parquet, Some(path)) = (format, out) {
+        let failed = |message: String| ExportError::Parquet {
+            path: path.to_path_buf(),
+            message,
+        };
+        let mut df = table.to_dataframe().map_err(|e| failed(e.to_string()))?;
+        let file = std::fs::File::create(path).map_err(|source| ExportError::Write {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        super::dataframe::write_parquet(&mut df, io::BufWriter::new(file))
+            .map_err(|e| failed(e.to_string()))?;
+        return Ok(damage);
+    }
     let result = match out {
         Some(path) => std::fs::File::create(path).and_then(|f| {
             let mut w = io::BufWriter::new(f);

@@ -3,11 +3,15 @@
 //! - [`steps`]: the per-step statistics of a run, one row per step ([`StepTable`]);
 //! - [`aggregate`]: statistics over steps, per run and per group of runs (mean, std,
 //!   quantiles, histograms, box plots);
-//! - [`export`]: the step table as CSV (`palpate export`);
+//! - [`dataframe`]: the step table as a polars DataFrame, and Parquet files;
+//! - [`gws`]: Grasp Wrench Space volume and epsilon of a set of contacts;
+//! - [`export`]: the step table as CSV or Parquet (`palpate export`);
 //! - `summary`: the per-run [`Summary`] of `palpate summary`;
 //! - `stats`: streaming moments ([`Running`]).
 pub mod aggregate;
+pub mod dataframe;
 pub mod export;
+pub mod gws;
 mod stats;
 pub mod steps;
 mod summary;

@@ -30,12 +30,10 @@
 //! [`StepTable::from_log`] straight from a file), and keeps only these columns, never the
 //! frames.
 //!
-//! A polars `DataFrame` (asked for in the project's issue 3) is not built here: polars is
-//! not a dependency yet (build time). The layout is chosen so that a `to_polars()` behind a
-//! `polars` feature is a column-by-column copy: every column is a `Vec` of a primitive type
-//! (`Option<f64>` becomes a nullable `Float64` series), the column names are
-//! [`StepTable::COLUMNS`] (also the CSV header of [`super::export`]), and `phase` would
-//! become a categorical series.
+//! The same table as a polars `DataFrame` is [`StepTable::to_dataframe`] (in
+//! [`super::dataframe`]): every column is a `Vec` of a primitive type (`Option<f64>`
+//! becomes a nullable `Float64` column), with the names [`StepTable::COLUMNS`] (also the
+//! CSV header of [`super::export`]).
 //!
 //! This module only reduces frames to rows; it must not aggregate over steps (see
 //! [`super::aggregate`]) nor write files (see [`super::export`]).

@@ -14,6 +14,9 @@ pub struct LogOptions {
     pub viz_rate_hz: f64,
     /// Also log M, the contact Jacobians, τ_0 and N_τ0 τ_0 at every step.
     pub log_dynamics: bool,
+    /// zstd level of the log's chunks: 1 (default) is fast, 19 is about a third smaller
+    /// and several times slower to write.
+    pub compression_level: u32,
 }
 
 impl Default for LogOptions {
@@ -21,6 +24,7 @@ impl Default for LogOptions {
         Self {
             viz_rate_hz: 50.0,
             log_dynamics: false,
+            compression_level: 1,
         }
     }
 }
@@ -391,6 +395,11 @@ impl RunConfig {
         cfg.controller()
             .validate()
             .map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        if !(1..=22).contains(&cfg.log.compression_level) {
+            return Err(ConfigError::Invalid(
+                "log.compression_level must be between 1 and 22".into(),
+            ));
+        }
         if !(cfg.log.viz_rate_hz > 0.0) || !cfg.log.viz_rate_hz.is_finite() {
             return Err(ConfigError::Invalid("log.viz_rate_hz must be > 0".into()));
         }
@@ -422,6 +431,61 @@ impl RunConfig {
             },
         })?;
         Ok(())
+    }
+
+    /// This configuration with a `--config` file's keys, then each `key=value` of `set`
+    /// (the command line's `--set`), applied over it.
+    pub fn with_overrides(&self, file: Option<&Path>, set: &[String]) -> Result<Self, ConfigError> {
+        let mut cfg = match file {
+            Some(p) => Self::from_file_over(self, p)?,
+            None => self.clone(),
+        };
+        for kv in set {
+            let (k, v) = kv.split_once('=').ok_or_else(|| {
+                ConfigError::Invalid(format!("--set expects key=value, got '{kv}'"))
+            })?;
+            cfg.set(k.trim(), v.trim())?;
+        }
+        Ok(cfg)
+    }
+
+    /// The dotted keys (`control.contact_force`) whose values differ between `self` and
+    /// `other`, sorted, each with both values as TOML text.
+    pub fn differences(&self, other: &RunConfig) -> Vec<(String, String, String)> {
+        fn flatten(prefix: &str, v: &toml::Value, out: &mut std::collections::BTreeMap<String, String>) {
+            match v {
+                toml::Value::Table(t) => {
+                    for (k, x) in t {
+                        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                        flatten(&key, x, out);
+                    }
+                }
+                other => {
+                    out.insert(prefix.to_string(), other.to_string());
+                }
+            }
+        }
+        let table = |c: &RunConfig| {
+            let mut out = std::collections::BTreeMap::new();
+            if let Ok(v) = toml::Value::try_from(c) {
+                flatten("", &v, &mut out);
+            }
+            out
+        };
+        let (a, b) = (table(self), table(other));
+        let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+        keys.into_iter()
+            .filter_map(|k| {
+                let (x, y) = (a.get(k), b.get(k));
+                (x != y).then(|| {
+                    (
+                        k.clone(),
+                        x.cloned().unwrap_or_default(),
+                        y.cloned().unwrap_or_default(),
+                    )
+                })
+            })
+            .collect()
     }
 
     /// The TOML text of this configuration.

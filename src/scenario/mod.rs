@@ -10,8 +10,8 @@ mod run;
 
 pub use config::{ConfigError, Exp1Options, Exp2Options, Exp3Options, LogOptions, RunConfig};
 pub use method::{Method, UnknownMethod};
-pub use policy::Policy;
+pub use policy::{CupPolicy, HandPolicy, Policy};
 pub use record::{dynamics_frame, step_frame};
 pub use run::{
-    error_chain, run, setup, RunError, RunRequest, RunResult, Scenario, Setup, TaskRecord,
+    build_policy, error_chain, run, setup, RunError, RunRequest, RunResult, Scenario, Setup, TaskRecord,
 };

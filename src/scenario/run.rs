@@ -100,6 +100,33 @@ impl TaskRecord {
     }
 }
 
+impl TaskRecord {
+    /// Parses the header's `task_json`.
+    pub fn from_json(text: &str) -> Result<Self, String> {
+        serde_json::from_str(text).map_err(|e| format!("task_json: {e}"))
+    }
+
+    /// The arm task this record describes.
+    pub fn arm_task(&self) -> Result<ArmTask, String> {
+        let v = |a: &[f64; 3]| Vector3::new(a[0], a[1], a[2]);
+        match self.arm_task.as_str() {
+            "explore" => Ok(ArmTask::Explore(crate::control::ExploreTask {
+                approach_target: v(&self.approach_target),
+                waypoints: self.waypoints.iter().map(v).collect(),
+            })),
+            "none" => Ok(ArmTask::None),
+            other => Err(format!(
+                "unknown arm task '{other}' (expected explore or none)"
+            )),
+        }
+    }
+
+    /// The end-effector start orientation.
+    pub fn start_rot(&self) -> Matrix3<f64> {
+        Matrix3::from_row_slice(&self.start_rot)
+    }
+}
+
 impl Setup {
     /// The task in serialisable form.
     pub fn task_record(&self) -> TaskRecord {
@@ -245,6 +272,73 @@ pub fn setup(req: &RunRequest) -> Result<(Setup, Option<CupPlan>), RunError> {
     }
 }
 
+/// Builds the policy of a run from its setup, with the controller options and Exp 2 gains
+/// of `config`. `sim` must hold the start posture `start_q` (its kinematics place the cup
+/// driver); a replay calls this with the first logged state, so it builds the same policy.
+/// The cup plan's options are replaced by `config.exp2` (the same in a live run).
+pub fn build_policy(
+    method: Method,
+    config: &RunConfig,
+    setup: &Setup,
+    cup: Option<&CupPlan>,
+    sim: &mut Sim,
+    start_q: &[f64],
+) -> Result<Policy, RunError> {
+    let robot = &setup.world.robot;
+    let options = config.controller();
+    let control_err = |source| RunError::Control { t: 0.0, source };
+    let policy = match cup {
+        None => Policy::Whole(Box::new(
+            Controller::new(Structure::new(robot), options, setup.task.clone())
+                .map_err(control_err)?,
+        )),
+        Some(plan) => {
+            // The gains and speeds come from `config` (a replay may change them); the cup's
+            // geometry from the setup.
+            let plan = CupPlan {
+                opts: config.exp2.clone(),
+                ..plan.clone()
+            };
+            // The fingertips' drop below the end-effector at the start posture.
+            let tips: Vec<usize> = (0..robot.links.len())
+                .filter(|&l| matches!(robot.links[l].part, LinkPart::Finger { segment: 3, .. }))
+                .collect();
+            let kin = sim.control_input(&[], &tips);
+            let lowest = tips
+                .iter()
+                .filter_map(|&l| kin.points[l].as_ref().map(|p| p.pos.z))
+                .fold(f64::INFINITY, f64::min);
+            let tip_drop = (kin.ee.pos.z - lowest).max(0.0) + 0.012;
+            let driver =
+                CupDriver::new(plan.clone(), robot, kin.ee.pos, setup.start_rot, tip_drop);
+            let hand = match method {
+                Method::Active => {
+                    let sub = SubChain::hand(robot);
+                    let ctrl = Controller::new(Structure::new(sub.spec()), options, ArmTask::None)
+                        .map_err(control_err)?;
+                    HandPolicy::Active(Box::new(ctrl), sub)
+                }
+                Method::LowCompliance => HandPolicy::Pd {
+                    kp: plan.opts.low_compliance[0],
+                    kd: plan.opts.low_compliance[1],
+                },
+                Method::HighCompliance => HandPolicy::Pd {
+                    kp: plan.opts.high_compliance[0],
+                    kd: plan.opts.high_compliance[1],
+                },
+            };
+            Policy::Cup(Box::new(CupPolicy {
+                driver,
+                hand,
+                structure: Structure::new(robot),
+                arm: plan.opts.arm.clone(),
+                posture: start_q[..robot.n_arm].to_vec(),
+            }))
+        }
+    };
+    Ok(policy)
+}
+
 /// Runs a scenario to completion, writing its log.
 pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
     if !(req.duration > 0.0) || !req.duration.is_finite() {
@@ -269,51 +363,14 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         )));
     }
 
-    let options = req.config.controller();
-    let control_err = |source| RunError::Control { t: 0.0, source };
-    let mut policy = match &cup {
-        None => Policy::Whole(Box::new(
-            Controller::new(Structure::new(&robot), options, setup.task.clone())
-                .map_err(control_err)?,
-        )),
-        Some(plan) => {
-            // The fingertips' drop below the end-effector at the start posture.
-            let tips: Vec<usize> = (0..robot.links.len())
-                .filter(|&l| matches!(robot.links[l].part, LinkPart::Finger { segment: 3, .. }))
-                .collect();
-            let kin = sim.control_input(&[], &tips);
-            let lowest = tips
-                .iter()
-                .filter_map(|&l| kin.points[l].as_ref().map(|p| p.pos.z))
-                .fold(f64::INFINITY, f64::min);
-            let tip_drop = (kin.ee.pos.z - lowest).max(0.0) + 0.012;
-            let driver =
-                CupDriver::new(plan.clone(), &robot, kin.ee.pos, setup.start_rot, tip_drop);
-            let hand = match req.method {
-                Method::Active => {
-                    let sub = SubChain::hand(&robot);
-                    let ctrl = Controller::new(Structure::new(sub.spec()), options, ArmTask::None)
-                        .map_err(control_err)?;
-                    HandPolicy::Active(Box::new(ctrl), sub)
-                }
-                Method::LowCompliance => HandPolicy::Pd {
-                    kp: plan.opts.low_compliance[0],
-                    kd: plan.opts.low_compliance[1],
-                },
-                Method::HighCompliance => HandPolicy::Pd {
-                    kp: plan.opts.high_compliance[0],
-                    kd: plan.opts.high_compliance[1],
-                },
-            };
-            Policy::Cup(Box::new(CupPolicy {
-                driver,
-                hand,
-                structure: Structure::new(&robot),
-                arm: plan.opts.arm.clone(),
-                posture: ik.q[..robot.n_arm].to_vec(),
-            }))
-        }
-    };
+    let mut policy = build_policy(
+        req.method,
+        &req.config,
+        &setup,
+        cup.as_ref(),
+        &mut sim,
+        &ik.q,
+    )?;
 
     let header = RunHeader {
         program: "palpate".into(),
@@ -336,7 +393,10 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         &req.out,
         &header,
         &sim.scene_bodies(),
-        WriterOptions::default(),
+        WriterOptions {
+            compression_level: req.config.log.compression_level,
+            ..WriterOptions::default()
+        },
     )?;
 
     let steps = (req.duration / dt).round() as u64;

@@ -24,6 +24,12 @@ pub enum SimError {
         /// Actual size.
         got: usize,
     },
+    /// A state given to [`super::Sim::set_state`] holds a NaN or an infinity.
+    #[error("state at t = {t} s is not finite")]
+    NonFinite {
+        /// Time of the state.
+        t: f64,
+    },
     /// The simulation diverged (non-finite state).
     #[error("simulation diverged at t = {t:.3} s (non-finite state)")]
     Diverged {

@@ -159,6 +159,36 @@ impl Sim {
         Ok(())
     }
 
+    /// Sets the time and the robot's joint positions and velocities (the object keeps its
+    /// state) and recomputes the position- and velocity-dependent quantities, exactly as
+    /// [`Sim::step1`] does for the quantities [`Sim::control_input`] reads. This turns the
+    /// simulator into the kinematics and dynamics model of a replay: given the same state,
+    /// [`Sim::control_input`] gives the same bits as during the run.
+    pub fn set_state(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), SimError> {
+        for (what, v) in [("joint positions", q), ("joint velocities", qd)] {
+            if v.len() != self.qpos_adr.len() {
+                return Err(SimError::Dimension {
+                    what,
+                    expected: self.qpos_adr.len(),
+                    got: v.len(),
+                });
+            }
+        }
+        if !t.is_finite() || q.iter().chain(qd).any(|x| !x.is_finite()) {
+            return Err(SimError::NonFinite { t });
+        }
+        for (k, &adr) in self.qpos_adr.iter().enumerate() {
+            self.data.qpos_mut()[adr] = q[k];
+        }
+        for (k, &adr) in self.dof_adr.iter().enumerate() {
+            self.data.qvel_mut()[adr] = qd[k];
+        }
+        self.data.set_time(t);
+        self.data.fwd_position();
+        self.data.fwd_velocity();
+        Ok(())
+    }
+
     /// Raw robot–environment contacts of the last solve.
     pub fn raw_contacts(&self) -> Vec<RawContact> {
         let model = self.data.model();

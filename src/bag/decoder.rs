@@ -1,0 +1,305 @@
+//! [`Decoder`]: a message type compiled once, from its definitions, into a resolved layout
+//! that the ROS 1 ([`super::ros1ser`]) and CDR ([`super::cdr`]) decoders walk per message.
+//!
+//! Compiling resolves every type name (the bag's own definitions first, then the built-in
+//! table of [`super::types`]), rejects cycles, shares each nested type's layout and field
+//! names between all its uses, and computes each type's smallest encoded size, which caps
+//! array lengths read from a message before anything is allocated for them.
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use super::error::{BagError, BagResult, DecodeError};
+use super::msgdef::{normalize_type_name, ArrayKind, BaseType, Definitions, Dialect, Primitive};
+use super::types::builtin;
+use super::value::{StructType, Value};
+use super::{cdr, ros1ser};
+
+/// How a message's bytes are laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Encoding {
+    /// ROS 1 serialization: little-endian, packed, `uint32` lengths.
+    Ros1,
+    /// OMG CDR (XCDR1) with its 4-byte encapsulation header, little or big endian: ROS 2.
+    Cdr,
+}
+
+/// The element type of a resolved field.
+#[derive(Debug)]
+pub(crate) enum Kind {
+    Prim(Primitive),
+    String,
+    Time,
+    Duration,
+    Struct(Arc<Layout>),
+}
+
+/// A resolved field.
+#[derive(Debug)]
+pub(crate) struct FieldLayout {
+    pub kind: Kind,
+    pub array: ArrayKind,
+}
+
+/// A resolved message type.
+#[derive(Debug)]
+pub(crate) struct Layout {
+    pub ty: Arc<StructType>,
+    pub fields: Vec<FieldLayout>,
+    /// Smallest size of a value of this type in ROS 1 serialization.
+    pub min_ros1: usize,
+    /// Smallest size in CDR, alignment padding not counted (an empty struct takes one byte).
+    pub min_cdr: usize,
+}
+
+impl Kind {
+    fn min_size(&self, encoding: Encoding) -> usize {
+        match (self, encoding) {
+            (Kind::Prim(p), _) => p.size(),
+            (Kind::String, Encoding::Ros1) => 4,
+            // Length and the NUL.
+            (Kind::String, Encoding::Cdr) => 4,
+            (Kind::Time | Kind::Duration, _) => 8,
+            (Kind::Struct(l), Encoding::Ros1) => l.min_ros1,
+            (Kind::Struct(l), Encoding::Cdr) => l.min_cdr,
+        }
+    }
+}
+
+impl FieldLayout {
+    fn min_size(&self, encoding: Encoding) -> usize {
+        match self.array {
+            ArrayKind::Scalar => self.kind.min_size(encoding),
+            ArrayKind::Fixed(n) => n.saturating_mul(self.kind.min_size(encoding)),
+            ArrayKind::Bounded(_) | ArrayKind::Unbounded => 4,
+        }
+    }
+}
+
+/// Deepest nesting of message types accepted (the decoders recurse once per level).
+pub const MAX_DEPTH: usize = 100;
+
+/// Most elements accepted in one array whose elements may take no bytes (arrays of empty
+/// ROS 1 messages), which the remaining bytes cannot bound.
+pub(crate) const MAX_ZERO_SIZE_ELEMENTS: usize = 1 << 16;
+
+/// A compiled message type: decodes the bytes of its messages into [`Value`]s.
+#[derive(Debug, Clone)]
+pub struct Decoder {
+    msgtype: String,
+    encoding: Encoding,
+    root: Arc<Layout>,
+}
+
+impl Decoder {
+    /// Compiles `msgtype` (any spelling) from `definitions`, falling back to the built-in
+    /// table for types they lack. An error names the first type that cannot be resolved.
+    pub fn new(
+        msgtype: &str,
+        definitions: &Definitions,
+        dialect: Dialect,
+        encoding: Encoding,
+    ) -> BagResult<Self> {
+        let top = normalize_type_name(msgtype)?;
+        let mut compiler = Compiler {
+            definitions,
+            dialect,
+            top: &top,
+            done: BTreeMap::new(),
+            stack: Vec::new(),
+        };
+        let root = compiler.compile(&top, None)?;
+        Ok(Decoder {
+            msgtype: top,
+            encoding,
+            root,
+        })
+    }
+
+    /// Compiles `msgtype` from a (concatenated) definition text; with no text, from the
+    /// built-in table alone. An empty text defines a message without fields
+    /// (`std_msgs/Empty`), unless the type is built in (some writers leave the text empty).
+    pub fn from_text(
+        msgtype: &str,
+        text: Option<&str>,
+        dialect: Dialect,
+        encoding: Encoding,
+    ) -> BagResult<Self> {
+        let definitions = match text {
+            Some(t) if !t.trim().is_empty() => Definitions::parse(msgtype, t, dialect)?,
+            Some(t) if builtin(&normalize_type_name(msgtype)?, dialect).is_none() => {
+                Definitions::parse(msgtype, t, dialect)?
+            }
+            _ => Definitions::default(),
+        };
+        Self::new(msgtype, &definitions, dialect, encoding)
+    }
+
+    /// The normalized type name (`sensor_msgs/msg/JointState`).
+    pub fn msgtype(&self) -> &str {
+        &self.msgtype
+    }
+
+    /// The encoding it decodes.
+    pub fn encoding(&self) -> Encoding {
+        self.encoding
+    }
+
+    /// The top-level struct type (its field names).
+    pub fn struct_type(&self) -> &Arc<StructType> {
+        &self.root.ty
+    }
+
+    /// Decodes one message's bytes. Running out of bytes, lengths beyond the data,
+    /// bytes left over (beyond CDR's final padding), and bad CDR headers or string
+    /// terminators are errors naming the offset and the field.
+    pub fn decode(&self, data: &[u8]) -> Result<Value, DecodeError> {
+        match self.encoding {
+            Encoding::Ros1 => ros1ser::decode(&self.root, data),
+            Encoding::Cdr => cdr::decode(&self.root, data),
+        }
+    }
+
+    #[cfg(test)]
+    pub(crate) fn layout(&self) -> &Arc<Layout> {
+        &self.root
+    }
+}
+
+struct Compiler<'a> {
+    definitions: &'a Definitions,
+    dialect: Dialect,
+    top: &'a str,
+    done: BTreeMap<String, Arc<Layout>>,
+    stack: Vec<String>,
+}
+
+impl Compiler<'_> {
+    fn compile(&mut self, name: &str, used_by: Option<&str>) -> BagResult<Arc<Layout>> {
+        if let Some(l) = self.done.get(name) {
+            return Ok(l.clone());
+        }
+        if self.stack.len() >= MAX_DEPTH {
+            return Err(BagError::Definition {
+                msgtype: self.top.to_string(),
+                detail: format!("types nested more than {MAX_DEPTH} deep (at {name})"),
+            });
+        }
+        if self.stack.iter().any(|s| s == name) {
+            return Err(BagError::Definition {
+                msgtype: self.top.to_string(),
+                detail: format!("type {name} contains itself ({})", self.stack.join(" > ")),
+            });
+        }
+        let def = match self.definitions.get(name) {
+            Some(d) => d.clone(),
+            None => builtin(name, self.dialect).ok_or_else(|| BagError::Definition {
+                msgtype: self.top.to_string(),
+                detail: match used_by {
+                    Some(user) => format!("type {name}, used by {user}, has no definition"),
+                    None => format!("type {name} has no definition"),
+                },
+            })?,
+        };
+        self.stack.push(name.to_string());
+        let mut fields = Vec::with_capacity(def.fields.len());
+        for f in &def.fields {
+            let kind = match &f.ty {
+                BaseType::Primitive(p) => Kind::Prim(*p),
+                BaseType::String { .. } => Kind::String,
+                BaseType::Time => Kind::Time,
+                BaseType::Duration => Kind::Duration,
+                BaseType::Named(n) => Kind::Struct(self.compile(n, Some(name))?),
+            };
+            fields.push(FieldLayout {
+                kind,
+                array: f.array,
+            });
+        }
+        self.stack.pop();
+        let min = |e| {
+            fields
+                .iter()
+                .fold(0usize, |acc, f| acc.saturating_add(f.min_size(e)))
+        };
+        let (min_ros1, min_cdr) = (min(Encoding::Ros1), min(Encoding::Cdr).max(1));
+        let layout = Arc::new(Layout {
+            ty: Arc::new(StructType {
+                name: name.to_string(),
+                fields: def.fields.iter().map(|f| f.name.clone()).collect(),
+            }),
+            fields,
+            min_ros1,
+            min_cdr,
+        });
+        self.done.insert(name.to_string(), layout.clone());
+        Ok(layout)
+    }
+}
+
+/// Prepends a field name (or array index) to the path of an error coming out of it.
+pub(crate) fn in_field(mut e: DecodeError, name: &str) -> DecodeError {
+    e.field = if e.field == "-" {
+        name.to_string()
+    } else {
+        format!("{name}.{}", e.field)
+    };
+    e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resolves_with_builtins_and_rejects_cycles() {
+        let d =
+            Decoder::from_text("tf2_msgs/TFMessage", None, Dialect::Ros2, Encoding::Cdr).unwrap();
+        assert_eq!(d.msgtype(), "tf2_msgs/msg/TFMessage");
+        assert_eq!(d.struct_type().fields, vec!["transforms".to_string()]);
+        let err = Decoder::from_text(
+            "a/A",
+            Some("B b\n===\nMSG: a/B\nA a\n"),
+            Dialect::Ros1,
+            Encoding::Ros1,
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("contains itself"), "{err}");
+        let err = Decoder::from_text("a/A", Some("Missing m\n"), Dialect::Ros1, Encoding::Ros1)
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("a/msg/Missing, used by a/msg/A"),
+            "{err}"
+        );
+        let err = Decoder::from_text("a/Nothing", None, Dialect::Ros1, Encoding::Ros1).unwrap_err();
+        assert!(
+            err.to_string().contains("a/msg/Nothing has no definition"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn deep_nesting_is_refused() {
+        let mut text = String::from("T1 a\n");
+        for i in 1..=200 {
+            text.push_str(&format!("===\nMSG: p/T{i}\nT{} a\n", i + 1));
+        }
+        text.push_str("===\nMSG: p/T201\nint8 x\n");
+        let err =
+            Decoder::from_text("p/T0", Some(&text), Dialect::Ros1, Encoding::Ros1).unwrap_err();
+        assert!(err.to_string().contains("nested more than 100"), "{err}");
+    }
+
+    #[test]
+    fn minimal_sizes() {
+        let d = Decoder::from_text("std_msgs/Header", None, Dialect::Ros1, Encoding::Ros1).unwrap();
+        assert_eq!(d.layout().min_ros1, 4 + 8 + 4);
+        assert!(Decoder::from_text("p/E", None, Dialect::Ros2, Encoding::Cdr).is_err());
+        let d = Decoder::from_text("p/E", Some(""), Dialect::Ros2, Encoding::Cdr).unwrap();
+        assert_eq!((d.layout().min_ros1, d.layout().min_cdr), (0, 1));
+        // An empty text for a built-in type is taken as missing.
+        let d =
+            Decoder::from_text("std_msgs/String", Some(""), Dialect::Ros1, Encoding::Ros1).unwrap();
+        assert_eq!(d.struct_type().fields, vec!["data".to_string()]);
+    }
+}

@@ -1,0 +1,1697 @@
+//! Grasp Wrench Space (GWS) quality of a multi-contact grasp: the volume of the
+//! wrench-space hull and the Ferrari–Canny ε ("largest ball") metric.
+//!
+//! A grasp is a set of frictional point contacts on an object. Each contact can push
+//! on the object with any force inside its Coulomb friction cone; the wrenches
+//! (force and torque about the object's centre of mass) that the grasp can resist
+//! with a bounded total effort form a convex set in 6-D, the grasp wrench space. This
+//! module builds it and measures it:
+//!
+//! - `volume`: the 6-D volume of the hull (bigger = more wrenches resisted);
+//! - `epsilon` (ε): the radius of the largest ball centred on the origin that fits
+//!   inside the hull, i.e. the largest magnitude such that a disturbance wrench of
+//!   that size, in any direction, can be balanced with a total normal force of at
+//!   most 1. ε > 0 exactly when the grasp is in *force closure*.
+//!
+//! # Conventions
+//!
+//! - **Contacts.** Contact `i` has a position `p_i` and a normal `n_i` pointing
+//!   **into** the object (the direction in which the finger pushes). Normals are
+//!   normalised on input; a zero or non-finite normal, or a non-finite position, is
+//!   an error naming the contact.
+//! - **Friction cone.** The Coulomb cone of friction coefficient `μ`
+//!   ([`GwsOptions::mu`], default 0.5) is replaced by the pyramid of `m`
+//!   ([`GwsOptions::edges`], default 8) edges
+//!   `f_k = n + μ (cos θ_k t1 + sin θ_k t2)`, `θ_k = 2πk/m`, `k = 0..m`, where
+//!   `(t1, t2)` is an orthonormal tangent basis with `t1 × t2 = n`. The normal
+//!   component of every edge is 1 (unit normal force); the edges are *not* rescaled
+//!   to unit length (each has length `√(1 + μ²)`).
+//! - **Wrenches.** Edge `f` of contact `i` gives the primitive wrench
+//!   `w = [f; (p_i − c) × f / ρ]`, with `c` the object's centre of mass and `ρ` the
+//!   torque scale ([`GwsOptions::torque_scale`]): the given value, or by default the
+//!   largest distance from `c` to a contact, which makes torques and forces
+//!   commensurate and the metric independent of the object's size and of the unit
+//!   of length. (If every contact sits at `c`, the torques vanish and ρ = 1.)
+//! - **GWS.** The L1 form of Ferrari and Canny, as used by GraspIt! and Dex-Net:
+//!   the convex hull (computed with Qhull) of all `m × contacts` primitive wrenches,
+//!   i.e. the wrenches reachable when the sum of the contacts' normal forces is at
+//!   most 1.
+//! - **ε.** With the hull's facets written `a·w + b ≤ 0` (`|a| = 1`, outward `a`),
+//!   ε = min over facets of `−b`, the distance from the origin to the nearest facet
+//!   hyperplane, when the origin is strictly inside the hull (every `−b` above a
+//!   tolerance of 1e-10 × the largest wrench coordinate). Otherwise the grasp is not
+//!   in force closure: ε = 0 and `force_closure = false`; the volume is still
+//!   reported.
+//!
+//! # Degenerate grasps
+//!
+//! Fewer than two contacts, or primitive wrenches that do not span 6-D (all
+//! contacts on a line, a frictionless grasp with too few contacts, coplanar
+//! frictionless contacts, …), give an `Ok` result with volume 0, ε 0, no force
+//! closure and a [`GwsResult::note`] saying why. The rank is checked with an SVD of
+//! the centred wrench matrix before Qhull is called; a precision failure of Qhull on
+//! nearly flat input is caught the same way. Qhull's own messages are captured,
+//! never printed.
+//!
+//! # Invariance
+//!
+//! Translating the contacts together with the centre changes nothing. Rotating them
+//! rotates the wrench set (forces and torques alike), which leaves volume and ε
+//! unchanged *for the same friction pyramids*; but the tangent basis is a fixed
+//! function of the normal, so after a rotation each pyramid may be turned about its
+//! normal by a different angle, and the results then move within the linearisation
+//! error of the cone (they converge as `edges` grows).
+//!
+//! # Contacts file
+//!
+//! [`GraspContacts`] is the JSON form, normals pointing into the object:
+//!
+//! ```json
+//! {
+//!   "center": [0.0, 0.0, 0.0],
+//!   "torque_scale": 0.05,
+//!   "contacts": [
+//!     { "position": [0.05, 0.0, 0.0], "normal": [-1.0, 0.0, 0.0] },
+//!     { "position": [-0.05, 0.0, 0.0], "normal": [1.0, 0.0, 0.0] }
+//!   ]
+//! }
+//! ```
+//!
+//! `torque_scale` is optional; when present it overrides
+//! [`GwsOptions::torque_scale`] (see [`GraspContacts::evaluate`]).
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use nalgebra::{DMatrix, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Default friction coefficient μ of [`GwsOptions::mu`].
+pub const DEFAULT_MU: f64 = 0.5;
+
+/// Default number of friction-pyramid edges of [`GwsOptions::edges`].
+pub const DEFAULT_EDGES: usize = 8;
+
+/// Smallest accepted [`GwsOptions::edges`]: a pyramid needs three edges to have a
+/// non-empty interior.
+pub const MIN_EDGES: usize = 3;
+
+/// Largest accepted [`GwsOptions::edges`] (a guard against absurd allocations; the
+/// linearisation error at this count is far below any physical meaning of μ).
+pub const MAX_EDGES: usize = 1024;
+
+/// Dimension of the wrench space.
+const DIM: usize = 6;
+
+/// 6!: the volume of the simplex spanned by six vectors is |det| / 6!.
+const FACTORIAL_DIM: f64 = 720.0;
+
+/// Singular values of the centred wrench matrix below this fraction of the largest
+/// one count as zero in the rank check.
+const RANK_RTOL: f64 = 1e-9;
+
+/// The origin is strictly inside the hull when its distance to every facet exceeds
+/// this fraction of the largest absolute wrench coordinate.
+const CLOSURE_RTOL: f64 = 1e-10;
+
+/// Options of the GWS metric.
+///
+/// Deserialises from a (possibly partial) table; missing fields take their
+/// defaults and unknown fields are rejected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GwsOptions {
+    /// Coulomb friction coefficient μ, finite and ≥ 0 (0 = frictionless contacts,
+    /// one wrench direction each). Default [`DEFAULT_MU`] = 0.5.
+    pub mu: f64,
+    /// Number of edges `m` of the pyramid that linearises each friction cone,
+    /// between [`MIN_EDGES`] = 3 and [`MAX_EDGES`]. Default [`DEFAULT_EDGES`] = 8.
+    pub edges: usize,
+    /// Torque scale ρ dividing the torques, finite and > 0, in the unit of the
+    /// contact positions. Default `None`: the largest distance from the centre to a
+    /// contact. A `torque_scale` in a [`GraspContacts`] file overrides this one.
+    pub torque_scale: Option<f64>,
+}
+
+impl Default for GwsOptions {
+    fn default() -> Self {
+        Self {
+            mu: DEFAULT_MU,
+            edges: DEFAULT_EDGES,
+            torque_scale: None,
+        }
+    }
+}
+
+impl GwsOptions {
+    /// Checks the options: `mu` finite and ≥ 0, `edges` within
+    /// [`MIN_EDGES`]..=[`MAX_EDGES`], `torque_scale` (when given) finite and > 0.
+    pub fn validate(&self) -> Result<(), GwsError> {
+        if !(self.mu.is_finite() && self.mu >= 0.0) {
+            return Err(GwsError::InvalidOption {
+                name: "mu",
+                reason: format!("must be finite and >= 0, got {}", self.mu),
+            });
+        }
+        if !(MIN_EDGES..=MAX_EDGES).contains(&self.edges) {
+            return Err(GwsError::InvalidOption {
+                name: "edges",
+                reason: format!(
+                    "must be between {MIN_EDGES} and {MAX_EDGES}, got {}",
+                    self.edges
+                ),
+            });
+        }
+        if let Some(rho) = self.torque_scale {
+            check_torque_scale(rho)?;
+        }
+        Ok(())
+    }
+}
+
+fn check_torque_scale(rho: f64) -> Result<(), GwsError> {
+    if rho.is_finite() && rho > 0.0 {
+        Ok(())
+    } else {
+        Err(GwsError::InvalidOption {
+            name: "torque_scale",
+            reason: format!("must be finite and > 0, got {rho}"),
+        })
+    }
+}
+
+/// One frictional point contact.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspContact {
+    /// Contact position, in the object's frame (any unit of length).
+    pub position: [f64; 3],
+    /// Contact normal pointing into the object; need not be unit length, but must
+    /// be finite and non-zero.
+    pub normal: [f64; 3],
+}
+
+/// A grasp as stored in a JSON contacts file (see the [module docs](self)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspContacts {
+    /// The object's centre of mass, about which torques are taken.
+    pub center: [f64; 3],
+    /// Torque scale ρ; when given it overrides [`GwsOptions::torque_scale`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_scale: Option<f64>,
+    /// The contacts, normals pointing into the object.
+    pub contacts: Vec<GraspContact>,
+}
+
+impl GraspContacts {
+    /// Parses a contacts file. Malformed JSON, a missing field or an unknown one
+    /// gives [`GwsError::Parse`], whose message carries serde's line and column.
+    /// The values themselves are checked later, by [`GraspContacts::evaluate`].
+    pub fn from_json_str(s: &str) -> Result<Self, GwsError> {
+        serde_json::from_str(s).map_err(GwsError::Parse)
+    }
+
+    /// The options actually used for this grasp: `opts` with its torque scale
+    /// replaced by the file's, when the file gives one.
+    pub fn effective_options(&self, opts: &GwsOptions) -> GwsOptions {
+        GwsOptions {
+            torque_scale: self.torque_scale.or(opts.torque_scale),
+            ..opts.clone()
+        }
+    }
+
+    /// Computes the GWS metrics of this grasp with [`grasp_wrench_space`], the
+    /// file's `torque_scale` (when present) taking precedence over
+    /// `opts.torque_scale`.
+    pub fn evaluate(&self, opts: &GwsOptions) -> Result<GwsResult, GwsError> {
+        grasp_wrench_space(&self.contacts, self.center, &self.effective_options(opts))
+    }
+}
+
+/// The GWS metrics of one grasp.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GwsResult {
+    /// 6-D volume of the convex hull of the primitive wrenches (0 when the hull
+    /// does not span 6-D). Its unit depends on the torque scale.
+    pub volume: f64,
+    /// Ferrari–Canny ε: distance from the origin to the nearest hull facet when the
+    /// grasp is in force closure, else 0.
+    pub epsilon: f64,
+    /// Whether the origin is strictly inside the hull (the grasp resists every
+    /// wrench direction).
+    pub force_closure: bool,
+    /// Number of contacts.
+    pub contacts: usize,
+    /// Number of primitive wrenches (contacts × edges).
+    pub wrenches: usize,
+    /// Torque scale ρ that was used.
+    pub torque_scale: f64,
+    /// Why the result is degenerate (too few contacts, hull not spanning 6-D), or
+    /// `None` for a full-dimensional hull.
+    pub note: Option<String>,
+}
+
+/// What is wrong with a contact (see [`GwsError::InvalidContact`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ContactProblem {
+    /// A position coordinate is NaN or infinite.
+    #[error("position is not finite")]
+    NonFinitePosition,
+    /// A normal coordinate is NaN or infinite.
+    #[error("normal is not finite")]
+    NonFiniteNormal,
+    /// The normal is the zero vector, so it has no direction.
+    #[error("normal has zero length")]
+    ZeroNormal,
+    /// The contact is so far from the centre (relative to the torque scale) that
+    /// its torques overflow.
+    #[error("torque overflows (position too far from the centre for the torque scale)")]
+    TorqueOverflow,
+}
+
+/// Errors of the GWS metric. Degenerate but valid grasps are not errors (see
+/// [`GwsResult::note`]).
+#[derive(Debug, thiserror::Error)]
+pub enum GwsError {
+    /// An option is out of range.
+    #[error("invalid GWS option `{name}`: {reason}")]
+    InvalidOption {
+        /// The option's name.
+        name: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A contact has a bad position or normal.
+    #[error("contact {index}: {problem}")]
+    InvalidContact {
+        /// Index of the contact in the input list (from 0).
+        index: usize,
+        /// What is wrong with it.
+        problem: ContactProblem,
+    },
+    /// The centre of mass has a NaN or infinite coordinate.
+    #[error("grasp centre {0:?} is not finite")]
+    InvalidCenter([f64; 3]),
+    /// The contacts file is not valid JSON of the expected shape; the message
+    /// includes the line and column.
+    #[error("malformed contacts file: {0}")]
+    Parse(#[source] serde_json::Error),
+    /// Qhull failed for a reason other than degenerate geometry (memory, internal
+    /// error).
+    #[error("qhull failed: {0}")]
+    Qhull(String),
+}
+
+/// The primitive wrenches of a grasp: for contact `i` (in input order) and edge `k`,
+/// element `i * edges + k` is `[f; (p_i − c) × f / ρ]` with
+/// `f = n_i + μ (cos θ_k t1 + sin θ_k t2)`, as described in the
+/// [module docs](self). `opts.torque_scale = None` takes ρ as the largest distance
+/// from `center` to a contact.
+///
+/// Errors: invalid options, a non-finite centre, a non-finite position or normal, a
+/// zero normal, or overflowing torques.
+pub fn primitive_wrenches(
+    contacts: &[GraspContact],
+    center: [f64; 3],
+    opts: &GwsOptions,
+) -> Result<Vec<[f64; 6]>, GwsError> {
+    wrenches_with_tangents(contacts, center, opts, |_, n| tangent_basis(n)).map(|(w, _)| w)
+}
+
+/// The GWS volume, ε and force closure of a grasp (see the [module docs](self) for
+/// the conventions). Degenerate grasps give `Ok` with a [`GwsResult::note`]; invalid
+/// input gives the errors of [`primitive_wrenches`].
+pub fn grasp_wrench_space(
+    contacts: &[GraspContact],
+    center: [f64; 3],
+    opts: &GwsOptions,
+) -> Result<GwsResult, GwsError> {
+    let (wrenches, rho) = wrenches_with_tangents(contacts, center, opts, |_, n| tangent_basis(n))?;
+    result_from_wrenches(&wrenches, contacts.len(), rho)
+}
+
+/// Turns the primitive wrenches of `contacts` contacts into a [`GwsResult`].
+fn result_from_wrenches(
+    wrenches: &[[f64; 6]],
+    contacts: usize,
+    torque_scale: f64,
+) -> Result<GwsResult, GwsError> {
+    let mut result = GwsResult {
+        volume: 0.0,
+        epsilon: 0.0,
+        force_closure: false,
+        contacts,
+        wrenches: wrenches.len(),
+        torque_scale,
+        note: None,
+    };
+    if contacts < 2 {
+        result.note = Some(format!(
+            "{contacts} contact(s): a grasp needs at least two contacts"
+        ));
+        return Ok(result);
+    }
+    match hull_metrics(wrenches) {
+        Ok(hull) => {
+            result.volume = hull.volume;
+            if hull.epsilon > CLOSURE_RTOL * hull.scale {
+                result.epsilon = hull.epsilon;
+                result.force_closure = true;
+            }
+            Ok(result)
+        }
+        Err(HullFailure::Degenerate(why)) => {
+            result.note = Some(why);
+            Ok(result)
+        }
+        Err(HullFailure::Qhull(why)) => Err(GwsError::Qhull(why)),
+    }
+}
+
+/// An orthonormal tangent basis `(t1, t2)` of the unit vector `n`, with
+/// `t1 × t2 = n`: `t1` is `n` crossed with the coordinate axis least aligned with
+/// `n` (the first such axis on ties), normalised, and `t2 = n × t1`. For an
+/// axis-aligned normal both tangents are axis-aligned.
+fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let a = n.abs();
+    let axis = if a.x <= a.y && a.x <= a.z {
+        Vector3::x()
+    } else if a.y <= a.z {
+        Vector3::y()
+    } else {
+        Vector3::z()
+    };
+    // |n × axis| ≥ √(2/3) since the chosen axis makes an angle ≥ 54.7° with n.
+    let t1 = n.cross(&axis).normalize();
+    let t2 = n.cross(&t1);
+    (t1, t2)
+}
+
+/// `v` scaled to unit length, or `None` for the zero vector. Scales by the largest
+/// component first so that huge or tiny (but finite) vectors normalise accurately.
+fn unit_vector(v: [f64; 3]) -> Option<Vector3<f64>> {
+    let v = Vector3::from(v);
+    let amax = v.amax();
+    if amax == 0.0 {
+        return None;
+    }
+    let v = v / amax;
+    Some(v / v.norm())
+}
+
+/// The primitive wrenches and the torque scale used, with the tangent basis of
+/// contact `i` (given its unit normal) chosen by `tangents` (the tests use this to
+/// rotate the friction pyramids with the grasp).
+fn wrenches_with_tangents<F>(
+    contacts: &[GraspContact],
+    center: [f64; 3],
+    opts: &GwsOptions,
+    tangents: F,
+) -> Result<(Vec<[f64; 6]>, f64), GwsError>
+where
+    F: Fn(usize, &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>),
+{
+    opts.validate()?;
+    if !center.iter().all(|x| x.is_finite()) {
+        return Err(GwsError::InvalidCenter(center));
+    }
+    let c = Vector3::from(center);
+    let invalid = |index, problem| GwsError::InvalidContact { index, problem };
+
+    // Lever arms and unit normals, checked.
+    let mut arms = Vec::with_capacity(contacts.len());
+    let mut largest_arm = 0.0_f64;
+    for (index, contact) in contacts.iter().enumerate() {
+        if !contact.position.iter().all(|x| x.is_finite()) {
+            return Err(invalid(index, ContactProblem::NonFinitePosition));
+        }
+        if !contact.normal.iter().all(|x| x.is_finite()) {
+            return Err(invalid(index, ContactProblem::NonFiniteNormal));
+        }
+        let n = unit_vector(contact.normal).ok_or(invalid(index, ContactProblem::ZeroNormal))?;
+        let r = Vector3::from(contact.position) - c;
+        let length = r.norm();
+        if !length.is_finite() {
+            return Err(invalid(index, ContactProblem::TorqueOverflow));
+        }
+        largest_arm = largest_arm.max(length);
+        arms.push((r, n));
+    }
+    let rho = match opts.torque_scale {
+        Some(rho) => rho,
+        None if largest_arm > 0.0 => largest_arm,
+        // Every contact at the centre (or no contact): torques vanish whatever ρ.
+        None => 1.0,
+    };
+
+    let m = opts.edges;
+    let directions: Vec<(f64, f64)> = (0..m)
+        .map(|k| {
+            let theta = std::f64::consts::TAU * k as f64 / m as f64;
+            (theta.cos(), theta.sin())
+        })
+        .collect();
+    let mut wrenches = Vec::with_capacity(contacts.len() * m);
+    for (index, (r, n)) in arms.iter().enumerate() {
+        let (t1, t2) = tangents(index, n);
+        for &(cos, sin) in &directions {
+            let f = n + (t1 * cos + t2 * sin) * opts.mu;
+            let tau = r.cross(&f) / rho;
+            let w = [f.x, f.y, f.z, tau.x, tau.y, tau.z];
+            if !w.iter().all(|x| x.is_finite()) {
+                return Err(invalid(index, ContactProblem::TorqueOverflow));
+            }
+            wrenches.push(w);
+        }
+    }
+    Ok((wrenches, rho))
+}
+
+/// Volume and ε of the convex hull of a 6-D point set.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct HullMetrics {
+    /// 6-D volume of the hull.
+    pub volume: f64,
+    /// Smallest signed distance from the origin to a facet hyperplane, positive on
+    /// the inner side: the ε metric when positive; ≤ 0 when the origin is on the
+    /// boundary or outside.
+    pub epsilon: f64,
+    /// Number of simplicial facets of the (triangulated) hull.
+    pub facets: usize,
+    /// Largest absolute coordinate of the points (the scale for tolerances).
+    pub scale: f64,
+}
+
+/// Why [`hull_metrics`] gave no hull.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum HullFailure {
+    /// The points do not span 6-D (rank check, or a Qhull precision/singularity
+    /// failure); the message says why.
+    Degenerate(String),
+    /// Qhull failed for another reason.
+    Qhull(String),
+}
+
+/// A hull facet `{x : normal·x + offset = 0}` with outward unit normal: the hull is
+/// on the side `normal·x + offset ≤ 0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Facet {
+    pub normal: [f64; 6],
+    pub offset: f64,
+}
+
+/// The hull's facets and volume.
+#[derive(Debug, Clone)]
+pub(crate) struct Hull {
+    pub facets: Vec<Facet>,
+    pub volume: f64,
+}
+
+/// Volume and ε (signed, see [`HullMetrics::epsilon`]) of the convex hull of
+/// `points`, with the rank check of the module docs before Qhull.
+pub(crate) fn hull_metrics(points: &[[f64; 6]]) -> Result<HullMetrics, HullFailure> {
+    let hull = convex_hull(points)?;
+    let epsilon = hull
+        .facets
+        .iter()
+        .map(|f| -f.offset)
+        .fold(f64::INFINITY, f64::min);
+    let scale = points
+        .iter()
+        .flatten()
+        .fold(0.0_f64, |acc, x| acc.max(x.abs()));
+    Ok(HullMetrics {
+        volume: hull.volume,
+        epsilon,
+        facets: hull.facets.len(),
+        scale,
+    })
+}
+
+/// Checks that `points` are finite and span 6-D, then computes their hull.
+pub(crate) fn convex_hull(points: &[[f64; 6]]) -> Result<Hull, HullFailure> {
+    if !points.iter().flatten().all(|x| x.is_finite()) {
+        return Err(HullFailure::Qhull("non-finite point coordinates".into()));
+    }
+    let rank = affine_rank(points);
+    if rank < DIM {
+        return Err(HullFailure::Degenerate(format!(
+            "the {} wrenches span only {rank} of 6 dimensions: the hull is flat",
+            points.len()
+        )));
+    }
+    run_qhull(points)
+}
+
+/// Numerical rank (singular values above [`RANK_RTOL`] × the largest) of the
+/// points' coordinates after subtracting their mean: the dimension of their affine
+/// hull.
+fn affine_rank(points: &[[f64; 6]]) -> usize {
+    if points.len() < 2 {
+        return 0;
+    }
+    let n = points.len() as f64;
+    let mut mean = [0.0; DIM];
+    for p in points {
+        for (m, x) in mean.iter_mut().zip(p) {
+            *m += x / n;
+        }
+    }
+    let centred = DMatrix::from_fn(points.len(), DIM, |i, j| points[i][j] - mean[j]);
+    // A failed SVD (no convergence) is reported as rank 0, i.e. degenerate.
+    let Some(svd) = nalgebra::linalg::SVD::try_new(centred, false, false, f64::EPSILON, 1000)
+    else {
+        return 0;
+    };
+    let largest = svd.singular_values.max();
+    if largest <= 0.0 {
+        return 0;
+    }
+    svd.singular_values
+        .iter()
+        .filter(|&&s| s > RANK_RTOL * largest)
+        .count()
+}
+
+/// Runs Qhull (default options plus `Qt`, output captured) on full-rank points.
+///
+/// The facets' hyperplanes come from Qhull; the volume is the sum over the
+/// triangulated facets of the volume of the simplex they span with the points'
+/// centroid, `|det[v_1 − o, …, v_6 − o]| / 6!`.
+fn run_qhull(points: &[[f64; 6]]) -> Result<Hull, HullFailure> {
+    let n = points.len() as f64;
+    let mut centroid = [0.0; DIM];
+    for p in points {
+        for (c, x) in centroid.iter_mut().zip(p) {
+            *c += x / n;
+        }
+    }
+    let coords: Vec<f64> = points.iter().flatten().copied().collect();
+
+    // The qhull crate may panic (for example if it cannot create the temporary
+    // files that capture Qhull's output): never let that escape.
+    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Hull, HullFailure> {
+        // `compute(false)`: run the stages ourselves so that a failure is read while
+        // the Qhull instance is alive. (The builder's own compute path converts errors
+        // with `QhError::into_static`, which prints to stderr when it discards the
+        // facet an error refers to.)
+        let mut qh = qhull::Qh::builder()
+            .compute(false)
+            .capture_stdout(true)
+            .capture_stderr(true)
+            .triangulate(true)
+            .build_managed(DIM, coords)
+            .map_err(|e| classify_qhull_error(&e))?;
+        qh.compute().map_err(|e| classify_qhull_error(&e))?;
+        qh.prepare_output().map_err(|e| classify_qhull_error(&e))?;
+
+        let mut facets = Vec::with_capacity(qh.num_facets());
+        let mut total = 0.0;
+        for facet in qh.facets() {
+            let (Some(normal), Some(vertices)) = (facet.normal(), facet.vertices()) else {
+                return Err(HullFailure::Qhull(
+                    "facet without hyperplane or vertices".into(),
+                ));
+            };
+            let norm = normal.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if normal.len() != DIM || !norm.is_finite() || norm <= 0.0 {
+                return Err(HullFailure::Qhull("facet with an invalid normal".into()));
+            }
+            let mut unit = [0.0; DIM];
+            for (u, a) in unit.iter_mut().zip(normal) {
+                *u = a / norm;
+            }
+            facets.push(Facet {
+                normal: unit,
+                offset: facet.offset() / norm,
+            });
+
+            // Rows: the facet's vertices relative to the centroid.
+            let mut simplex = [[0.0; DIM]; DIM];
+            let mut count = 0;
+            for vertex in vertices.iter() {
+                let point = vertex.point().filter(|p| p.len() == DIM);
+                let (Some(point), true) = (point, count < DIM) else {
+                    count = DIM + 1;
+                    break;
+                };
+                for (x, (p, o)) in simplex[count].iter_mut().zip(point.iter().zip(&centroid)) {
+                    *x = p - o;
+                }
+                count += 1;
+            }
+            if count != DIM {
+                return Err(HullFailure::Qhull(
+                    "triangulated facet that is not a 5-simplex".into(),
+                ));
+            }
+            total += abs_det(simplex);
+        }
+        Ok(Hull {
+            facets,
+            volume: total / FACTORIAL_DIM,
+        })
+    }));
+    outcome.unwrap_or_else(|_| Err(HullFailure::Qhull("the qhull crate panicked".into())))
+}
+
+/// |det m|, by Gaussian elimination with partial pivoting.
+fn abs_det(mut m: [[f64; DIM]; DIM]) -> f64 {
+    let mut det = 1.0;
+    for col in 0..DIM {
+        let mut pivot = col;
+        for row in col + 1..DIM {
+            if m[row][col].abs() > m[pivot][col].abs() {
+                pivot = row;
+            }
+        }
+        let p = m[pivot][col];
+        if p == 0.0 {
+            return 0.0;
+        }
+        m.swap(col, pivot);
+        det *= p;
+        let pivot_row = m[col];
+        for row in m.iter_mut().skip(col + 1) {
+            let factor = row[col] / p;
+            for (x, y) in row.iter_mut().zip(&pivot_row).skip(col + 1) {
+                *x -= factor * y;
+            }
+        }
+    }
+    det.abs()
+}
+
+/// Sorts a Qhull error into degenerate geometry (input, singular, precision,
+/// topology and wide-facet errors: with fixed options these come from the data) and
+/// other failures.
+fn classify_qhull_error(e: &qhull::QhError<'_>) -> HullFailure {
+    let code = e.kind.error_code();
+    let first_line = e
+        .error_message
+        .as_deref()
+        .and_then(|m| m.lines().map(str::trim).find(|l| !l.is_empty()))
+        .unwrap_or("no message");
+    let message = format!("qhull error {code}: {first_line}");
+    match code {
+        1 | 2 | 3 | 7 | 8 => {
+            HullFailure::Degenerate(format!("the wrenches do not span 6-D robustly ({message})"))
+        }
+        _ => HullFailure::Qhull(message),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix6, Rotation3, Vector6};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    // ---------------------------------------------------------------- helpers
+
+    fn contact(position: [f64; 3], normal: [f64; 3]) -> GraspContact {
+        GraspContact { position, normal }
+    }
+
+    fn close(a: f64, b: f64, rtol: f64) -> bool {
+        (a - b).abs() <= rtol * a.abs().max(b.abs()).max(1e-300)
+    }
+
+    fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+        loop {
+            let v = Vector3::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+            );
+            let n = v.norm();
+            if n > 0.1 && n <= 1.0 {
+                return v / n;
+            }
+        }
+    }
+
+    /// A uniform random unit vector of R^6: six standard normals (Box–Muller),
+    /// normalised.
+    fn random_unit6(rng: &mut ChaCha8Rng) -> [f64; 6] {
+        loop {
+            let mut v = [0.0; 6];
+            for pair in v.chunks_mut(2) {
+                let radius = (-2.0 * (1.0 - rng.gen::<f64>()).ln()).sqrt();
+                let angle = std::f64::consts::TAU * rng.gen::<f64>();
+                pair[0] = radius * angle.cos();
+                pair[1] = radius * angle.sin();
+            }
+            let n = dot6(&v, &v).sqrt();
+            if n > 1e-6 {
+                return v.map(|x| x / n);
+            }
+        }
+    }
+
+    /// `k` contacts on a sphere of radius 0.05 around `center`, normals roughly
+    /// towards the centre (radial direction plus a random tilt).
+    fn random_grasp(rng: &mut ChaCha8Rng, k: usize, center: [f64; 3]) -> Vec<GraspContact> {
+        (0..k)
+            .map(|_| {
+                let d = random_unit(rng);
+                let p = Vector3::from(center) + d * 0.05;
+                let n = -d + random_unit(rng) * 0.4;
+                contact(p.into(), n.into())
+            })
+            .collect()
+    }
+
+    // Written out (no iterator adapters) to stay fast in unoptimised test builds.
+    fn dot6(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+        a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
+    }
+
+    /// Support function h(u) = max_k u·w_k.
+    fn support(wrenches: &[[f64; 6]], u: &[f64; 6]) -> f64 {
+        let mut best = f64::NEG_INFINITY;
+        for w in wrenches {
+            let d = dot6(u, w);
+            if d > best {
+                best = d;
+            }
+        }
+        best
+    }
+
+    /// Solves `a x = b` by Gaussian elimination with partial pivoting; `None` when
+    /// a pivot is below 1e-12 (the matrices here have entries of order 1).
+    fn solve6(mut a: [[f64; 6]; 6], mut b: [f64; 6]) -> Option<[f64; 6]> {
+        for col in 0..6 {
+            let pivot = (col..6).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+            if a[pivot][col].abs() < 1e-12 {
+                return None;
+            }
+            a.swap(col, pivot);
+            b.swap(col, pivot);
+            let (pivot_row, pivot_b) = (a[col], b[col]);
+            for (row, rhs) in a.iter_mut().zip(b.iter_mut()).skip(col + 1) {
+                let factor = row[col] / pivot_row[col];
+                for (x, y) in row.iter_mut().zip(&pivot_row).skip(col) {
+                    *x -= factor * y;
+                }
+                *rhs -= factor * pivot_b;
+            }
+        }
+        let mut x = [0.0; 6];
+        for row in (0..6).rev() {
+            let s: f64 = (row + 1..6).map(|k| a[row][k] * x[k]).sum();
+            x[row] = (b[row] - s) / a[row][row];
+        }
+        Some(x)
+    }
+
+    /// Advances `idx` (strictly increasing indices below `n`) to the next
+    /// combination; false after the last.
+    fn next_combination(idx: &mut [usize], n: usize) -> bool {
+        let k = idx.len();
+        let mut i = k;
+        while i > 0 {
+            i -= 1;
+            if idx[i] < n - k + i {
+                idx[i] += 1;
+                for j in i + 1..k {
+                    idx[j] = idx[j - 1] + 1;
+                }
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Brute-force facet enumeration, independent of Qhull: every 6-subset whose
+    /// hyperplane `a·x = 1` leaves all points on one side. Returns the inner facets
+    /// (`a·x ≤ 1` for all points, origin on the inner side) and whether some facet
+    /// has the origin strictly on its outer side (`a·x ≥ 1` for all points).
+    fn brute_force_facets(points: &[[f64; 6]]) -> (Vec<[f64; 6]>, bool) {
+        let tol = 1e-9;
+        let mut inner: Vec<[f64; 6]> = Vec::new();
+        let mut origin_outside = false;
+        let mut idx = [0, 1, 2, 3, 4, 5];
+        loop {
+            let a = idx.map(|i| points[i]);
+            if let Some(normal) = solve6(a, [1.0; 6]) {
+                let dots: Vec<f64> = points.iter().map(|p| dot6(&normal, p)).collect();
+                if dots.iter().all(|&d| d <= 1.0 + tol) {
+                    if !inner
+                        .iter()
+                        .any(|q| q.iter().zip(&normal).all(|(x, y)| (x - y).abs() < 1e-7))
+                    {
+                        inner.push(normal);
+                    }
+                } else if dots.iter().all(|&d| d >= 1.0 - tol) {
+                    origin_outside = true;
+                }
+            }
+            if !next_combination(&mut idx, points.len()) {
+                break;
+            }
+        }
+        (inner, origin_outside)
+    }
+
+    /// ε from the brute-force inner facets `a·x ≤ 1`: min 1/|a|.
+    fn brute_force_epsilon(inner: &[[f64; 6]]) -> f64 {
+        inner
+            .iter()
+            .map(|a| 1.0 / dot6(a, a).sqrt())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn hypercube(lo: f64, hi: f64) -> Vec<[f64; 6]> {
+        (0..64u32)
+            .map(|bits| {
+                let mut p = [0.0; 6];
+                for (i, x) in p.iter_mut().enumerate() {
+                    *x = if bits & (1 << i) != 0 { hi } else { lo };
+                }
+                p
+            })
+            .collect()
+    }
+
+    /// The contacts at the centres of the faces of the cube [-1, 1]^3, pointing in.
+    fn cube_face_grasp() -> Vec<GraspContact> {
+        let mut contacts = Vec::new();
+        for axis in 0..3 {
+            for sign in [1.0, -1.0] {
+                let mut p = [0.0; 3];
+                p[axis] = sign;
+                let mut n = [0.0; 3];
+                n[axis] = -sign;
+                contacts.push(contact(p, n));
+            }
+        }
+        contacts
+    }
+
+    // ------------------------------------------------ hull routine, known answers
+
+    /// [-1, 1]^6: volume 2^6 = 64; the facets are x_i = ±1, at distance 1 from the
+    /// origin, so ε = 1.
+    #[test]
+    fn hypercube_volume_and_epsilon() {
+        let hull = hull_metrics(&hypercube(-1.0, 1.0)).expect("hull");
+        assert!(close(hull.volume, 64.0, 1e-12), "volume {}", hull.volume);
+        assert!(close(hull.epsilon, 1.0, 1e-12), "epsilon {}", hull.epsilon);
+    }
+
+    /// Qhull's sign convention: for [-0.5, 1.5]^6 the origin is inside, at distance
+    /// 0.5 from the facets x_i = -0.5 and 1.5 from x_i = 1.5, so ε = 0.5 (not 1.5);
+    /// for [0.25, 2]^6 the origin is outside and the signed ε is -0.25 (the facets
+    /// x_i = 0.25 have outward normal -e_i and offset 0.25).
+    #[test]
+    fn hull_offset_sign_convention() {
+        let inside = hull_metrics(&hypercube(-0.5, 1.5)).expect("hull");
+        assert!(close(inside.epsilon, 0.5, 1e-12), "{}", inside.epsilon);
+        assert!(close(inside.volume, 64.0, 1e-12));
+        let outside = hull_metrics(&hypercube(0.25, 2.0)).expect("hull");
+        assert!(close(outside.epsilon, -0.25, 1e-12), "{}", outside.epsilon);
+        assert!(close(outside.volume, 1.75f64.powi(6), 1e-12));
+    }
+
+    /// Cross-polytope conv(±e_i): 2^6 simplices x_i ≥ 0 (up to signs) of volume 1/6!
+    /// each, total 64/720; its 64 facets are s·x = 1 for s in {±1}^6, at distance
+    /// 1/|s| = 1/√6.
+    #[test]
+    fn cross_polytope_volume_and_epsilon() {
+        let mut points = Vec::new();
+        for i in 0..6 {
+            for sign in [1.0, -1.0] {
+                let mut p = [0.0; 6];
+                p[i] = sign;
+                points.push(p);
+            }
+        }
+        let hull = hull_metrics(&points).expect("hull");
+        assert!(close(hull.volume, 64.0 / 720.0, 1e-12), "{}", hull.volume);
+        assert!(
+            close(hull.epsilon, 1.0 / 6f64.sqrt(), 1e-12),
+            "{}",
+            hull.epsilon
+        );
+        assert_eq!(hull.facets, 64);
+    }
+
+    /// A random simplex plus points inside it: the hull is the simplex, of volume
+    /// |det[v_1 - v_0, …, v_6 - v_0]| / 6!.
+    #[test]
+    fn random_simplex_volume() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let vertices: Vec<[f64; 6]> = (0..7)
+            .map(|_| [0; 6].map(|_| rng.gen_range(-1.0..1.0)))
+            .collect();
+        let mut m = Matrix6::<f64>::zeros();
+        for j in 0..6 {
+            for i in 0..6 {
+                m[(i, j)] = vertices[j + 1][i] - vertices[0][i];
+            }
+        }
+        let expected = m.determinant().abs() / 720.0;
+        let mut points = vertices.clone();
+        for _ in 0..20 {
+            let weights: Vec<f64> = (0..7).map(|_| rng.gen_range(0.01..1.0)).collect();
+            let total: f64 = weights.iter().sum();
+            let mut p = [0.0; 6];
+            for (v, w) in vertices.iter().zip(&weights) {
+                for (x, y) in p.iter_mut().zip(v) {
+                    *x += y * w / total;
+                }
+            }
+            points.push(p);
+        }
+        let hull = hull_metrics(&points).expect("hull");
+        assert!(
+            close(hull.volume, expected, 1e-9),
+            "{} vs {expected}",
+            hull.volume
+        );
+        assert_eq!(hull.facets, 7);
+    }
+
+    // --------------------------------------------------- grasps, known answers
+
+    /// Two frictionless fingers pushing on opposite sides along x: the only
+    /// wrenches are ±e_x (torques vanish, the forces pass through the centre), so
+    /// the hull is a segment: no force closure, ε = 0, volume 0.
+    #[test]
+    fn frictionless_antipodal_pair_is_not_force_closure() {
+        let contacts = [
+            contact([0.05, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+            contact([-0.05, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ];
+        let opts = GwsOptions {
+            mu: 0.0,
+            ..GwsOptions::default()
+        };
+        let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+        assert!(!r.force_closure);
+        assert_eq!(r.epsilon, 0.0);
+        assert_eq!(r.volume, 0.0);
+        assert!(
+            r.note.as_deref().unwrap_or("").contains("span only 1"),
+            "{r:?}"
+        );
+        assert!(close(r.torque_scale, 0.05, 1e-15));
+        assert_eq!(r.wrenches, 16);
+    }
+
+    /// With friction, two point contacts on the x axis still cannot resist a torque
+    /// about that axis: every torque (p - c) × f with p - c ∥ e_x is orthogonal to
+    /// e_x, so the wrenches span at most 5 dimensions.
+    #[test]
+    fn frictional_antipodal_pair_cannot_resist_axial_torque() {
+        let contacts = [
+            contact([0.05, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+            contact([-0.05, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ];
+        let r = grasp_wrench_space(&contacts, [0.0; 3], &GwsOptions::default()).expect("ok");
+        assert!(!r.force_closure);
+        assert_eq!((r.volume, r.epsilon), (0.0, 0.0));
+        assert!(
+            r.note.as_deref().unwrap_or("").contains("span only 5"),
+            "{r:?}"
+        );
+    }
+
+    /// The wrench of edge k of a contact, by hand: p = (0.1, 0, 0), n = -e_x, so
+    /// t1 = n × e_y = -e_z, t2 = n × t1 = -e_y; with μ = 0.5 and m = 4 edge 1
+    /// (θ = π/2) is f = -e_x - 0.5 e_y and the torque (p × f)/ρ with ρ = 0.1 is
+    /// e_x × (-e_x - 0.5 e_y) = -0.5 e_z.
+    #[test]
+    fn primitive_wrench_by_hand() {
+        let contacts = [contact([0.1, 0.0, 0.0], [-3.0, 0.0, 0.0])];
+        let opts = GwsOptions {
+            edges: 4,
+            ..GwsOptions::default()
+        };
+        let w = primitive_wrenches(&contacts, [0.0; 3], &opts).expect("ok");
+        assert_eq!(w.len(), 4);
+        let expected = [-1.0, -0.5, 0.0, 0.0, 0.0, -0.5];
+        for (a, b) in w[1].iter().zip(&expected) {
+            assert!((a - b).abs() < 1e-15, "{:?}", w[1]);
+        }
+        // Edge 0 (θ = 0): f = -e_x - 0.5 e_z, torque e_x × f = 0.5 e_y.
+        let expected0 = [-1.0, 0.0, -0.5, 0.0, 0.5, 0.0];
+        for (a, b) in w[0].iter().zip(&expected0) {
+            assert!((a - b).abs() < 1e-15, "{:?}", w[0]);
+        }
+    }
+
+    /// Six fingers at the face centres of [-1, 1]^3 pushing inwards, μ = 0.5, ρ = 1.
+    ///
+    /// By hand: ε ≤ h(u) = max_k u·w_k for every unit u. Take the pure-torque
+    /// direction u = (0; (1, 1, 1)/√3). The finger at +e_x has n = -e_x and tangents
+    /// t1 = -e_z, t2 = -e_y, so its torques are e_x × μ t: with m = 4 edges,
+    /// t ∈ {±e_y, ±e_z} and τ ∈ {±μ e_y, ±μ e_z}; with m = 8 the diagonal edges
+    /// t = ±(e_y ± e_z)/√2 add τ = ±μ (e_y ± e_z)/√2. The other fingers are the same
+    /// up to the cube's symmetries. Hence h(u) = μ/√3 for m = 4 and μ·√(2/3) for
+    /// m = 8 (edge θ = 315°: τ = μ (e_y + e_z)/√2), so ε ≤ 0.5/√3 and ε ≤ 1/√6.
+    ///
+    /// The hull attains these bounds, and the independent sampled and refined search
+    /// over directions finds no h(u) below ε and comes down to it.
+    #[test]
+    fn cube_face_grasp_is_force_closure() {
+        let contacts = cube_face_grasp();
+        for (edges, bound) in [(4, 0.5 / 3f64.sqrt()), (8, 1.0 / 6f64.sqrt())] {
+            let opts = GwsOptions {
+                edges,
+                ..GwsOptions::default()
+            };
+            let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+            assert!(r.force_closure, "{r:?}");
+            assert!(close(r.epsilon, bound, 1e-12), "{} vs {bound}", r.epsilon);
+            assert!(r.volume > 0.0);
+            assert_eq!(r.torque_scale, 1.0);
+            let w = primitive_wrenches(&contacts, [0.0; 3], &opts).expect("ok");
+            let u = [0.0, 0.0, 0.0, 1.0, 1.0, 1.0].map(|x| x / 3f64.sqrt());
+            assert!(close(support(&w, &u), bound, 1e-12));
+            let mut rng = ChaCha8Rng::seed_from_u64(11);
+            let found = sampled_min_support(&w, &mut rng, 4000, r.epsilon);
+            assert!(close(found, r.epsilon, 1e-9), "{found} vs {}", r.epsilon);
+        }
+    }
+
+    /// Independent search for the inradius ε = min over unit u of h(u): h at
+    /// `samples` random unit directions; a random pattern search on the sphere from
+    /// each of the best 40; then, at each refined direction, every hyperplane through
+    /// six of the twelve most active wrenches that supports all the wrenches (an
+    /// exact facet, found without Qhull). Asserts all along that nothing comes below
+    /// `epsilon` − 1e-9 (h(u) ≥ ε for every unit u, and every facet is at least ε
+    /// from the origin), and returns the smallest value found. The search is a
+    /// multistart local method, so a miss would show as a value above ε, never
+    /// below.
+    fn sampled_min_support(
+        wrenches: &[[f64; 6]],
+        rng: &mut ChaCha8Rng,
+        samples: usize,
+        epsilon: f64,
+    ) -> f64 {
+        const STARTS: usize = 40;
+        let tol = 1e-9;
+        let h = |u: &[f64; 6]| {
+            let n = dot6(u, u).sqrt();
+            support(wrenches, &u.map(|x| x / n))
+        };
+        let mut starts: Vec<(f64, [f64; 6])> = (0..samples)
+            .map(|_| {
+                let u = random_unit6(rng);
+                (h(&u), u)
+            })
+            .collect();
+        for (value, _) in &starts {
+            assert!(*value >= epsilon - tol, "h(u) = {value} < ε = {epsilon}");
+        }
+        starts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best = f64::INFINITY;
+        for (mut value, mut u) in starts.into_iter().take(STARTS) {
+            // Random pattern search on the sphere: try random steps of the current
+            // length, halve it when none improves.
+            let mut step = 0.3;
+            while step > 1e-8 {
+                let mut improved = false;
+                for _ in 0..16 {
+                    let d = random_unit6(rng);
+                    let mut v = u;
+                    for (x, y) in v.iter_mut().zip(&d) {
+                        *x += step * y;
+                    }
+                    let hv = h(&v);
+                    if hv < value {
+                        let n = dot6(&v, &v).sqrt();
+                        u = v.map(|x| x / n);
+                        value = hv;
+                        improved = true;
+                    }
+                }
+                if !improved {
+                    step *= 0.5;
+                }
+            }
+            assert!(
+                value >= epsilon - tol,
+                "refined h(u) = {value} < ε = {epsilon}"
+            );
+            best = best.min(value);
+            // Exact facet through the six wrenches most active at u (if they are
+            // independent and the hyperplane supports every wrench).
+            let mut order: Vec<usize> = (0..wrenches.len()).collect();
+            order.sort_by(|&i, &j| dot6(&u, &wrenches[j]).total_cmp(&dot6(&u, &wrenches[i])));
+            let top: Vec<[f64; 6]> = order.iter().take(12).map(|&i| wrenches[i]).collect();
+            let mut idx = [0, 1, 2, 3, 4, 5];
+            loop {
+                if let Some(a) = solve6(idx.map(|i| top[i]), [1.0; 6]) {
+                    if wrenches.iter().all(|w| dot6(&a, w) <= 1.0 + tol) {
+                        let distance = 1.0 / dot6(&a, &a).sqrt();
+                        assert!(
+                            distance >= epsilon - tol,
+                            "facet at {distance} < ε {epsilon}"
+                        );
+                        best = best.min(distance);
+                    }
+                }
+                if !next_combination(&mut idx, top.len()) {
+                    break;
+                }
+            }
+        }
+        best
+    }
+
+    // ------------------------------------------------------------- invariance
+
+    /// Random grasps: translating contacts and centre together changes nothing, and
+    /// rotating them (with each friction pyramid rotated along, i.e. tangents R t1,
+    /// R t2) rotates the wrench set by diag(R, R), which preserves volume and ε.
+    #[test]
+    fn rigid_motion_invariance() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let opts = GwsOptions::default();
+        for trial in 0..4 {
+            let center = [0.3, -0.2, 0.1];
+            let contacts = random_grasp(&mut rng, 5, center);
+            let base = grasp_wrench_space(&contacts, center, &opts).expect("ok");
+            assert!(base.volume > 0.0, "trial {trial}: {base:?}");
+
+            let axis = random_unit(&mut rng) * rng.gen_range(0.1..3.0);
+            let rot = Rotation3::from_scaled_axis(axis);
+            let shift = Vector3::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+            );
+            let move_point = |p: [f64; 3]| -> [f64; 3] { (rot * Vector3::from(p) + shift).into() };
+            let moved: Vec<GraspContact> = contacts
+                .iter()
+                .map(|c| {
+                    contact(
+                        move_point(c.position),
+                        (rot * Vector3::from(c.normal)).into(),
+                    )
+                })
+                .collect();
+            let moved_center = move_point(center);
+            let originals: Vec<Vector3<f64>> = contacts
+                .iter()
+                .map(|c| unit_vector(c.normal).expect("non-zero"))
+                .collect();
+            let (wrenches, rho) = wrenches_with_tangents(&moved, moved_center, &opts, |i, _| {
+                let (t1, t2) = tangent_basis(&originals[i]);
+                (rot * t1, rot * t2)
+            })
+            .expect("ok");
+            let rotated = result_from_wrenches(&wrenches, moved.len(), rho).expect("ok");
+            assert!(
+                close(rotated.volume, base.volume, 1e-9),
+                "{rotated:?} vs {base:?}"
+            );
+            assert!(
+                close(rotated.epsilon, base.epsilon, 1e-9),
+                "{rotated:?} vs {base:?}"
+            );
+            assert_eq!(rotated.force_closure, base.force_closure);
+            assert!(close(rotated.torque_scale, base.torque_scale, 1e-12));
+
+            // Translation only, through the public API.
+            let shifted: Vec<GraspContact> = contacts
+                .iter()
+                .map(|c| {
+                    let p = Vector3::from(c.position) + shift;
+                    contact(p.into(), c.normal)
+                })
+                .collect();
+            let shifted_center: [f64; 3] = (Vector3::from(center) + shift).into();
+            let translated = grasp_wrench_space(&shifted, shifted_center, &opts).expect("ok");
+            assert!(close(translated.volume, base.volume, 1e-9));
+            assert!(close(translated.epsilon, base.epsilon, 1e-9));
+            assert_eq!(translated.force_closure, base.force_closure);
+
+            // The rotated wrenches are exactly diag(R, R) times the originals.
+            let original = primitive_wrenches(&contacts, center, &opts).expect("ok");
+            for (a, b) in original.iter().zip(&wrenches) {
+                let f = rot * Vector3::new(a[0], a[1], a[2]);
+                let t = rot * Vector3::new(a[3], a[4], a[5]);
+                let expected = Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z);
+                assert!((expected - Vector6::from(*b)).amax() < 1e-12);
+            }
+        }
+    }
+
+    // ------------------------------------------------------------ brute force
+
+    /// Small random grasps (4 contacts × 4 edges = 16 wrenches, 8008 subsets of
+    /// six): ε and force closure agree with the brute-force facet enumeration.
+    #[test]
+    fn brute_force_agreement_small_grasps() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let opts = GwsOptions {
+            mu: 0.65,
+            edges: 4,
+            ..GwsOptions::default()
+        };
+        let (mut closures, mut non_closures) = (0, 0);
+        for _ in 0..40 {
+            if closures >= 3 && non_closures >= 1 {
+                break;
+            }
+            let contacts = random_grasp(&mut rng, 4, [0.0; 3]);
+            let w = primitive_wrenches(&contacts, [0.0; 3], &opts).expect("ok");
+            let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+            let (inner, outside) = brute_force_facets(&w);
+            let brute_closure = !outside && !inner.is_empty();
+            assert_eq!(r.force_closure, brute_closure, "{r:?}");
+            if r.force_closure {
+                closures += 1;
+                let brute = brute_force_epsilon(&inner);
+                assert!(close(r.epsilon, brute, 1e-9), "{} vs {brute}", r.epsilon);
+            } else {
+                assert_eq!(r.epsilon, 0.0);
+                non_closures += 1;
+            }
+        }
+        assert!(
+            closures >= 3 && non_closures >= 1,
+            "{closures} {non_closures}"
+        );
+    }
+
+    /// The volume of a small force-closure grasp (4 contacts × 3 edges = 12
+    /// wrenches) against a Monte-Carlo estimate built on the brute-force facets
+    /// `a·x ≤ 1` alone. The hull is star-shaped about the origin with radial
+    /// function r(u) = 1 / max_a a·u, so its volume is (|S^5| / 6) E[r(u)^6] over
+    /// uniform unit u, |S^5| = π^3. The estimate is taken after whitening (y = L^-1 x,
+    /// L L^T the second-moment matrix of the wrenches; facets become L^T a and the
+    /// volume scales by |det L|), which keeps r(u) even and the variance low
+    /// (relative standard error about 1% at 40 000 directions).
+    #[test]
+    fn volume_matches_monte_carlo() {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let opts = GwsOptions {
+            edges: 3,
+            ..GwsOptions::default()
+        };
+        let (w, r) = loop {
+            let contacts = random_grasp(&mut rng, 4, [0.0; 3]);
+            let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+            if r.force_closure {
+                break (
+                    primitive_wrenches(&contacts, [0.0; 3], &opts).expect("ok"),
+                    r,
+                );
+            }
+        };
+        let (inner, outside) = brute_force_facets(&w);
+        assert!(!outside && !inner.is_empty());
+
+        let mut moments = Matrix6::<f64>::zeros();
+        for p in &w {
+            let v = Vector6::from(*p);
+            moments += v * v.transpose();
+        }
+        let l = (moments / w.len() as f64)
+            .cholesky()
+            .expect("full rank")
+            .l();
+        let facets: Vec<[f64; 6]> = inner
+            .iter()
+            .map(|a| (l.transpose() * Vector6::from(*a)).into())
+            .collect();
+        let samples = 40_000;
+        let mut sum = 0.0;
+        for _ in 0..samples {
+            let u = random_unit6(&mut rng);
+            let gauge = facets
+                .iter()
+                .map(|a| dot6(a, &u))
+                .fold(f64::NEG_INFINITY, f64::max);
+            sum += gauge.powi(-6);
+        }
+        let sphere = std::f64::consts::PI.powi(3);
+        let estimate = sphere / 6.0 * sum / samples as f64 * l.determinant().abs();
+        assert!(
+            close(r.volume, estimate, 0.04),
+            "{} vs {estimate}",
+            r.volume
+        );
+    }
+
+    /// A 12-contact grasp (96 wrenches): every Qhull facet is a supporting
+    /// hyperplane of the wrenches (h(a) = -offset), the signed ε is the smallest
+    /// facet distance, and the support function over sampled directions never goes
+    /// below ε and comes down to it.
+    #[test]
+    fn brute_force_support_function_large_grasp() {
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        let contacts = random_grasp(&mut rng, 12, [0.0; 3]);
+        let opts = GwsOptions::default();
+        let w = primitive_wrenches(&contacts, [0.0; 3], &opts).expect("ok");
+        assert_eq!(w.len(), 96);
+        let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+        assert!(r.force_closure, "{r:?}");
+        let hull = convex_hull(&w).expect("hull");
+        for f in &hull.facets {
+            assert!((dot6(&f.normal, &f.normal) - 1.0).abs() < 1e-12);
+            assert!((support(&w, &f.normal) + f.offset).abs() < 1e-9, "{f:?}");
+        }
+        let found = sampled_min_support(&w, &mut rng, 3000, r.epsilon);
+        assert!(close(found, r.epsilon, 1e-9), "{found} vs {}", r.epsilon);
+    }
+
+    // -------------------------------------------------------------- degenerate
+
+    #[test]
+    fn no_and_one_contact_give_a_note() {
+        let opts = GwsOptions::default();
+        let r = grasp_wrench_space(&[], [0.0; 3], &opts).expect("ok");
+        assert_eq!((r.volume, r.epsilon, r.force_closure), (0.0, 0.0, false));
+        assert_eq!(r.torque_scale, 1.0);
+        assert!(r.note.is_some());
+        let one = [contact([0.1, 0.0, 0.0], [-1.0, 0.0, 0.0])];
+        let r = grasp_wrench_space(&one, [0.0; 3], &opts).expect("ok");
+        assert_eq!((r.volume, r.epsilon, r.force_closure), (0.0, 0.0, false));
+        assert!(r.note.as_deref().unwrap_or("").contains("at least two"));
+        assert_eq!(r.wrenches, 8);
+    }
+
+    /// Frictionless contacts in the plane z = 0 with in-plane normals: f_z = 0 and
+    /// τ_x = τ_y = 0 for every wrench, so the wrenches live in the 3-D space
+    /// (f_x, f_y, τ_z); the normals' tilts from the radial direction differ, so
+    /// τ_z varies and the affine rank is exactly 3.
+    #[test]
+    fn coplanar_frictionless_contacts_are_flat() {
+        let contacts: Vec<GraspContact> = (0..8)
+            .map(|k| {
+                let a = k as f64 * 0.7;
+                contact(
+                    [a.cos(), a.sin(), 0.0],
+                    [
+                        -(a + 0.1 * k as f64).cos(),
+                        -(a + 0.1 * k as f64).sin(),
+                        0.0,
+                    ],
+                )
+            })
+            .collect();
+        let opts = GwsOptions {
+            mu: 0.0,
+            ..GwsOptions::default()
+        };
+        let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+        assert_eq!((r.volume, r.epsilon, r.force_closure), (0.0, 0.0, false));
+        assert!(
+            r.note.as_deref().unwrap_or("").contains("span only 3"),
+            "{r:?}"
+        );
+    }
+
+    /// Points that pass the rank check but are flat to within 1e-8 in one
+    /// direction, and an all-contacts-at-the-centre grasp: no panic, and either a
+    /// degenerate note or a (tiny) valid hull.
+    #[test]
+    fn nearly_flat_input_never_panics() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut points: Vec<[f64; 6]> = (0..30)
+            .map(|_| [0; 6].map(|_| rng.gen_range(-1.0..1.0)))
+            .collect();
+        for p in &mut points {
+            p[5] *= 1e-8;
+        }
+        match hull_metrics(&points) {
+            Ok(h) => assert!(h.volume >= 0.0 && h.volume < 1e-6),
+            Err(HullFailure::Degenerate(_)) => {}
+            Err(e) => panic!("unexpected {e:?}"),
+        }
+        let at_centre = [
+            contact([0.0; 3], [1.0, 0.0, 0.0]),
+            contact([0.0; 3], [0.0, 1.0, 0.0]),
+            contact([0.0; 3], [0.0, 0.0, 1.0]),
+        ];
+        let r = grasp_wrench_space(&at_centre, [0.0; 3], &GwsOptions::default()).expect("ok");
+        assert!(!r.force_closure && r.note.is_some());
+        assert_eq!(r.torque_scale, 1.0);
+    }
+
+    /// Qhull's own failures (called without the rank guard) come back as
+    /// degenerate-geometry notes carrying Qhull's message, not panics or prints:
+    /// flat input ("initial simplex is flat", qh_ERRsingular) and too few points
+    /// (qh_ERRinput).
+    #[test]
+    fn qhull_failures_are_caught() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut flat: Vec<[f64; 6]> = (0..40)
+            .map(|_| [0; 6].map(|_| rng.gen_range(-1.0..1.0)))
+            .collect();
+        for p in &mut flat {
+            p[5] = 0.0;
+        }
+        match run_qhull(&flat) {
+            Err(HullFailure::Degenerate(why)) => assert!(why.contains("QH6154"), "{why}"),
+            other => panic!("unexpected {other:?}"),
+        }
+        match run_qhull(&flat[..3]) {
+            Err(HullFailure::Degenerate(why)) => assert!(why.contains("QH6214"), "{why}"),
+            other => panic!("unexpected {other:?}"),
+        }
+        // With the guard, the flat set never reaches Qhull.
+        match hull_metrics(&flat) {
+            Err(HullFailure::Degenerate(why)) => assert!(why.contains("span only 5"), "{why}"),
+            other => panic!("unexpected {other:?}"),
+        }
+        let nan = [[f64::NAN; 6]; 8];
+        assert!(matches!(hull_metrics(&nan), Err(HullFailure::Qhull(_))));
+    }
+
+    #[test]
+    fn invalid_contacts_are_errors_naming_the_contact() {
+        let opts = GwsOptions::default();
+        let good = contact([0.1, 0.0, 0.0], [-1.0, 0.0, 0.0]);
+        let cases = [
+            (
+                contact([0.0, 0.1, 0.0], [0.0; 3]),
+                ContactProblem::ZeroNormal,
+            ),
+            (
+                contact([0.0, 0.1, 0.0], [0.0, f64::NAN, 0.0]),
+                ContactProblem::NonFiniteNormal,
+            ),
+            (
+                contact([f64::NAN, 0.1, 0.0], [0.0, -1.0, 0.0]),
+                ContactProblem::NonFinitePosition,
+            ),
+            (
+                contact([0.0, f64::INFINITY, 0.0], [0.0, -1.0, 0.0]),
+                ContactProblem::NonFinitePosition,
+            ),
+            (
+                contact([1e300, 1e300, 0.0], [0.0, -1.0, 0.0]),
+                ContactProblem::TorqueOverflow,
+            ),
+        ];
+        for (bad, problem) in cases {
+            let err = grasp_wrench_space(&[good, bad], [0.0; 3], &opts).expect_err("bad contact");
+            match &err {
+                GwsError::InvalidContact {
+                    index: 1,
+                    problem: p,
+                } => assert_eq!(*p, problem),
+                other => panic!("unexpected {other:?}"),
+            }
+            assert!(err.to_string().starts_with("contact 1: "), "{err}");
+        }
+        let err = grasp_wrench_space(&[good], [f64::NAN, 0.0, 0.0], &opts).expect_err("centre");
+        assert!(matches!(err, GwsError::InvalidCenter(_)));
+        // A huge but finite normal is fine (normalised after scaling).
+        let huge = contact([0.0, 0.1, 0.0], [0.0, -1e300, 1e300]);
+        let frictionless = GwsOptions {
+            mu: 0.0,
+            ..GwsOptions::default()
+        };
+        let w = primitive_wrenches(&[huge], [0.0; 3], &frictionless).expect("ok");
+        assert!((w[0][1] + std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-15);
+        assert!((w[0][2] - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-15);
+    }
+
+    #[test]
+    fn options_are_validated() {
+        let contacts = cube_face_grasp();
+        let bad = [
+            GwsOptions {
+                mu: -0.1,
+                ..GwsOptions::default()
+            },
+            GwsOptions {
+                mu: f64::NAN,
+                ..GwsOptions::default()
+            },
+            GwsOptions {
+                edges: 2,
+                ..GwsOptions::default()
+            },
+            GwsOptions {
+                edges: MAX_EDGES + 1,
+                ..GwsOptions::default()
+            },
+            GwsOptions {
+                torque_scale: Some(0.0),
+                ..GwsOptions::default()
+            },
+            GwsOptions {
+                torque_scale: Some(f64::INFINITY),
+                ..GwsOptions::default()
+            },
+        ];
+        for opts in bad {
+            assert!(opts.validate().is_err(), "{opts:?}");
+            let err = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect_err("invalid");
+            assert!(matches!(err, GwsError::InvalidOption { .. }), "{err}");
+        }
+        assert!(GwsOptions::default().validate().is_ok());
+    }
+
+    /// Torque scale: halving ρ doubles every torque coordinate, so the volume (3
+    /// torque axes) grows by 2^3 exactly; the default ρ is the largest lever arm.
+    #[test]
+    fn torque_scale_scales_the_torque_axes() {
+        let contacts = cube_face_grasp();
+        let base = grasp_wrench_space(&contacts, [0.0; 3], &GwsOptions::default()).expect("ok");
+        let opts = GwsOptions {
+            torque_scale: Some(0.5),
+            ..GwsOptions::default()
+        };
+        let halved = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+        assert_eq!(halved.torque_scale, 0.5);
+        assert!(close(halved.volume, 8.0 * base.volume, 1e-9));
+
+        // The default ρ is the largest centre-to-contact distance (here 0.3, about
+        // the centre (0.1, 0, 0)), and divides every torque.
+        let contacts = [
+            contact([0.2, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+            contact([-0.2, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ];
+        let frictionless = GwsOptions {
+            mu: 0.0,
+            edges: 3,
+            ..GwsOptions::default()
+        };
+        let r = grasp_wrench_space(&contacts, [0.1, 0.0, 0.0], &frictionless).expect("ok");
+        assert!(close(r.torque_scale, 0.3, 1e-15), "{r:?}");
+        let tilted = [contact([0.2, 0.0, 0.0], [0.0, -1.0, 0.0])];
+        let w = primitive_wrenches(&tilted, [0.1, 0.0, 0.0], &frictionless).expect("ok");
+        // (p - c) × f / ρ = (0.1 e_x × -e_y) / 0.1 = -e_z.
+        assert!((w[0][5] + 1.0).abs() < 1e-15, "{:?}", w[0]);
+    }
+
+    // -------------------------------------------------------------------- JSON
+
+    #[test]
+    fn contacts_file_round_trip_and_override() {
+        let text = r#"{
+            "center": [0.0, 0.0, 0.0],
+            "torque_scale": 2.0,
+            "contacts": [
+                {"position": [1.0, 0.0, 0.0], "normal": [-1.0, 0.0, 0.0]},
+                {"position": [-1.0, 0.0, 0.0], "normal": [1.0, 0.0, 0.0]},
+                {"position": [0.0, 1.0, 0.0], "normal": [0.0, -1.0, 0.0]},
+                {"position": [0.0, -1.0, 0.0], "normal": [0.0, 1.0, 0.0]},
+                {"position": [0.0, 0.0, 1.0], "normal": [0.0, 0.0, -1.0]},
+                {"position": [0.0, 0.0, -1.0], "normal": [0.0, 0.0, 1.0]}
+            ]
+        }"#;
+        let grasp = GraspContacts::from_json_str(text).expect("parse");
+        assert_eq!(grasp.contacts, cube_face_grasp());
+        assert_eq!(grasp.torque_scale, Some(2.0));
+        let back = serde_json::to_string(&grasp).expect("serialise");
+        assert_eq!(GraspContacts::from_json_str(&back).expect("reparse"), grasp);
+
+        // The file's ρ = 2 wins over the options' ρ = 0.5.
+        let opts = GwsOptions {
+            torque_scale: Some(0.5),
+            ..GwsOptions::default()
+        };
+        let r = grasp.evaluate(&opts).expect("ok");
+        assert_eq!(r.torque_scale, 2.0);
+        let direct = grasp_wrench_space(
+            &grasp.contacts,
+            grasp.center,
+            &GwsOptions {
+                torque_scale: Some(2.0),
+                ..GwsOptions::default()
+            },
+        )
+        .expect("ok");
+        assert_eq!(r, direct);
+
+        // Without one in the file, the options' ρ is used; the field is optional.
+        let mut no_rho = grasp.clone();
+        no_rho.torque_scale = None;
+        let text = serde_json::to_string(&no_rho).expect("serialise");
+        assert!(!text.contains("torque_scale"));
+        assert_eq!(GraspContacts::from_json_str(&text).expect("parse"), no_rho);
+        assert_eq!(no_rho.evaluate(&opts).expect("ok").torque_scale, 0.5);
+    }
+
+    #[test]
+    fn malformed_contacts_file_errors() {
+        let missing_bracket = "{\n  \"center\": [0, 0, 0],\n  \"contacts\": [\n";
+        let err = GraspContacts::from_json_str(missing_bracket).expect_err("malformed");
+        assert!(matches!(err, GwsError::Parse(_)));
+        let message = err.to_string();
+        assert!(message.contains("line 4"), "{message}");
+        assert!(
+            message.starts_with("malformed contacts file: "),
+            "{message}"
+        );
+
+        let unknown = r#"{"center": [0,0,0], "contacts": [], "centre": [0,0,0]}"#;
+        let err = GraspContacts::from_json_str(unknown).expect_err("unknown field");
+        assert!(err.to_string().contains("unknown field `centre`"), "{err}");
+
+        let short = r#"{"center": [0,0], "contacts": []}"#;
+        assert!(GraspContacts::from_json_str(short).is_err());
+        let no_normal = r#"{"center": [0,0,0], "contacts": [{"position": [0,0,0]}]}"#;
+        let err = GraspContacts::from_json_str(no_normal).expect_err("missing normal");
+        assert!(err.to_string().contains("missing field `normal`"), "{err}");
+    }
+
+    #[test]
+    fn options_and_result_serde() {
+        let opts: GwsOptions = serde_json::from_str(r#"{"mu": 0.3}"#).expect("partial");
+        assert_eq!(
+            opts,
+            GwsOptions {
+                mu: 0.3,
+                ..GwsOptions::default()
+            }
+        );
+        assert!(serde_json::from_str::<GwsOptions>(r#"{"friction": 0.3}"#).is_err());
+        let defaults: GwsOptions = serde_json::from_str("{}").expect("empty");
+        assert_eq!(defaults, GwsOptions::default());
+        assert_eq!(
+            (defaults.mu, defaults.edges, defaults.torque_scale),
+            (0.5, 8, None)
+        );
+
+        let r =
+            grasp_wrench_space(&cube_face_grasp(), [0.0; 3], &GwsOptions::default()).expect("ok");
+        let value = serde_json::to_value(&r).expect("serialise");
+        for key in [
+            "volume",
+            "epsilon",
+            "force_closure",
+            "contacts",
+            "wrenches",
+            "torque_scale",
+            "note",
+        ] {
+            assert!(value.get(key).is_some(), "missing {key} in {value}");
+        }
+        let back: GwsResult = serde_json::from_value(value).expect("deserialise");
+        assert_eq!(back, r);
+    }
+}

@@ -1,0 +1,279 @@
+//! Tactile coverage of a ground-truth surface: the fraction of its area (estimated with
+//! area-uniform samples) that lies within a distance `d` of some tactile point; and the
+//! same at a list of times, from each sample's first-covered time, or online with
+//! [`CoverageTracker`].
+use super::error::{check_positive, ReconError};
+use super::knn::PointIndex;
+use super::sample::sample_surface;
+use crate::model::mesh::TriMesh;
+use serde::{Deserialize, Serialize};
+
+/// Options of the coverage measures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CoverageOptions {
+    /// A surface sample is covered when a tactile point lies within this distance (m,
+    /// default 0.005).
+    pub distance: f64,
+    /// Surface samples (default 20 000, at least 1; the standard error of the estimate is
+    /// at most `0.5/√samples`, 0.0035 here).
+    pub samples: usize,
+    /// Seed of the sampling (default 0).
+    pub seed: u64,
+}
+
+impl Default for CoverageOptions {
+    fn default() -> Self {
+        CoverageOptions {
+            distance: 0.005,
+            samples: 20_000,
+            seed: 0,
+        }
+    }
+}
+
+impl CoverageOptions {
+    fn check(&self) -> Result<(), ReconError> {
+        check_positive("coverage.distance", self.distance)?;
+        if self.samples == 0 {
+            return Err(ReconError::option("coverage.samples", "must be at least 1"));
+        }
+        Ok(())
+    }
+
+    fn samples_of(&self, ground_truth: &TriMesh) -> Result<Vec<[f64; 3]>, ReconError> {
+        self.check()?;
+        Ok(sample_surface(ground_truth, self.samples, self.seed)?.points)
+    }
+}
+
+fn check_finite(points: &[[f64; 3]]) -> Result<(), ReconError> {
+    match points.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        Some(i) => Err(ReconError::InvalidInput(format!(
+            "tactile point {i} is not finite"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Fraction of `ground_truth`'s area within `opts.distance` of a point of `points`
+/// (0 without points).
+pub fn coverage(
+    ground_truth: &TriMesh,
+    points: &[[f64; 3]],
+    opts: &CoverageOptions,
+) -> Result<f64, ReconError> {
+    let samples = opts.samples_of(ground_truth)?;
+    check_finite(points)?;
+    let index = PointIndex::new(points);
+    let covered = samples
+        .iter()
+        .filter(|s| matches!(index.nearest(s), Some((_, d)) if d <= opts.distance))
+        .count();
+    Ok(covered as f64 / samples.len() as f64)
+}
+
+/// For each sample, the earliest time of a point within `distance` of it (`+∞` if none).
+pub fn first_covered_times(
+    samples: &[[f64; 3]],
+    points: &[[f64; 3]],
+    times: &[f64],
+    distance: f64,
+) -> Result<Vec<f64>, ReconError> {
+    if times.len() != points.len() {
+        return Err(ReconError::InvalidInput(format!(
+            "{} times for {} points",
+            times.len(),
+            points.len()
+        )));
+    }
+    check_finite(points)?;
+    if let Some(i) = times.iter().position(|t| t.is_nan()) {
+        return Err(ReconError::InvalidInput(format!("time {i} is NaN")));
+    }
+    let index = PointIndex::new(points);
+    Ok(samples
+        .iter()
+        .map(|s| {
+            index
+                .within_unsorted(s, distance)
+                .iter()
+                .map(|&(i, _)| times[i])
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect())
+}
+
+/// Coverage (as in [`coverage`]) by the points recorded at or before each of
+/// `query_times` (in any order; one result per query time). Each surface sample is
+/// assigned its first-covered time once, so the cost does not grow with the number of
+/// query times.
+pub fn coverage_over_time(
+    ground_truth: &TriMesh,
+    points: &[[f64; 3]],
+    times: &[f64],
+    query_times: &[f64],
+    opts: &CoverageOptions,
+) -> Result<Vec<f64>, ReconError> {
+    let samples = opts.samples_of(ground_truth)?;
+    let mut first = first_covered_times(&samples, points, times, opts.distance)?;
+    first.sort_by(f64::total_cmp);
+    let n = samples.len() as f64;
+    Ok(query_times
+        .iter()
+        .map(|&t| first.partition_point(|&x| x <= t) as f64 / n)
+        .collect())
+}
+
+/// Online coverage: feed tactile points as they arrive, read the covered fraction at any
+/// time. Each sample is marked once; a point costs one radius query over the samples.
+#[derive(Debug)]
+pub struct CoverageTracker {
+    index: PointIndex,
+    covered: Vec<bool>,
+    count: usize,
+    distance: f64,
+}
+
+impl CoverageTracker {
+    /// A tracker over samples of `ground_truth` drawn per `opts`, nothing covered yet.
+    pub fn new(ground_truth: &TriMesh, opts: &CoverageOptions) -> Result<Self, ReconError> {
+        let samples = opts.samples_of(ground_truth)?;
+        Ok(CoverageTracker {
+            index: PointIndex::new(&samples),
+            covered: vec![false; samples.len()],
+            count: 0,
+            distance: opts.distance,
+        })
+    }
+
+    /// Marks the samples within the coverage distance of `p`; returns how many were newly
+    /// covered (a non-finite point covers nothing).
+    pub fn add_point(&mut self, p: [f64; 3]) -> usize {
+        if !p.iter().all(|c| c.is_finite()) {
+            return 0;
+        }
+        let mut new = 0;
+        for (i, _) in self.index.within_unsorted(&p, self.distance) {
+            if !self.covered[i] {
+                self.covered[i] = true;
+                new += 1;
+            }
+        }
+        self.count += new;
+        new
+    }
+
+    /// Adds several points; returns how many samples were newly covered.
+    pub fn add_points(&mut self, points: &[[f64; 3]]) -> usize {
+        points.iter().map(|p| self.add_point(*p)).sum()
+    }
+
+    /// The covered fraction so far.
+    pub fn coverage(&self) -> f64 {
+        self.count as f64 / self.covered.len().max(1) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::sample::sample_surface;
+    use super::*;
+
+    /// A UV sphere of radius `r`, outward faces.
+    pub(crate) fn uv_sphere(r: f64, n_lat: usize, n_lon: usize) -> TriMesh {
+        use std::f64::consts::PI;
+        let mut m = TriMesh::default();
+        m.vertices.push([0.0, 0.0, -r]);
+        for i in 1..n_lat {
+            let th = PI * i as f64 / n_lat as f64 - PI / 2.0;
+            for j in 0..n_lon {
+                let ph = 2.0 * PI * j as f64 / n_lon as f64;
+                m.vertices.push([
+                    r * th.cos() * ph.cos(),
+                    r * th.cos() * ph.sin(),
+                    r * th.sin(),
+                ]);
+            }
+        }
+        m.vertices.push([0.0, 0.0, r]);
+        let ring = |i: usize, j: usize| (1 + (i - 1) * n_lon + j % n_lon) as u32;
+        let top = (m.vertices.len() - 1) as u32;
+        for j in 0..n_lon {
+            m.faces.push([0, ring(1, j + 1), ring(1, j)]);
+            m.faces
+                .push([top, ring(n_lat - 1, j), ring(n_lat - 1, j + 1)]);
+        }
+        for i in 1..n_lat - 1 {
+            for j in 0..n_lon {
+                let (a, b, c, d) = (
+                    ring(i, j),
+                    ring(i, j + 1),
+                    ring(i + 1, j + 1),
+                    ring(i + 1, j),
+                );
+                m.faces.push([a, b, c]);
+                m.faces.push([a, c, d]);
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn full_and_half_coverage() {
+        let gt = uv_sphere(0.05, 40, 80);
+        assert!(gt.signed_volume() > 0.0);
+        let dense = sample_surface(&gt, 20_000, 77).unwrap_or_default().points;
+        let o = CoverageOptions::default();
+        let full = coverage(&gt, &dense, &o).unwrap_or(0.0);
+        assert!(full >= 0.99, "{full}");
+        let half: Vec<[f64; 3]> = dense.iter().copied().filter(|p| p[0] > 0.0).collect();
+        let c = coverage(&gt, &half, &o).unwrap_or(0.0);
+        // Half the sphere plus the band x ∈ (−d, 0]: (r + d) / 2r = 0.55 (Archimedes).
+        assert!((c - 0.55).abs() <= 0.015, "{c}");
+        let tight = CoverageOptions {
+            distance: 0.002,
+            ..o.clone()
+        };
+        let c2 = coverage(&gt, &half, &tight).unwrap_or(0.0);
+        assert!((c2 - 0.52).abs() <= 0.015, "{c2}");
+        assert!((c2 - 0.5).abs() <= 0.05);
+        assert_eq!(coverage(&gt, &[], &o).unwrap_or(-1.0), 0.0);
+    }
+
+    #[test]
+    fn coverage_over_time_is_monotone_and_matches_static() {
+        let gt = uv_sphere(0.05, 20, 40);
+        let pts = sample_surface(&gt, 3000, 5).unwrap_or_default().points;
+        // Time = azimuth: the sphere is swept around z.
+        let times: Vec<f64> = pts.iter().map(|p| p[1].atan2(p[0])).collect();
+        let o = CoverageOptions {
+            samples: 5000,
+            ..CoverageOptions::default()
+        };
+        let q = [-4.0, -1.0, 0.0, 1.0, 4.0, -2.0];
+        let c = coverage_over_time(&gt, &pts, &times, &q, &o).unwrap_or_default();
+        assert_eq!(c.len(), q.len());
+        assert_eq!(c[0], 0.0);
+        assert!(c[1] < c[2] && c[2] < c[3] && c[3] < c[4] && c[5] < c[1]);
+        let full = coverage(&gt, &pts, &o).unwrap_or(0.0);
+        assert_eq!(c[4], full);
+        for &t in &q {
+            let upto: Vec<[f64; 3]> = pts
+                .iter()
+                .zip(&times)
+                .filter(|(_, &s)| s <= t)
+                .map(|(p, _)| *p)
+                .collect();
+            let want = coverage(&gt, &upto, &o).unwrap_or(0.0);
+            let got = c[q.iter().position(|&x| x == t).unwrap_or(0)];
+            assert_eq!(got, want, "t = {t}");
+        }
+        // The online tracker agrees with the offline measure.
+        let mut tr = CoverageTracker::new(&gt, &o).unwrap_or_else(|e| panic!("{e}"));
+        tr.add_points(&pts);
+        assert_eq!(tr.coverage(), full);
+        assert_eq!(tr.add_points(&pts), 0);
+        assert!(coverage_over_time(&gt, &pts, &times[1..], &q, &o).is_err());
+    }
+}

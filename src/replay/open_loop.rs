@@ -1,0 +1,298 @@
+//! Open-loop replay: the logged inputs through a (possibly changed) controller.
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use super::{ReplayContext, ReplayError, TorqueDiff};
+use crate::log::{
+    LogError, LogReader, LogWriter, ReplayFrame, RunFooter, StepFrame, WriterOptions,
+};
+use crate::scenario::{step_frame, RunConfig};
+use crate::sim::{SkinContact, Snapshot};
+
+/// Options of [`replay`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ReplayOptions {
+    /// Largest torque difference (N·m) that still passes `--check`; default 0 (bit for bit
+    /// up to the sign of zero is not enough: 0 means no difference at all).
+    pub tolerance: f64,
+    /// Write the replayed run here: the replayed steps on the step channel and both torque
+    /// streams on [`crate::log::topic::REPLAY`].
+    pub out: Option<PathBuf>,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// One changed option.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OptionChange {
+    /// Dotted key.
+    pub key: String,
+    /// Value in the log (TOML).
+    pub logged: String,
+    /// Value of the replay (TOML).
+    pub replayed: String,
+}
+
+/// What a replay found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplayReport {
+    /// The replayed log.
+    pub log: String,
+    /// Steps replayed.
+    pub steps: u64,
+    /// Why the replay stopped before the end of the log (a damaged log), else `None`.
+    pub stopped: Option<String>,
+    /// Warnings (other program version, no model in the log, ...).
+    pub warnings: Vec<String>,
+    /// The options the replay changed.
+    pub changes: Vec<OptionChange>,
+    /// The torque comparison.
+    pub torques: TorqueDiff,
+    /// Whether every replayed torque equals the logged one bit for bit.
+    pub identical: bool,
+    /// Whether no torque differs by more than the tolerance.
+    pub passed: bool,
+    /// The replay log written, if any.
+    pub out: Option<String>,
+}
+
+fn check_frame(frame: &StepFrame, n_joints: usize, n_links: usize) -> Result<(), ReplayError> {
+    let bad = |message: String| ReplayError::Frame {
+        step: frame.step,
+        message,
+    };
+    for (what, v) in [("q", &frame.q), ("qd", &frame.qd), ("tau", &frame.tau)] {
+        if v.len() != n_joints {
+            return Err(bad(format!(
+                "{what} has {} entries, the robot has {n_joints} joints",
+                v.len()
+            )));
+        }
+    }
+    if let Some(c) = frame.contacts.iter().find(|c| c.link >= n_links) {
+        return Err(bad(format!(
+            "contact on link {} but the robot has {n_links} links",
+            c.link
+        )));
+    }
+    if let Some(c) = frame
+        .contacts
+        .iter()
+        .find(|c| c.pos.iter().chain(&c.normal).any(|x| !x.is_finite()))
+    {
+        return Err(bad(format!(
+            "contact on link {} has a non-finite position or normal",
+            c.link
+        )));
+    }
+    Ok(())
+}
+
+fn skin_of(frame: &StepFrame) -> Vec<SkinContact> {
+    let v = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
+    frame
+        .contacts
+        .iter()
+        .map(|c| SkinContact {
+            link: c.link,
+            pos: v(c.pos),
+            normal: v(c.normal),
+            force: c.force,
+        })
+        .collect()
+}
+
+/// Replays the log behind `reader` with `config` (`None`: the logged options), comparing
+/// the torques with the logged ones step by step; see the [module documentation](super).
+pub fn replay<R: Read>(
+    reader: &mut LogReader<R>,
+    config: Option<RunConfig>,
+    opts: &ReplayOptions,
+) -> Result<ReplayReport, ReplayError> {
+    let mut ctx = ReplayContext::new(reader.header(), config)?;
+    let n_joints = ctx.robot.joints.len();
+    let n_links = ctx.robot.links.len();
+    let joint_names = ctx.robot.joints.iter().map(|j| j.name.clone()).collect();
+    let mut torques = TorqueDiff::new(joint_names, opts.tolerance);
+
+    let first = match reader.next_step() {
+        Some(f) => f?,
+        None => {
+            return Err(ReplayError::Log(LogError::MissingChannel {
+                path: reader.path().to_path_buf(),
+                channel: crate::log::topic::STEP,
+            }))
+        }
+    };
+    check_frame(&first, n_joints, n_links)?;
+    let mut policy = ctx.policy(&first)?;
+
+    let mut writer = match &opts.out {
+        Some(path) => {
+            let mut header = ctx.header.clone();
+            header.options_toml = ctx.config.to_toml();
+            Some(LogWriter::create(
+                path,
+                &header,
+                &ctx.sim.scene_bodies(),
+                WriterOptions::default(),
+            )?)
+        }
+        None => None,
+    };
+
+    let dt = ctx.header.dt;
+    let expected = if dt > 0.0 && ctx.header.duration.is_finite() {
+        (ctx.header.duration / dt).round().max(1.0) as u64
+    } else {
+        0
+    };
+    let bar = if opts.progress {
+        let b = ProgressBar::new(expected);
+        b.set_style(
+            ProgressStyle::with_template("{spinner} replay [{bar:40}] {pos}/{len} steps ({eta})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+
+    let mut stopped = None;
+    let mut next = Some(Ok(first));
+    let mut prev_step: Option<u64> = None;
+    let mut steps = 0u64;
+    let mut last_t = 0.0;
+    while let Some(item) = next.take() {
+        let frame = match item {
+            Ok(f) => f,
+            Err(e) => {
+                stopped = Some(crate::scenario::error_chain(&e));
+                break;
+            }
+        };
+        check_frame(&frame, n_joints, n_links)?;
+        if let Some(p) = prev_step {
+            if frame.step != p + 1 {
+                ctx.warnings.push(format!(
+                    "steps {} to {} are missing from the log; the controller's references \
+                     integrate across the gap",
+                    p + 1,
+                    frame.step.saturating_sub(1)
+                ));
+            }
+        }
+        prev_step = Some(frame.step);
+        ctx.sim
+            .set_state(frame.t, &frame.q, &frame.qd)
+            .map_err(|source| ReplayError::Sim {
+                step: frame.step,
+                source,
+            })?;
+        let skin = skin_of(&frame);
+        let input = ctx.sim.control_input(&skin, &ctx.setup.desired);
+        let (out, phase) = policy.step(&input).map_err(|source| ReplayError::Control {
+            step: frame.step,
+            t: frame.t,
+            source,
+        })?;
+        torques.push(frame.step, frame.t, &frame.phase, &frame.tau, out.tau.as_slice());
+        if let Some(w) = writer.as_mut() {
+            let snap = Snapshot {
+                t: frame.t,
+                q: frame.q.clone(),
+                qd: frame.qd.clone(),
+                object_pos: frame.object_pos,
+                object_quat: frame.object_quat,
+                ee_pos: frame.ee_pos,
+                ee_quat: frame.ee_quat,
+            };
+            let mut replayed = step_frame(frame.step, &ctx.robot, &input, &out, &snap);
+            replayed.phase = phase;
+            let tau_replayed: Vec<f64> = out.tau.iter().copied().collect();
+            w.write_replay(&ReplayFrame {
+                step: frame.step,
+                t: frame.t,
+                tau_diff: tau_replayed
+                    .iter()
+                    .zip(&frame.tau)
+                    .map(|(a, b)| a - b)
+                    .collect(),
+                tau_logged: frame.tau.clone(),
+                tau_replayed,
+            })?;
+            w.write_step_owned(replayed)?;
+        }
+        steps += 1;
+        last_t = frame.t;
+        if steps % 1000 == 0 {
+            bar.set_position(steps);
+        }
+        next = reader.next_step();
+    }
+    bar.finish_and_clear();
+    if stopped.is_none() && reader.footer().is_none() {
+        stopped = Some(format!(
+            "the log ends after step {} without a footer (killed run?)",
+            prev_step.unwrap_or(0)
+        ));
+    }
+    let out = match writer {
+        Some(mut w) => {
+            w.write_footer(&RunFooter {
+                steps,
+                sim_time_s: last_t + dt,
+                wall_time_s: 0.0,
+                warnings: 0,
+                completed: stopped.is_none(),
+            })?;
+            let stats = w.finish()?;
+            Some(stats.path.display().to_string())
+        }
+        None => None,
+    };
+    let torques = torques.finish();
+    ctx.warnings.dedup();
+    Ok(ReplayReport {
+        log: reader.path().display().to_string(),
+        steps,
+        stopped,
+        warnings: ctx.warnings.clone(),
+        changes: ctx
+            .changes()
+            .into_iter()
+            .map(|(key, logged, replayed)| OptionChange {
+                key,
+                logged,
+                replayed,
+            })
+            .collect(),
+        identical: torques.identical(),
+        passed: torques.within_tolerance(),
+        torques,
+        out,
+    })
+}
+
+/// [`replay`] of the log at `path`, with the logged options changed by a TOML file and
+/// `key=value` settings (both optional).
+pub fn replay_file(
+    path: &Path,
+    config_file: Option<&Path>,
+    set: &[String],
+    opts: &ReplayOptions,
+) -> Result<ReplayReport, ReplayError> {
+    let mut reader = LogReader::open(path)?;
+    let config = if config_file.is_some() || !set.is_empty() {
+        let logged = RunConfig::from_toml(&reader.header().options_toml)?;
+        Some(logged.with_overrides(config_file, set)?)
+    } else {
+        None
+    };
+    replay(&mut reader, config, opts)
+}
