@@ -411,7 +411,7 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
         .chunk_indexes
         .iter()
         .all(|c| c.compression == "zstd" && c.compressed_size < c.uncompressed_size));
-    assert_eq!(summary.channels.len(), 8);
+    assert_eq!(summary.channels.len(), 9);
     let meta = summary
         .metadata_indexes
         .iter()
