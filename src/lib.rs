@@ -14,8 +14,8 @@
 // `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod bench;
 pub mod bag;
+pub mod bench;
 pub mod control;
 pub mod experiment;
 pub mod log;

@@ -332,19 +332,37 @@ fn export_command_writes_parquet_that_reads_back_as_the_step_table() {
     write_log(&dir.path().join("run.mcap"), &header("exp1"), &frames());
     let out = palpate(
         dir.path(),
-        &["export", "run.mcap", "--format", "parquet", "--out", "steps.parquet"],
+        &[
+            "export",
+            "run.mcap",
+            "--format",
+            "parquet",
+            "--out",
+            "steps.parquet",
+        ],
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let file = std::fs::File::open(dir.path().join("steps.parquet")).unwrap();
     let df = polars::prelude::ParquetReader::new(file).finish().unwrap();
     let table = StepTable::from_frames(frames());
     assert_eq!(df.height(), table.len());
-    let names: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
+    let names: Vec<String> = df
+        .get_column_names()
+        .iter()
+        .map(|n| n.to_string())
+        .collect();
     assert_eq!(names, StepTable::COLUMNS);
     assert_eq!(df.column("contacts").unwrap().dtype(), &DataType::UInt32);
     let ca = df.column("max_force").unwrap().f64().unwrap().clone();
     let max_force: Vec<Option<f64>> = (0..df.height()).map(|i| ca.get(i)).collect();
-    assert_eq!(max_force, table.max_force, "nulls where no contact, exact floats");
+    assert_eq!(
+        max_force, table.max_force,
+        "nulls where no contact, exact floats"
+    );
     let ca = df.column("phase").unwrap().str().unwrap().clone();
     let phase: Vec<String> = (0..df.height())
         .map(|i| ca.get(i).unwrap().to_string())
@@ -363,7 +381,10 @@ fn export_errors_are_clear_unknown_format_and_parquet_to_stdout() {
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(err.starts_with("error: unknown export format 'xlsx'"), "{err}");
+    assert!(
+        err.starts_with("error: unknown export format 'xlsx'"),
+        "{err}"
+    );
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(!dir.path().join("x.out").exists(), "nothing written");
     let out = palpate(dir.path(), &["export", "run.mcap", "--format", "parquet"]);

@@ -24,8 +24,17 @@ fn every_golden_replays_and_resimulates_bit_for_bit() {
     let scratch = tempfile::tempdir().unwrap();
     for g in golden::GOLDENS {
         let c = golden::check(&golden::default_dir(), g.name, scratch.path()).unwrap();
-        assert!(c.request_matches, "{}: the golden's request changed", g.name);
-        assert!(c.replay.steps > 1000, "{}: {} steps", g.name, c.replay.steps);
+        assert!(
+            c.request_matches,
+            "{}: the golden's request changed",
+            g.name
+        );
+        assert!(
+            c.replay.steps > 1000,
+            "{}: {} steps",
+            g.name,
+            c.replay.steps
+        );
         assert!(
             c.replay.identical,
             "{}: replay differs: {:?}",
@@ -46,7 +55,11 @@ fn every_golden_replays_and_resimulates_bit_for_bit() {
 fn goldens_have_contacts_to_check() {
     for g in golden::GOLDENS {
         let contents = read_all(golden_path(g.name)).unwrap();
-        let in_contact = contents.steps.iter().filter(|s| !s.contacts.is_empty()).count();
+        let in_contact = contents
+            .steps
+            .iter()
+            .filter(|s| !s.contacts.is_empty())
+            .count();
         assert!(
             in_contact > 200,
             "{}: only {in_contact} steps in contact: the golden would not check the contact tasks",
@@ -89,8 +102,16 @@ fn a_changed_contact_force_changes_the_torques_in_contact_only() {
         assert!(p.steps > 0);
     }
     // The arm joints feel it as well as the fingers: some joint of each differs.
-    assert!(report.torques.joints.iter().any(|j| j.joint.starts_with("arm") && j.max > 0.0));
-    assert!(report.torques.joints.iter().any(|j| !j.joint.starts_with("arm") && j.max > 0.0));
+    assert!(report
+        .torques
+        .joints
+        .iter()
+        .any(|j| j.joint.starts_with("arm") && j.max > 0.0));
+    assert!(report
+        .torques
+        .joints
+        .iter()
+        .any(|j| !j.joint.starts_with("arm") && j.max > 0.0));
 }
 
 #[test]
@@ -109,15 +130,24 @@ fn replay_with_a_tolerance_and_an_output_log_for_foxglove() {
         },
     )
     .unwrap();
-    assert!(!report.identical && report.passed, "within a huge tolerance");
+    assert!(
+        !report.identical && report.passed,
+        "within a huge tolerance"
+    );
     let replayed = read_all(&out).unwrap();
     assert_eq!(replayed.steps.len() as u64, report.steps);
-    assert!(replayed.header.options_toml.contains("contact_force = 0.55"));
+    assert!(replayed
+        .header
+        .options_toml
+        .contains("contact_force = 0.55"));
     // Logged and replayed torques side by side on /palpate/replay.
     let mut reader = LogReader::open(&out).unwrap();
     while reader.next_step().is_some() {}
     assert_eq!(
-        reader.topic_counts().get(palpate::log::topic::REPLAY).copied(),
+        reader
+            .topic_counts()
+            .get(palpate::log::topic::REPLAY)
+            .copied(),
         Some(report.steps)
     );
     // The replayed steps carry the replayed torques.
@@ -192,14 +222,32 @@ fn a_hardware_style_log_replays_with_palpates_model_of_the_hand() {
 #[test]
 fn replay_does_not_depend_on_threads_or_repetition() {
     let path = golden_path("exp2-low-compliance");
-    let once = replay::replay_file(&path, None, &["control.contact_force=0.7".into()], &ReplayOptions::default()).unwrap();
-    let again = replay::replay_file(&path, None, &["control.contact_force=0.7".into()], &ReplayOptions::default()).unwrap();
+    let once = replay::replay_file(
+        &path,
+        None,
+        &["control.contact_force=0.7".into()],
+        &ReplayOptions::default(),
+    )
+    .unwrap();
+    let again = replay::replay_file(
+        &path,
+        None,
+        &["control.contact_force=0.7".into()],
+        &ReplayOptions::default(),
+    )
+    .unwrap();
     assert_eq!(once, again);
     let threads: Vec<_> = (0..2)
         .map(|_| {
             let p = path.clone();
             std::thread::spawn(move || {
-                replay::replay_file(&p, None, &["control.contact_force=0.7".into()], &ReplayOptions::default()).unwrap()
+                replay::replay_file(
+                    &p,
+                    None,
+                    &["control.contact_force=0.7".into()],
+                    &ReplayOptions::default(),
+                )
+                .unwrap()
             })
         })
         .collect();
@@ -220,7 +268,10 @@ fn a_log_without_steps_names_the_missing_channel() {
     let out = palpate(dir.path(), &["replay", "empty.mcap", "--check"]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("/palpate/step") && !stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("/palpate/step") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -230,7 +281,10 @@ fn a_truncated_log_replays_up_to_the_damage_and_says_where() {
     let path = dir.path().join("cut.mcap");
     std::fs::write(&path, &bytes[..bytes.len() * 2 / 3]).unwrap();
     let report = replay::replay_file(&path, None, &[], &ReplayOptions::default()).unwrap();
-    let why = report.stopped.clone().expect("the replay says it stopped early");
+    let why = report
+        .stopped
+        .clone()
+        .expect("the replay says it stopped early");
     assert!(why.contains("cut.mcap"), "{why}");
     assert!(report.steps > 100);
     assert!(report.identical, "what was read replays exactly");
@@ -249,13 +303,25 @@ fn a_log_of_another_version_warns_and_bad_options_are_errors() {
     }
     w.finish().unwrap();
     let report = replay::replay_file(&path, None, &[], &ReplayOptions::default()).unwrap();
-    assert!(report.warnings.iter().any(|w| w.contains("0.0.1")), "{:?}", report.warnings);
+    assert!(
+        report.warnings.iter().any(|w| w.contains("0.0.1")),
+        "{:?}",
+        report.warnings
+    );
 
-    let err = replay::replay_file(&path, None, &["control.no_such_gain=1".into()], &ReplayOptions::default())
-        .unwrap_err();
+    let err = replay::replay_file(
+        &path,
+        None,
+        &["control.no_such_gain=1".into()],
+        &ReplayOptions::default(),
+    )
+    .unwrap_err();
     assert!(matches!(err, ReplayError::Config(_)), "{err}");
     assert!(err.to_string().contains("no_such_gain"), "{err}");
-    let out = palpate(dir.path(), &["replay", "old.mcap", "--set", "control.no_such_gain=1"]);
+    let out = palpate(
+        dir.path(),
+        &["replay", "old.mcap", "--set", "control.no_such_gain=1"],
+    );
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("no_such_gain"), "{stderr}");
@@ -274,26 +340,61 @@ fn replay_check_and_diff_on_the_command_line() {
     let path = golden_path("exp2-low-compliance");
     let p = path.to_str().unwrap();
     let out = palpate(dir.path(), &["replay", p, "--check", "--quiet"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(String::from_utf8_lossy(&out.stdout).contains("bit-identical"));
     let out = palpate(
         dir.path(),
-        &["replay", p, "--check", "--quiet", "--set", "exp2.low_compliance=[0.06, 0.01]"],
+        &[
+            "replay",
+            p,
+            "--check",
+            "--quiet",
+            "--set",
+            "exp2.low_compliance=[0.06, 0.01]",
+        ],
     );
     assert!(!out.status.success());
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("per joint") && stdout.contains("exp2.low_compliance"), "{stdout}");
+    assert!(
+        stdout.contains("per joint") && stdout.contains("exp2.low_compliance"),
+        "{stdout}"
+    );
     // A changed re-simulation, then diff.
     let out = palpate(
         dir.path(),
-        &["resim", p, "--quiet", "--set", "exp2.low_compliance=[0.06, 0.01]", "--out", "new.mcap"],
+        &[
+            "resim",
+            p,
+            "--quiet",
+            "--set",
+            "exp2.low_compliance=[0.06, 0.01]",
+            "--out",
+            "new.mcap",
+        ],
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let out = palpate(dir.path(), &["diff", p, "new.mcap", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["identical_steps"], false);
     assert_eq!(v["options"][0]["key"], "exp2.low_compliance");
-    let tau = v["fields"].as_array().unwrap().iter().find(|f| f["field"] == "tau").unwrap();
+    let tau = v["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["field"] == "tau")
+        .unwrap();
     assert!(tau["steps_differing"].as_u64().unwrap() > 0);
 }

@@ -25,7 +25,11 @@ fn replay_speed(log: &std::path::Path, memory: bool) -> Result<(), CliError> {
         log.display(),
         bytes as f64 / 1e6,
         report.steps,
-        if report.identical { "bit-identical" } else { "torques differ" },
+        if report.identical {
+            "bit-identical"
+        } else {
+            "torques differ"
+        },
         wall,
         report.steps as f64 / wall
     );
@@ -37,7 +41,11 @@ fn replay_speed(log: &std::path::Path, memory: bool) -> Result<(), CliError> {
     super::print_line(&line)
 }
 
-pub fn bench(steps: usize, sim_seconds: f64, replay: Option<&std::path::Path>) -> Result<(), CliError> {
+pub fn bench(
+    steps: usize,
+    sim_seconds: f64,
+    replay: Option<&std::path::Path>,
+) -> Result<(), CliError> {
     if let Some(log) = replay {
         return replay_speed(log, true);
     }

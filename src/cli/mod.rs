@@ -4,6 +4,7 @@ mod bench;
 mod experiment;
 mod export;
 mod figure;
+mod metrics;
 mod replay;
 mod run;
 mod summary;
@@ -163,6 +164,9 @@ enum Command {
     Resim(replay::ResimArgs),
     /// Compare two logs: channels, step fields and summary figures.
     Diff(replay::DiffArgs),
+    /// Grasp metrics: `palpate metrics gws LOG [--at T]` or `--contacts FILE.json`.
+    #[command(subcommand)]
+    Metrics(metrics::MetricsCommand),
     /// Golden logs of data/golden: regenerate or check.
     #[command(subcommand)]
     Golden(replay::GoldenCommand),
@@ -239,6 +243,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Resim(args) => replay::resim(args),
         Command::Diff(args) => replay::diff(args),
         Command::Golden(cmd) => replay::golden(cmd),
+        Command::Metrics(cmd) => metrics::metrics(cmd),
         Command::Export { file, format, out } => export::export(&file, &format, out.as_deref()),
     }
 }

@@ -103,7 +103,10 @@ fn fmt_replay(r: &ReplayReport) -> String {
         s.push_str("options: as logged\n");
     } else {
         for c in &r.changes {
-            s.push_str(&format!("option {} = {} (logged {})\n", c.key, c.replayed, c.logged));
+            s.push_str(&format!(
+                "option {} = {} (logged {})\n",
+                c.key, c.replayed, c.logged
+            ));
         }
     }
     let t = &r.torques;
@@ -130,7 +133,10 @@ fn fmt_replay(r: &ReplayReport) -> String {
     }
     s.push_str("per joint:              max (N·m)      RMS (N·m)\n");
     for j in &t.joints {
-        s.push_str(&format!("  {:<14} {:>14.3e} {:>14.3e}\n", j.joint, j.max, j.rms));
+        s.push_str(&format!(
+            "  {:<14} {:>14.3e} {:>14.3e}\n",
+            j.joint, j.max, j.rms
+        ));
     }
     s
 }
@@ -142,16 +148,26 @@ fn fmt_diff(d: &DiffReport) -> String {
         d.b,
         d.steps[0],
         d.steps[1],
-        if d.identical_steps { "steps identical" } else { "steps differ" }
+        if d.identical_steps {
+            "steps identical"
+        } else {
+            "steps differ"
+        }
     );
     for w in &d.damage {
         s.push_str(&format!("warning: {w}\n"));
     }
     if !d.header_fields.is_empty() {
-        s.push_str(&format!("header fields differing: {}\n", d.header_fields.join(", ")));
+        s.push_str(&format!(
+            "header fields differing: {}\n",
+            d.header_fields.join(", ")
+        ));
     }
     for c in &d.options {
-        s.push_str(&format!("option {}: {} -> {}\n", c.key, c.logged, c.replayed));
+        s.push_str(&format!(
+            "option {}: {} -> {}\n",
+            c.key, c.logged, c.replayed
+        ));
     }
     s.push_str("channel                          messages A    messages B\n");
     for c in &d.channels {
@@ -260,13 +276,15 @@ pub fn golden(cmd: GoldenCommand) -> Result<(), CliError> {
             Ok(())
         }
         GoldenCommand::Check { dir, json: as_json } => {
-            let scratch = std::env::temp_dir().join(format!("palpate-golden-{}", std::process::id()));
+            let scratch =
+                std::env::temp_dir().join(format!("palpate-golden-{}", std::process::id()));
             std::fs::create_dir_all(&scratch)
                 .map_err(|e| CliError(format!("cannot create {}: {e}", scratch.display())))?;
             let mut failed = Vec::new();
             let mut reports = Vec::new();
             for g in golden::GOLDENS {
-                let c = golden::check(&dir, g.name, &scratch).map_err(|e| CliError::from_err(&e))?;
+                let c =
+                    golden::check(&dir, g.name, &scratch).map_err(|e| CliError::from_err(&e))?;
                 if !c.passed() {
                     failed.push(g.name);
                 }
@@ -274,9 +292,21 @@ pub fn golden(cmd: GoldenCommand) -> Result<(), CliError> {
                     print_line(&format!(
                         "{}: replay {}, re-simulation {}{}",
                         c.name,
-                        if c.replay.identical { "bit-identical" } else { "DIFFERS" },
-                        if c.resim.identical_steps { "bit-identical" } else { "DIFFERS" },
-                        if c.request_matches { "" } else { " (the golden's request changed: regenerate it)" }
+                        if c.replay.identical {
+                            "bit-identical"
+                        } else {
+                            "DIFFERS"
+                        },
+                        if c.resim.identical_steps {
+                            "bit-identical"
+                        } else {
+                            "DIFFERS"
+                        },
+                        if c.request_matches {
+                            ""
+                        } else {
+                            " (the golden's request changed: regenerate it)"
+                        }
                     ))?;
                     if !c.passed() {
                         print_line(fmt_replay(&c.replay).trim_end())?;

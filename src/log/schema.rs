@@ -244,7 +244,10 @@ pub fn replay_frame() -> Value {
             ("step", uint("Step index")),
             ("t", num("Time (s)")),
             ("tau_logged", nums("Torques of the original log (N·m)")),
-            ("tau_replayed", nums("Torques of the replayed controller (N·m)")),
+            (
+                "tau_replayed",
+                nums("Torques of the replayed controller (N·m)"),
+            ),
             ("tau_diff", nums("tau_replayed - tau_logged (N·m)")),
         ],
     ))

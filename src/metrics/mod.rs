@@ -5,12 +5,14 @@
 //!   quantiles, histograms, box plots);
 //! - [`dataframe`]: the step table as a polars DataFrame, and Parquet files;
 //! - [`gws`]: Grasp Wrench Space volume and epsilon of a set of contacts;
+//! - [`grasp`]: the GWS of a logged step's contacts about the object's centre of mass;
 //! - [`export`]: the step table as CSV or Parquet (`palpate export`);
 //! - `summary`: the per-run [`Summary`] of `palpate summary`;
 //! - `stats`: streaming moments ([`Running`]).
 pub mod aggregate;
 pub mod dataframe;
 pub mod export;
+pub mod grasp;
 pub mod gws;
 mod stats;
 pub mod steps;

@@ -84,7 +84,11 @@ impl ReplayContext {
         let (setup, cup) = match scenario {
             Some(sc) => {
                 let hand = hand.ok_or_else(|| {
-                    header_err(format!("unknown hand '{}' in a {} log", header.hand, sc.name()))
+                    header_err(format!(
+                        "unknown hand '{}' in a {} log",
+                        header.hand,
+                        sc.name()
+                    ))
                 })?;
                 let req = RunRequest {
                     scenario: sc,
@@ -98,8 +102,7 @@ impl ReplayContext {
                     progress: false,
                 };
                 let (mut s, cup) = setup(&req)?;
-                if s.task_record().to_json() != header.task_json && !header.task_json.is_empty()
-                {
+                if s.task_record().to_json() != header.task_json && !header.task_json.is_empty() {
                     warnings.push(
                         "the log's task differs from the one this version builds from its seed; \
                          replaying with the log's task"
@@ -162,8 +165,8 @@ impl ReplayContext {
         };
         let model = MjModel::from_xml_string(&xml)
             .map_err(|e| ReplayError::Model(ModelError::Load(e.to_string())))?;
-        let sim = Sim::new(model, robot.clone(), config.skin.clone())
-            .map_err(ReplayError::Kinematics)?;
+        let sim =
+            Sim::new(model, robot.clone(), config.skin.clone()).map_err(ReplayError::Kinematics)?;
         Ok(ReplayContext {
             header: header.clone(),
             scenario,

@@ -102,7 +102,16 @@ fn field_diffs(a: &StepFrame, b: &StepFrame) -> [(&'static str, Option<f64>); 16
             f.contacts
                 .iter()
                 .flat_map(|c| {
-                    [c.link as f64, c.pos[0], c.pos[1], c.pos[2], c.normal[0], c.normal[1], c.normal[2], c.force]
+                    [
+                        c.link as f64,
+                        c.pos[0],
+                        c.pos[1],
+                        c.pos[2],
+                        c.normal[0],
+                        c.normal[1],
+                        c.normal[2],
+                        c.force,
+                    ]
                 })
                 .collect()
         };
@@ -112,7 +121,14 @@ fn field_diffs(a: &StepFrame, b: &StepFrame) -> [(&'static str, Option<f64>); 16
             vec_diff(&pos(a), &pos(b))
         }
     };
-    let sets = |x: &StepFrame| (x.c_and_d.clone(), x.c_minus_d.clone(), x.d_minus_c.clone(), x.k.clone());
+    let sets = |x: &StepFrame| {
+        (
+            x.c_and_d.clone(),
+            x.c_minus_d.clone(),
+            x.d_minus_c.clone(),
+            x.k.clone(),
+        )
+    };
     [
         ("t", vec_diff(&[a.t], &[b.t])),
         ("q", vec_diff(&a.q, &b.q)),
@@ -129,7 +145,10 @@ fn field_diffs(a: &StepFrame, b: &StepFrame) -> [(&'static str, Option<f64>); 16
         ("sets", (sets(a) != sets(b)).then_some(1.0)),
         ("ee_pos", vec_diff(&a.ee_pos, &b.ee_pos)),
         ("object_pos", vec_diff(&a.object_pos, &b.object_pos)),
-        ("phase", (a.phase != b.phase || a.waypoint != b.waypoint).then_some(1.0)),
+        (
+            "phase",
+            (a.phase != b.phase || a.waypoint != b.waypoint).then_some(1.0),
+        ),
     ]
 }
 
@@ -213,7 +232,11 @@ pub fn diff_logs(a: &Path, b: &Path) -> Result<DiffReport, ReplayError> {
             _ => {}
         }
     }
-    let topics: BTreeSet<&String> = ra.topic_counts().keys().chain(rb.topic_counts().keys()).collect();
+    let topics: BTreeSet<&String> = ra
+        .topic_counts()
+        .keys()
+        .chain(rb.topic_counts().keys())
+        .collect();
     let channels = topics
         .into_iter()
         .map(|t| ChannelCount {

@@ -74,12 +74,20 @@ pub fn default_dir() -> PathBuf {
 
 /// The golden with this name.
 pub fn spec(name: &str) -> Result<GoldenSpec, ReplayError> {
-    GOLDENS.iter().copied().find(|g| g.name == name).ok_or_else(|| {
-        ReplayError::UnknownGolden(
-            name.to_string(),
-            GOLDENS.iter().map(|g| g.name).collect::<Vec<_>>().join(", "),
-        )
-    })
+    GOLDENS
+        .iter()
+        .copied()
+        .find(|g| g.name == name)
+        .ok_or_else(|| {
+            ReplayError::UnknownGolden(
+                name.to_string(),
+                GOLDENS
+                    .iter()
+                    .map(|g| g.name)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            )
+        })
 }
 
 impl GoldenSpec {

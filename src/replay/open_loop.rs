@@ -201,7 +201,13 @@ pub fn replay<R: Read>(
             t: frame.t,
             source,
         })?;
-        torques.push(frame.step, frame.t, &frame.phase, &frame.tau, out.tau.as_slice());
+        torques.push(
+            frame.step,
+            frame.t,
+            &frame.phase,
+            &frame.tau,
+            out.tau.as_slice(),
+        );
         if let Some(w) = writer.as_mut() {
             let snap = Snapshot {
                 t: frame.t,

@@ -40,8 +40,8 @@ pub fn request_of(
             header.scenario
         ))
     })?;
-    let hand = HandKind::from_str(&header.hand)
-        .map_err(|e| ReplayError::Header(format!("hand: {e}")))?;
+    let hand =
+        HandKind::from_str(&header.hand).map_err(|e| ReplayError::Header(format!("hand: {e}")))?;
     let method = Method::from_str(&header.controller)
         .map_err(|e| ReplayError::Header(format!("controller: {e}")))?;
     let config = match config {

@@ -452,11 +452,19 @@ impl RunConfig {
     /// The dotted keys (`control.contact_force`) whose values differ between `self` and
     /// `other`, sorted, each with both values as TOML text.
     pub fn differences(&self, other: &RunConfig) -> Vec<(String, String, String)> {
-        fn flatten(prefix: &str, v: &toml::Value, out: &mut std::collections::BTreeMap<String, String>) {
+        fn flatten(
+            prefix: &str,
+            v: &toml::Value,
+            out: &mut std::collections::BTreeMap<String, String>,
+        ) {
             match v {
                 toml::Value::Table(t) => {
                     for (k, x) in t {
-                        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                        let key = if prefix.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{prefix}.{k}")
+                        };
                         flatten(&key, x, out);
                     }
                 }

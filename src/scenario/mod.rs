@@ -13,5 +13,6 @@ pub use method::{Method, UnknownMethod};
 pub use policy::{CupPolicy, HandPolicy, Policy};
 pub use record::{dynamics_frame, step_frame};
 pub use run::{
-    build_policy, error_chain, run, setup, RunError, RunRequest, RunResult, Scenario, Setup, TaskRecord,
+    build_policy, error_chain, run, setup, RunError, RunRequest, RunResult, Scenario, Setup,
+    TaskRecord,
 };

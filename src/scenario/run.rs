@@ -309,8 +309,7 @@ pub fn build_policy(
                 .filter_map(|&l| kin.points[l].as_ref().map(|p| p.pos.z))
                 .fold(f64::INFINITY, f64::min);
             let tip_drop = (kin.ee.pos.z - lowest).max(0.0) + 0.012;
-            let driver =
-                CupDriver::new(plan.clone(), robot, kin.ee.pos, setup.start_rot, tip_drop);
+            let driver = CupDriver::new(plan.clone(), robot, kin.ee.pos, setup.start_rot, tip_drop);
             let hand = match method {
                 Method::Active => {
                     let sub = SubChain::hand(robot);

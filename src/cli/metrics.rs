@@ -1,0 +1,102 @@
+//! `palpate metrics gws`: Grasp Wrench Space volume and epsilon of a grasp, from a log at a
+//! given time or from a file of contacts.
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand};
+use palpate::metrics::grasp::gws_at;
+use palpate::metrics::gws::{GraspContacts, GwsOptions};
+
+use super::{print_line, CliError};
+
+/// `palpate metrics ...`.
+#[derive(Debug, Subcommand)]
+pub enum MetricsCommand {
+    /// GWS volume and epsilon (L1, linearised friction cones) of a logged step or of a
+    /// contacts file.
+    Gws(GwsArgs),
+}
+
+/// Arguments of `palpate metrics gws`.
+#[derive(Debug, Args)]
+pub struct GwsArgs {
+    /// The MCAP log (its object must be a built-in one: its centre of mass is the centre).
+    log: Option<PathBuf>,
+    /// Time (s) of the step to evaluate: the last step at or before it (default: the last).
+    #[arg(long)]
+    at: Option<f64>,
+    /// JSON file with `center` [x,y,z], optional `torque_scale`, and `contacts`: a list of
+    /// `{"position": [x,y,z], "normal": [x,y,z]}`, normals pointing into the object.
+    #[arg(long, conflicts_with_all = ["log", "at"])]
+    contacts: Option<PathBuf>,
+    /// Friction coefficient μ.
+    #[arg(long, default_value_t = palpate::metrics::gws::DEFAULT_MU)]
+    mu: f64,
+    /// Edges of the linearised friction cones.
+    #[arg(long, default_value_t = palpate::metrics::gws::DEFAULT_EDGES)]
+    edges: usize,
+    /// Torque scale ρ (m): torques are divided by it (default: for a log, the object's
+    /// largest centre-to-surface distance; for a contacts file, its `torque_scale` or the
+    /// largest centre-to-contact distance). Given here, it wins over the file's.
+    #[arg(long)]
+    torque_scale: Option<f64>,
+}
+
+fn json<T: serde::Serialize>(v: &T) -> String {
+    serde_json::to_string_pretty(v).expect("result serialises")
+}
+
+/// Runs `palpate metrics`.
+pub fn metrics(cmd: MetricsCommand) -> Result<(), CliError> {
+    match cmd {
+        MetricsCommand::Gws(a) => {
+            let opts = GwsOptions {
+                mu: a.mu,
+                edges: a.edges,
+                torque_scale: a.torque_scale,
+            };
+            if let Some(file) = a.contacts {
+                let text = std::fs::read_to_string(&file)
+                    .map_err(|e| CliError(format!("cannot read {}: {e}", file.display())))?;
+                let mut grasp = GraspContacts::from_json_str(&text).map_err(|e| {
+                    CliError(format!(
+                        "{}: {}",
+                        file.display(),
+                        palpate::scenario::error_chain(&e)
+                    ))
+                })?;
+                if a.torque_scale.is_some() {
+                    // The command line wins over the file.
+                    grasp.torque_scale = a.torque_scale;
+                }
+                let result = grasp.evaluate(&opts).map_err(|e| {
+                    CliError(format!(
+                        "{}: {}",
+                        file.display(),
+                        palpate::scenario::error_chain(&e)
+                    ))
+                })?;
+                if let Some(note) = &result.note {
+                    eprintln!("note: {note}");
+                }
+                return print_line(&json(&result));
+            }
+            let Some(log) = a.log else {
+                return Err(CliError(
+                    "give a log (palpate metrics gws LOG.mcap [--at T]) or --contacts FILE.json"
+                        .into(),
+                ));
+            };
+            if a.at.is_some_and(|t| !t.is_finite()) {
+                return Err(CliError("--at must be a finite time in seconds".into()));
+            }
+            let r = gws_at(&log, a.at, &opts).map_err(|e| CliError::from_err(&e))?;
+            if let Some(d) = &r.damage {
+                eprintln!("warning: {d}");
+            }
+            if let Some(note) = &r.gws.note {
+                eprintln!("note: {note}");
+            }
+            print_line(&json(&r))
+        }
+    }
+}
