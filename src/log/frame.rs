@@ -208,6 +208,50 @@ pub struct ReplayFrame {
     pub tau_diff: Vec<f64>,
 }
 
+/// The part of a [`StepFrame`] that a replay reads: the controller's measured inputs and
+/// the logged torques, with the poses for a replay log. Decoding this view skips the other
+/// fields (τ parts, sets, references), about twice as fast as a whole [`StepFrame`]. Fields
+/// other than `step`, `t`, `q`, `qd`, `tau` and `contacts` may be absent (a hardware
+/// bridge need not write them).
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+pub struct StepInputs {
+    /// Step index from the start of the run.
+    pub step: u64,
+    /// Time (s).
+    #[serde(deserialize_with = "lenient")]
+    pub t: f64,
+    /// Joint positions (rad).
+    #[serde(deserialize_with = "lenient")]
+    pub q: Vec<f64>,
+    /// Joint velocities (rad/s).
+    #[serde(deserialize_with = "lenient")]
+    pub qd: Vec<f64>,
+    /// Commanded joint torques (N·m).
+    #[serde(deserialize_with = "lenient")]
+    pub tau: Vec<f64>,
+    /// Tactile contacts.
+    pub contacts: Vec<ContactRecord>,
+    /// Phase name.
+    #[serde(default)]
+    pub phase: String,
+    /// Object position (m).
+    #[serde(default, deserialize_with = "lenient")]
+    pub object_pos: [f64; 3],
+    /// Object orientation (w, x, y, z).
+    #[serde(default = "identity_quat", deserialize_with = "lenient")]
+    pub object_quat: [f64; 4],
+    /// End-effector position (m).
+    #[serde(default, deserialize_with = "lenient")]
+    pub ee_pos: [f64; 3],
+    /// End-effector orientation (w, x, y, z).
+    #[serde(default = "identity_quat", deserialize_with = "lenient")]
+    pub ee_quat: [f64; 4],
+}
+
+fn identity_quat() -> [f64; 4] {
+    [1.0, 0.0, 0.0, 0.0]
+}
+
 /// Per-step dynamics for offline verification of the null-space property (`--log-dynamics`).
 /// Matrices are row-major.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]

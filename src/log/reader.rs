@@ -176,6 +176,33 @@ impl<R: Read> LogReader<R> {
         }
     }
 
+    /// The next step decoded as `T`: a view of the step record with only the fields it
+    /// names (such as [`super::StepInputs`]), which skips the parsing of the others. After
+    /// an error, `None`.
+    pub fn next_step_as<T: DeserializeOwned>(&mut self) -> Option<LogResult<T>> {
+        loop {
+            let message = match self.next_message()? {
+                Ok(m) => m,
+                Err(e) => return Some(Err(e)),
+            };
+            match message.channel.topic.as_str() {
+                topic::STEP => {
+                    let step = self.decode(&message);
+                    if step.is_ok() {
+                        self.steps += 1;
+                    }
+                    return Some(step);
+                }
+                topic::FOOTER => {
+                    if let Err(e) = self.decode_footer(&message) {
+                        return Some(Err(e));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
     /// The next step or dynamics frame. After an error, `None`.
     pub fn next_record(&mut self) -> Option<LogResult<LogRecord>> {
         loop {

@@ -6,7 +6,7 @@ use std::str::FromStr;
 use mujoco_rs::prelude::MjModel;
 
 use super::ReplayError;
-use crate::log::{RunHeader, StepFrame};
+use crate::log::{RunHeader, StepInputs};
 use crate::model::{HandKind, ModelError, RobotSpec, World};
 use crate::scenario::exp2::CupPlan;
 use crate::scenario::{
@@ -183,7 +183,7 @@ impl ReplayContext {
 
     /// The policy the replay drives, built as the run built it, from the first logged
     /// state (the start posture) and the replay's configuration.
-    pub fn policy(&mut self, first: &StepFrame) -> Result<Policy, ReplayError> {
+    pub fn policy(&mut self, first: &StepInputs) -> Result<Policy, ReplayError> {
         self.sim
             .set_state(first.t, &first.q, &first.qd)
             .map_err(|source| ReplayError::Sim {

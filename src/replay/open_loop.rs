@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::{ReplayContext, ReplayError, TorqueDiff};
 use crate::log::{
-    LogError, LogReader, LogWriter, ReplayFrame, RunFooter, StepFrame, WriterOptions,
+    LogError, LogReader, LogWriter, ReplayFrame, RunFooter, StepInputs, WriterOptions,
 };
 use crate::scenario::{step_frame, RunConfig};
 use crate::sim::{SkinContact, Snapshot};
@@ -60,7 +60,7 @@ pub struct ReplayReport {
     pub out: Option<String>,
 }
 
-fn check_frame(frame: &StepFrame, n_joints: usize, n_links: usize) -> Result<(), ReplayError> {
+fn check_frame(frame: &StepInputs, n_joints: usize, n_links: usize) -> Result<(), ReplayError> {
     let bad = |message: String| ReplayError::Frame {
         step: frame.step,
         message,
@@ -92,7 +92,7 @@ fn check_frame(frame: &StepFrame, n_joints: usize, n_links: usize) -> Result<(),
     Ok(())
 }
 
-fn skin_of(frame: &StepFrame) -> Vec<SkinContact> {
+fn skin_of(frame: &StepInputs) -> Vec<SkinContact> {
     let v = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
     frame
         .contacts
@@ -119,7 +119,7 @@ pub fn replay<R: Read>(
     let joint_names = ctx.robot.joints.iter().map(|j| j.name.clone()).collect();
     let mut torques = TorqueDiff::new(joint_names, opts.tolerance);
 
-    let first = match reader.next_step() {
+    let first = match reader.next_step_as::<StepInputs>() {
         Some(f) => f?,
         None => {
             return Err(ReplayError::Log(LogError::MissingChannel {
@@ -239,7 +239,7 @@ pub fn replay<R: Read>(
         if steps % 1000 == 0 {
             bar.set_position(steps);
         }
-        next = reader.next_step();
+        next = reader.next_step_as::<StepInputs>();
     }
     bar.finish_and_clear();
     if stopped.is_none() && reader.footer().is_none() {
