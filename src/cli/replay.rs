@@ -199,7 +199,7 @@ fn json<T: serde::Serialize>(v: &T) -> String {
 
 /// `palpate replay`.
 pub fn replay(args: ReplayArgs) -> Result<(), CliError> {
-    if !(args.tolerance >= 0.0) || !args.tolerance.is_finite() {
+    if args.tolerance.is_nan() || args.tolerance < 0.0 || args.tolerance.is_infinite() {
         return Err(CliError(format!(
             "--tolerance must be a finite number >= 0, got {}",
             args.tolerance

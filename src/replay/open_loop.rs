@@ -236,7 +236,7 @@ pub fn replay<R: Read>(
         }
         steps += 1;
         last_t = frame.t;
-        if steps % 1000 == 0 {
+        if steps.is_multiple_of(1000) {
             bar.set_position(steps);
         }
         next = reader.next_step_as::<StepInputs>();
