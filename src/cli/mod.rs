@@ -4,6 +4,8 @@ mod bench;
 mod experiment;
 mod export;
 mod figure;
+mod object;
+mod recon;
 mod replay;
 mod run;
 mod summary;
@@ -146,9 +148,10 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// Draw a figure from run logs: fig5 (Exp 1), fig9 (Exp 2), fig13 (Exp 3), timeline.
+    /// Draw a figure from run logs: fig5 (Exp 1), fig9 (Exp 2), fig13 (Exp 3), timeline,
+    /// coverage (over time), fig11 (tactile cloud, three views), fig4 (growing cloud).
     Figure {
-        /// fig5, fig9, fig13 or timeline.
+        /// fig5, fig9, fig13, timeline, coverage, fig11 or fig4.
         figure: String,
         /// The MCAP logs of the runs (exactly one for timeline).
         runs: Vec<PathBuf>,
@@ -166,6 +169,11 @@ enum Command {
     /// Golden logs of data/golden: regenerate or check.
     #[command(subcommand)]
     Golden(replay::GoldenCommand),
+    /// Reconstruct a surface mesh from a log's tactile contacts; coverage and distances.
+    Recon(recon::ReconArgs),
+    /// Built-in objects: export a ground-truth mesh.
+    #[command(subcommand)]
+    Object(object::ObjectCommand),
     /// Write a log's per-step table (contacts, forces, phase) for other tools.
     Export {
         /// The MCAP log.
@@ -239,6 +247,8 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Resim(args) => replay::resim(args),
         Command::Diff(args) => replay::diff(args),
         Command::Golden(cmd) => replay::golden(cmd),
+        Command::Recon(args) => recon::recon(args),
+        Command::Object(cmd) => object::object(cmd),
         Command::Export { file, format, out } => export::export(&file, &format, out.as_deref()),
     }
 }

@@ -89,8 +89,25 @@ pub enum PlotError {
         path: PathBuf,
     },
     /// An unknown figure name.
-    #[error("unknown figure '{0}' (expected fig5, fig9, fig13 or timeline)")]
+    #[error(
+        "unknown figure '{0}' (expected fig5, fig9, fig13, timeline, coverage, fig11 or fig4)"
+    )]
     UnknownFigure(String),
+    /// A run's tactile cloud could not be had (unreadable log, no contact, ...).
+    #[error("{source}")]
+    Cloud {
+        /// Why.
+        #[source]
+        source: crate::recon::LogCloudError,
+    },
+    /// A run's cloud could not be compared with its ground truth.
+    #[error("run {}: {detail}", path.display())]
+    Recon {
+        /// The log.
+        path: PathBuf,
+        /// Why.
+        detail: String,
+    },
     /// The output file could not be written.
     #[error("cannot write figure {}: {source}", path.display())]
     Write {

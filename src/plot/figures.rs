@@ -26,7 +26,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::boxplot::{BoxGroup, BoxPlotChart, ReferenceLine};
+use super::cloud_figures::{self, cloud_damage, load_clouds};
 use super::error::{DrawError, PlotError, PlotResult};
+use super::scatter::ScatterChart;
 use super::timeline::{TimeSeries, TimelineChart};
 use crate::log::LogError;
 use crate::metrics::{pooled_values, BoxStats, RunSteps, StepColumn, StepTable};
@@ -45,6 +47,12 @@ pub enum FigureKind {
     Fig13,
     /// One run over time.
     Timeline,
+    /// Coverage of the ground truth over time (from the tactile clouds).
+    Coverage,
+    /// Figure 11: one run's tactile cloud from three views.
+    Fig11,
+    /// Figure 4: one run's tactile cloud as it grows.
+    Fig4,
 }
 
 impl FigureKind {
@@ -55,7 +63,19 @@ impl FigureKind {
             FigureKind::Fig9 => "fig9",
             FigureKind::Fig13 => "fig13",
             FigureKind::Timeline => "timeline",
+            FigureKind::Coverage => "coverage",
+            FigureKind::Fig11 => "fig11",
+            FigureKind::Fig4 => "fig4",
         }
+    }
+
+    /// Whether the figure is drawn from the runs' tactile clouds
+    /// ([`super::cloud_figures`]) rather than from their step tables.
+    pub fn from_clouds(self) -> bool {
+        matches!(
+            self,
+            FigureKind::Coverage | FigureKind::Fig11 | FigureKind::Fig4
+        )
     }
 }
 
@@ -67,6 +87,9 @@ impl FromStr for FigureKind {
             "fig9" => Ok(FigureKind::Fig9),
             "fig13" => Ok(FigureKind::Fig13),
             "timeline" => Ok(FigureKind::Timeline),
+            "coverage" => Ok(FigureKind::Coverage),
+            "fig11" => Ok(FigureKind::Fig11),
+            "fig4" => Ok(FigureKind::Fig4),
             _ => Err(PlotError::UnknownFigure(s.to_string())),
         }
     }
@@ -105,6 +128,8 @@ pub enum Panel {
     Box(BoxPlotChart),
     /// Lines over time.
     Timeline(TimelineChart),
+    /// A projected point cloud.
+    Scatter(ScatterChart),
 }
 
 impl Panel {
@@ -112,6 +137,7 @@ impl Panel {
         match self {
             Panel::Box(c) => c.draw(area),
             Panel::Timeline(c) => c.draw(area),
+            Panel::Scatter(c) => c.draw(area),
         }
     }
 }
@@ -220,13 +246,35 @@ pub fn load_runs(paths: &[PathBuf]) -> PlotResult<Vec<RunSteps>> {
         .collect()
 }
 
-/// Builds `kind` from runs.
+/// Builds `kind` from runs (for the cloud figures, see [`build_from_clouds`]: their runs'
+/// step tables are not what they are drawn from, so this reads their logs again).
 pub fn build(kind: FigureKind, runs: &[RunSteps]) -> PlotResult<Figure> {
     match kind {
         FigureKind::Fig5 => fig5(runs),
         FigureKind::Fig9 => fig9(runs),
         FigureKind::Fig13 => fig13(runs),
         FigureKind::Timeline => timeline(runs),
+        FigureKind::Coverage | FigureKind::Fig11 | FigureKind::Fig4 => {
+            let paths: Vec<PathBuf> = runs.iter().map(|r| r.path.clone()).collect();
+            build_from_clouds(kind, &load_clouds(&paths)?)
+        }
+    }
+}
+
+/// Builds a cloud figure (`coverage`, `fig11`, `fig4`) from the runs' tactile clouds;
+/// a step figure is [`PlotError::UnknownFigure`] here.
+pub fn build_from_clouds(
+    kind: FigureKind,
+    clouds: &[crate::recon::LogCloud],
+) -> PlotResult<Figure> {
+    match kind {
+        FigureKind::Coverage => cloud_figures::coverage_figure(clouds),
+        FigureKind::Fig11 => cloud_figures::fig11(clouds),
+        FigureKind::Fig4 => cloud_figures::fig4(clouds),
+        _ => Err(PlotError::UnknownFigure(format!(
+            "{} (not a cloud figure)",
+            kind.name()
+        ))),
     }
 }
 
@@ -239,6 +287,11 @@ pub fn make_figure(kind: FigureKind, paths: &[PathBuf], out: &Path) -> PlotResul
         return Err(PlotError::NoRuns {
             figure: kind.name(),
         });
+    }
+    if kind.from_clouds() {
+        let mut clouds = load_clouds(paths)?;
+        build_from_clouds(kind, &clouds)?.save(out)?;
+        return Ok(cloud_damage(&mut clouds));
     }
     let mut runs = load_runs(paths)?;
     build(kind, &runs)?.save(out)?;

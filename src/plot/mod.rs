@@ -1,6 +1,6 @@
 //! Figures from run logs, drawn with plotters as SVG or PNG (`palpate figure`).
 //!
-//! The figures are built from [`crate::metrics`] alone ([`StepTable`](crate::metrics::StepTable)
+//! The step figures are built from [`crate::metrics`] alone ([`StepTable`](crate::metrics::StepTable)
 //! and [`BoxStats`](crate::metrics::BoxStats)): this module computes no statistic of its
 //! own, so a figure and the numbers of `palpate summary` / `palpate export` cannot
 //! disagree. It must not run simulations nor change logs; it reads logs only through
@@ -9,13 +9,18 @@
 //! Files, one concept each:
 //! - [`figures`]: the paper's figures (fig5, fig9, fig13) and a run's timeline, with the
 //!   checks of their inputs, and rendering to a file;
+//! - [`cloud_figures`]: the tactile cloud's figures (coverage over time, fig11, fig4),
+//!   built from [`crate::recon`] (the only figures not built from the step table);
+//! - [`scatter`]: a panel of a point cloud projected on two axes, coloured by a value;
 //! - [`boxplot`]: a panel of box plots (groups on x, a series per colour, a reference line);
 //! - [`timeline`](mod@timeline): a panel of series over time;
 //! - [`style`]: the embedded font, the palette and text sizes;
 //! - [`error`] holds [`PlotError`].
 pub mod boxplot;
+pub mod cloud_figures;
 pub mod error;
 pub mod figures;
+pub mod scatter;
 pub mod style;
 pub mod timeline;
 
@@ -25,4 +30,5 @@ pub use figures::{
     build, fig13, fig5, fig9, load_runs, make_figure, method_name, timeline, Figure, FigureKind,
     ImageFormat, Panel,
 };
+pub use scatter::ScatterChart;
 pub use timeline::{TimeSeries, TimelineChart};

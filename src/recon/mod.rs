@@ -1,8 +1,8 @@
 //! Surface reconstruction from tactile point clouds, and the coverage and distance
 //! metrics that compare what was felt with the ground truth.
 //!
-//! Pure algorithms on plain data ([`PointCloud`], [`TriMesh`]); no logging, no I/O except
-//! in [`io`]. Everything is deterministic: seeded sampling, sorted outputs, no hash-map
+//! Pure algorithms on plain data ([`PointCloud`], [`TriMesh`]); no I/O except in [`io`]
+//! (mesh files) and [`log_cloud`] (reads run logs, never writes them). Everything is deterministic: seeded sampling, sorted outputs, no hash-map
 //! iteration order in results.
 //!
 //! The pipeline ([`reconstruct`]): [`voxel`] down-sampling → statistical [`outlier`]
@@ -15,15 +15,20 @@
 //! tactile points, also over time), [`distance`] (point-to-mesh, Chamfer, Hausdorff),
 //! built on [`sample`] (area-uniform surface samples) and [`knn`] (k-d tree).
 //!
+//! From logs: [`log_cloud`] streams a run's contacts into a cloud in the object's frame;
+//! [`evaluate`](mod@evaluate) finds the ground truth and compares.
+//!
 //! [`TriMesh`]: crate::model::mesh::TriMesh
 pub mod cloud;
 pub mod coverage;
 pub mod distance;
 pub mod error;
+pub mod evaluate;
 pub mod grid;
 pub mod io;
 pub mod isosurface;
 pub mod knn;
+pub mod log_cloud;
 mod multigrid;
 pub mod normals;
 pub mod outlier;
@@ -41,7 +46,12 @@ pub use distance::{
     DistanceOptions, DistanceSummary, MeshDistance,
 };
 pub use error::ReconError;
+pub use evaluate::{evaluate, truth_for, ReconReport, Truth, TruthError, TruthSource};
 pub use knn::PointIndex;
+pub use log_cloud::{
+    cloud_from_log, recon_options_for_contacts, CloudFrame, LogCloud, LogCloudBuilder,
+    LogCloudError,
+};
 pub use normals::{estimate_normals, NormalOptions, Orientation};
 pub use outlier::{remove_outliers, OutlierOptions};
 pub use pipeline::{reconstruct, ReconOptions, ReconStats, Reconstruction};

@@ -1,0 +1,166 @@
+//! Comparing what was felt with the ground truth: the [`ReconReport`] of a reconstructed
+//! run (coverage of the truth by the tactile points, Chamfer and Hausdorff distances
+//! between the reconstructed surface and the truth), and where the truth comes from
+//! ([`Truth`]: a built-in object's mesh by the log's object name, or a mesh file).
+//!
+//! Built-in objects' meshes are in the object's frame, the frame of a [`LogCloud`] in
+//! [`CloudFrame::Object`]. A cloud in the world frame (a log without object pose) is
+//! compared with the truth placed at the header's pose when it has one, else as it is.
+//!
+//! [`LogCloud`]: super::log_cloud::LogCloud
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use super::cloud::PointCloud;
+use super::coverage::{coverage, CoverageOptions};
+use super::distance::{mesh_distance, DistanceOptions};
+use super::error::ReconError;
+use super::io::read_mesh_file;
+use super::log_cloud::{pose_rotation, CloudFrame};
+use crate::log::RunHeader;
+use crate::model::builtin_object;
+use crate::model::mesh::TriMesh;
+
+/// Where a ground-truth mesh came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TruthSource {
+    /// The built-in object of this name.
+    Builtin(String),
+    /// A mesh file.
+    File(PathBuf),
+}
+
+/// A ground-truth surface.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Truth {
+    /// The mesh, in the frame of the cloud it is compared with.
+    pub mesh: TriMesh,
+    /// Where it came from.
+    pub source: TruthSource,
+}
+
+/// Why no ground truth could be had.
+#[derive(Debug, thiserror::Error)]
+pub enum TruthError {
+    /// A `--truth` mesh file that cannot be read.
+    #[error("cannot load the ground-truth mesh {}: {source}", path.display())]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: ReconError,
+    },
+    /// The mesh file has no face with area.
+    #[error("the ground-truth mesh {} has no surface ({faces} faces)", path.display())]
+    Empty {
+        /// The file.
+        path: PathBuf,
+        /// Faces read.
+        faces: usize,
+    },
+}
+
+/// The ground truth for a cloud of the run `header` in `frame`: the mesh file `file` if
+/// given (taken to be in the cloud's frame), else the built-in object named in the header
+/// (`Ok(None)` when the header names no built-in object).
+pub fn truth_for(
+    header: &RunHeader,
+    frame: CloudFrame,
+    file: Option<&Path>,
+) -> Result<Option<Truth>, TruthError> {
+    if let Some(path) = file {
+        let mesh = read_mesh_file(path).map_err(|source| TruthError::File {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        if !(mesh.area() > 0.0) {
+            return Err(TruthError::Empty {
+                path: path.to_path_buf(),
+                faces: mesh.faces.len(),
+            });
+        }
+        return Ok(Some(Truth {
+            mesh,
+            source: TruthSource::File(path.to_path_buf()),
+        }));
+    }
+    let Ok(spec) = builtin_object(&header.object) else {
+        return Ok(None);
+    };
+    let mut mesh = spec.truth_mesh();
+    if frame == CloudFrame::World {
+        if let Some(rot) = pose_rotation(header.object_quat) {
+            let p = header.object_pos;
+            mesh.transform(&rot, Vector3::new(p[0], p[1], p[2]));
+        }
+    }
+    Ok(Some(Truth {
+        mesh,
+        source: TruthSource::Builtin(header.object.clone()),
+    }))
+}
+
+/// The figures of `palpate recon` (its JSON keys are a public interface).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReconReport {
+    /// Tactile points (contacts) in the log.
+    pub points: usize,
+    /// Vertices of the reconstructed mesh.
+    pub vertices: usize,
+    /// Faces of the reconstructed mesh.
+    pub faces: usize,
+    /// Fraction of the truth's area within the coverage distance of a tactile point
+    /// (`None` without ground truth).
+    pub coverage: Option<f64>,
+    /// Chamfer distance, mesh ↔ truth (mm): `½ (mean mesh→truth + mean truth→mesh)`.
+    pub chamfer_mm: Option<f64>,
+    /// Hausdorff distance, mesh ↔ truth (mm): the larger directed maximum.
+    pub hausdorff_mm: Option<f64>,
+    /// Mean distance of the mesh's surface to the truth (mm).
+    pub mesh_to_truth_mm: Option<f64>,
+    /// Mean distance of the truth's surface to the mesh (mm).
+    pub truth_to_mesh_mm: Option<f64>,
+    /// The coverage distance (mm).
+    pub coverage_distance_mm: f64,
+    /// `object` or `world`.
+    pub frame: CloudFrame,
+    /// The truth's source, if any.
+    pub truth: Option<TruthSource>,
+}
+
+/// The report of `mesh`, reconstructed from `cloud`, against `truth`.
+pub fn evaluate(
+    cloud: &PointCloud,
+    mesh: &TriMesh,
+    frame: CloudFrame,
+    truth: Option<&Truth>,
+    cov: &CoverageOptions,
+    dist: &DistanceOptions,
+) -> Result<ReconReport, ReconError> {
+    let mut r = ReconReport {
+        points: cloud.len(),
+        vertices: mesh.vertices.len(),
+        faces: mesh.faces.len(),
+        coverage: None,
+        chamfer_mm: None,
+        hausdorff_mm: None,
+        mesh_to_truth_mm: None,
+        truth_to_mesh_mm: None,
+        coverage_distance_mm: cov.distance * 1e3,
+        frame,
+        truth: truth.map(|t| t.source.clone()),
+    };
+    if let Some(t) = truth {
+        r.coverage = Some(coverage(&t.mesh, &cloud.points, cov)?);
+        let d = mesh_distance(mesh, &t.mesh, dist)?;
+        r.chamfer_mm = Some(d.chamfer * 1e3);
+        r.hausdorff_mm = Some(d.hausdorff * 1e3);
+        r.mesh_to_truth_mm = Some(d.mean_a_to_b * 1e3);
+        r.truth_to_mesh_mm = Some(d.mean_b_to_a * 1e3);
+    }
+    Ok(r)
+}
