@@ -52,7 +52,7 @@ fn one_run<'a>(figure: &'static str, clouds: &'a [LogCloud]) -> PlotResult<&'a L
 
 fn subject(c: &LogCloud) -> String {
     let h = &c.header;
-    format!("{} / {} / {} seed {}", h.scenario, h.object, h.hand, h.seed)
+    format!("{} {} seed {}", h.scenario, h.object, h.seed)
 }
 
 /// Coverage over time per run, and the mean per group.
@@ -199,9 +199,9 @@ pub fn fig11(clouds: &[LogCloud]) -> PlotResult<Figure> {
         rows: 1,
         cols: 3,
         panels: vec![
-            Panel::Scatter(view(format!("Top (x-y, {f} frame): {s}"), cl, cl, 0, 1, 2)),
+            Panel::Scatter(view(format!("Top (x-y): {s}"), cl, cl, 0, 1, 2)),
             Panel::Scatter(view(
-                format!("Front (x-z), {} points, colour: z", cl.len()),
+                format!("Front (x-z): {} points, {f} frame", cl.len()),
                 cl,
                 cl,
                 0,
