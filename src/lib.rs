@@ -10,13 +10,16 @@
 //! - [`scenario`] holds the experiments (waypoints, seeds, durations) and the run loop;
 //! - [`log`] writes and reads the MCAP logs (our own JSON channels plus Foxglove schemas);
 //! - [`metrics`] computes per-run figures from a log alone;
-//! - [`plot`] draws the paper's figures from logs (SVG, PNG).
+//! - [`plot`] draws the paper's figures from logs (SVG, PNG);
+//! - [`dataset`] catalogs folders of run logs, queries them with SQL and exports their
+//!   step tables as hive-partitioned Parquet.
 // `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod bench;
 pub mod bag;
+pub mod bench;
 pub mod control;
+pub mod dataset;
 pub mod experiment;
 pub mod log;
 pub mod metrics;

@@ -37,6 +37,7 @@ pub mod cdr;
 pub mod decoder;
 pub mod error;
 pub mod flatten;
+pub mod import;
 pub mod msgdef;
 pub mod ros1;
 pub mod ros1ser;

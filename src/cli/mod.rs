@@ -1,6 +1,8 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own file and returns a
 //! [`CliError`]; `main` prints it on one line and exits non-zero.
+mod bag;
 mod bench;
+mod dataset;
 mod experiment;
 mod export;
 mod figure;
@@ -177,6 +179,14 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// ROS bags: topics and counts (info), one topic as a Parquet or CSV table (export).
+    #[command(subcommand)]
+    Bag(bag::BagCommand),
+    /// Import a ROS bag (joint states, tactile arrays, object TF) into a run log.
+    Import(bag::ImportArgs),
+    /// Run-log datasets: catalog a folder (index), select with SQL (query), export tables.
+    #[command(subcommand)]
+    Dataset(dataset::DatasetCommand),
 }
 
 /// Runs the parsed command.
@@ -240,5 +250,8 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Diff(args) => replay::diff(args),
         Command::Golden(cmd) => replay::golden(cmd),
         Command::Export { file, format, out } => export::export(&file, &format, out.as_deref()),
+        Command::Bag(cmd) => bag::bag(cmd),
+        Command::Import(args) => bag::import(args),
+        Command::Dataset(cmd) => dataset::dataset(cmd),
     }
 }

@@ -1,0 +1,417 @@
+//! `palpate bag`: what a ROS bag holds (`info`, like `rosbag info`) and one topic's messages
+//! as a table (`export`, Parquet through polars or CSV written here), one row per message
+//! with its `time_ns`, one column per leaf field (array elements in their own columns, see
+//! [`palpate::bag::flatten`]).
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Subcommand};
+use palpate::bag::{self, Bag, ColumnType, Leaf, TopicSchema};
+use polars::prelude::{Column, DataFrame, NamedFrom, Series};
+use serde::Serialize;
+
+use super::{print_line, CliError};
+
+/// `palpate bag …`.
+#[derive(Debug, Subcommand)]
+pub enum BagCommand {
+    /// Topics, types, message counts and time span of a bag.
+    Info(InfoArgs),
+    /// One topic's messages as a table: Parquet or CSV.
+    Export(ExportArgs),
+}
+
+/// `palpate bag info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// ROS 1 `.bag`, ROS 2 bag directory, `.db3` or `.mcap` file.
+    pub bag: PathBuf,
+    /// Print JSON: `{"format", "topics": [{"name", "type", "count"}], "start_ns", "end_ns",
+    /// "message_count"}`.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `palpate bag export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The bag.
+    pub bag: PathBuf,
+    /// Topic to export.
+    #[arg(long)]
+    pub topic: String,
+    /// parquet or csv.
+    #[arg(long)]
+    pub format: String,
+    /// Output file.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `palpate import`.
+#[derive(Debug, Args)]
+pub struct ImportArgs {
+    /// The bag.
+    pub bag: PathBuf,
+    /// Import map: a TOML file, or `builtin:allegro-kuka`.
+    #[arg(long)]
+    pub map: String,
+    /// Output run log (MCAP).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs `palpate import`.
+pub fn import(a: ImportArgs) -> Result<(), CliError> {
+    use palpate::bag::import::{self, ImportMap};
+    let map = ImportMap::load(&a.map).map_err(|e| CliError::from_err(&e))?;
+    let b = open(&a.bag)?;
+    let r = import::import(&b, &map, &a.out).map_err(|e| CliError::from_err(&e))?;
+    print_line(&format!(
+        "{}: {} steps (dt {:.6} s), {} in contact",
+        a.out.display(),
+        r.steps,
+        r.dt,
+        r.steps_in_contact
+    ))?;
+    if !r.unmapped_joints.is_empty() {
+        print_line(&format!(
+            "joints not in the map, held at their initial position: {}",
+            r.unmapped_joints.join(", ")
+        ))?;
+    }
+    Ok(())
+}
+
+/// Runs a `palpate bag` command.
+pub fn bag(cmd: BagCommand) -> Result<(), CliError> {
+    match cmd {
+        BagCommand::Info(a) => info(&a.bag, a.json),
+        BagCommand::Export(a) => export(&a.bag, &a.topic, &a.format, &a.out),
+    }
+}
+
+#[derive(Serialize)]
+struct TopicJson<'a> {
+    name: &'a str,
+    #[serde(rename = "type")]
+    ty: &'a str,
+    count: u64,
+}
+
+#[derive(Serialize)]
+struct InfoJson<'a> {
+    path: String,
+    format: bag::Format,
+    topics: Vec<TopicJson<'a>>,
+    start_ns: Option<u64>,
+    end_ns: Option<u64>,
+    message_count: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    damage: Option<&'a str>,
+}
+
+fn open(path: &Path) -> Result<Bag, CliError> {
+    bag::open(path).map_err(|e| CliError::from_err(&e))
+}
+
+fn info(path: &Path, json: bool) -> Result<(), CliError> {
+    let b = open(path)?;
+    let info = b.info();
+    if json {
+        let j = InfoJson {
+            path: path.display().to_string(),
+            format: info.format,
+            topics: info
+                .topics
+                .iter()
+                .map(|t| TopicJson {
+                    name: &t.name,
+                    ty: &t.msgtype,
+                    count: t.count,
+                })
+                .collect(),
+            start_ns: info.start_ns,
+            end_ns: info.end_ns,
+            message_count: info.message_count,
+            damage: info.damage.as_deref(),
+        };
+        let text = serde_json::to_string_pretty(&j)
+            .map_err(|e| CliError(format!("cannot render JSON: {e}")))?;
+        return print_line(&text);
+    }
+    let format = serde_json::to_value(info.format)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    print_line(&format!("path:       {}", path.display()))?;
+    print_line(&format!("format:     {format}"))?;
+    match (info.start_ns, info.end_ns) {
+        (Some(s), Some(e)) => {
+            print_line(&format!(
+                "duration:   {:.3} s",
+                e.saturating_sub(s) as f64 * 1e-9
+            ))?;
+            print_line(&format!("start:      {:.9} s ({s} ns)", s as f64 * 1e-9))?;
+            print_line(&format!("end:        {:.9} s ({e} ns)", e as f64 * 1e-9))?;
+        }
+        _ => print_line("duration:   (no messages)")?,
+    }
+    print_line(&format!("messages:   {}", info.message_count))?;
+    let wn = info.topics.iter().map(|t| t.name.len()).max().unwrap_or(0);
+    let wc = info
+        .topics
+        .iter()
+        .map(|t| t.count.to_string().len())
+        .max()
+        .unwrap_or(1);
+    for (i, t) in info.topics.iter().enumerate() {
+        let label = if i == 0 { "topics:" } else { "" };
+        print_line(&format!(
+            "{label:<11} {:<wn$}  {:>wc$} msgs  : {}",
+            t.name, t.count, t.msgtype
+        ))?;
+    }
+    if let Some(d) = &info.damage {
+        print_line(&format!("damage:     {d}"))?;
+    }
+    Ok(())
+}
+
+/// Output format of `bag export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TableFormat {
+    Parquet,
+    Csv,
+}
+
+/// An owned cell of the exported table.
+#[derive(Debug, Clone, PartialEq)]
+enum Cell {
+    Bool(bool),
+    Int(i64),
+    UInt(u64),
+    F32(f32),
+    F64(f64),
+    Str(String),
+    Bytes(Vec<u8>),
+}
+
+fn cell(l: &Leaf<'_>) -> Cell {
+    match *l {
+        Leaf::Bool(b) => Cell::Bool(b),
+        Leaf::I8(x) => Cell::Int(x.into()),
+        Leaf::I16(x) => Cell::Int(x.into()),
+        Leaf::I32(x) => Cell::Int(x.into()),
+        Leaf::I64(x) => Cell::Int(x),
+        Leaf::U8(x) => Cell::UInt(x.into()),
+        Leaf::U16(x) => Cell::UInt(x.into()),
+        Leaf::U32(x) => Cell::UInt(x.into()),
+        Leaf::U64(x) => Cell::UInt(x),
+        Leaf::F32(x) => Cell::F32(x),
+        Leaf::F64(x) => Cell::F64(x),
+        Leaf::Str(s) => Cell::Str(s.to_string()),
+        Leaf::Bytes(b) => Cell::Bytes(b.to_vec()),
+    }
+}
+
+/// A topic read for export: its columns, the message times and the rows.
+type TopicTable = (TopicSchema, Vec<u64>, Vec<Vec<Option<Cell>>>);
+
+/// Reads a topic into a schema and its rows (cells aligned to the schema's columns; rows
+/// read before a column appeared are shorter and padded with nulls on output).
+fn read_topic(b: &Bag, topic: &str) -> Result<TopicTable, CliError> {
+    let mut schema = TopicSchema::new();
+    let mut times = Vec::new();
+    // Rows keyed by column name order at their time; realigned at the end.
+    let mut raw: Vec<Vec<(String, Cell)>> = Vec::new();
+    let messages = b
+        .messages(Some(&[topic]))
+        .map_err(|e| CliError::from_err(&e))?;
+    for m in messages {
+        let m = m.map_err(|e| CliError::from_err(&e))?;
+        let v = b.decode(&m).map_err(|e| CliError::from_err(&e))?;
+        let row = bag::flatten(&v);
+        schema.observe(&row);
+        times.push(m.time_ns);
+        raw.push(row.iter().map(|(n, l)| (n.clone(), cell(l))).collect());
+    }
+    let rows = raw
+        .into_iter()
+        .map(|row| {
+            let mut out = vec![None; schema.columns().len()];
+            for (name, c) in row {
+                if let Some(i) = schema.position(&name) {
+                    out[i] = Some(c);
+                }
+            }
+            out
+        })
+        .collect();
+    Ok((schema, times, rows))
+}
+
+fn export(path: &Path, topic: &str, format: &str, out: &Path) -> Result<(), CliError> {
+    let format = match format {
+        "parquet" => TableFormat::Parquet,
+        "csv" => TableFormat::Csv,
+        other => {
+            return Err(CliError(format!(
+                "unknown format `{other}`: expected parquet or csv"
+            )))
+        }
+    };
+    let b = open(path)?;
+    let (schema, times, rows) = read_topic(&b, topic)?;
+    let file = std::fs::File::create(out)
+        .map_err(|e| CliError(format!("cannot create {}: {e}", out.display())))?;
+    let mut w = std::io::BufWriter::new(file);
+    match format {
+        TableFormat::Parquet => {
+            let mut df = dataframe(&schema, &times, &rows)
+                .map_err(|e| CliError(format!("building the table of {topic}: {e}")))?;
+            palpate::metrics::dataframe::write_parquet(&mut df, &mut w)
+                .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;
+        }
+        TableFormat::Csv => write_csv(&mut w, &schema, &times, &rows)
+            .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?,
+    }
+    w.flush()
+        .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;
+    eprintln!(
+        "{}: {} messages of {topic}, {} columns",
+        out.display(),
+        times.len(),
+        schema.columns().len() + 1
+    );
+    Ok(())
+}
+
+/// The table as a DataFrame: `time_ns` (UInt64), then one column per schema column, typed
+/// after it (integers widened to Int64/UInt64 keeping their sign, byte arrays Binary).
+fn dataframe(
+    schema: &TopicSchema,
+    times: &[u64],
+    rows: &[Vec<Option<Cell>>],
+) -> polars::prelude::PolarsResult<DataFrame> {
+    let mut cols = vec![Column::from(Series::new("time_ns".into(), times))];
+    for (i, c) in schema.columns().iter().enumerate() {
+        let name = c.name.as_str().into();
+        let get = |r: &Vec<Option<Cell>>| r.get(i).cloned().flatten();
+        let s = match c.ty {
+            ColumnType::Bool => Series::new(
+                name,
+                rows.iter()
+                    .map(|r| match get(r) {
+                        Some(Cell::Bool(b)) => Some(b),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>(),
+            ),
+            ColumnType::I8 | ColumnType::I16 | ColumnType::I32 | ColumnType::I64 => Series::new(
+                name,
+                rows.iter()
+                    .map(|r| match get(r) {
+                        Some(Cell::Int(x)) => Some(x),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>(),
+            ),
+            ColumnType::U8 | ColumnType::U16 | ColumnType::U32 | ColumnType::U64 => Series::new(
+                name,
+                rows.iter()
+                    .map(|r| match get(r) {
+                        Some(Cell::UInt(x)) => Some(x),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>(),
+            ),
+            ColumnType::F32 => Series::new(
+                name,
+                rows.iter()
+                    .map(|r| match get(r) {
+                        Some(Cell::F32(x)) => Some(x),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>(),
+            ),
+            ColumnType::F64 => Series::new(
+                name,
+                rows.iter()
+                    .map(|r| match get(r) {
+                        Some(Cell::F64(x)) => Some(x),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>(),
+            ),
+            ColumnType::String => Series::new(
+                name,
+                rows.iter()
+                    .map(|r| match get(r) {
+                        Some(Cell::Str(s)) => Some(s),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>(),
+            ),
+            ColumnType::Bytes => Series::new(
+                name,
+                rows.iter()
+                    .map(|r| match get(r) {
+                        Some(Cell::Bytes(b)) => Some(b),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>(),
+            ),
+        };
+        cols.push(Column::from(s));
+    }
+    DataFrame::new(times.len(), cols)
+}
+
+/// A CSV field: quoted when it holds a comma, quote or line break (RFC 4180).
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn write_csv<W: Write>(
+    w: &mut W,
+    schema: &TopicSchema,
+    times: &[u64],
+    rows: &[Vec<Option<Cell>>],
+) -> std::io::Result<()> {
+    let mut line = String::from("time_ns");
+    for c in schema.columns() {
+        line.push(',');
+        line.push_str(&csv_field(&c.name));
+    }
+    writeln!(w, "{line}")?;
+    for (t, row) in times.iter().zip(rows) {
+        line.clear();
+        line.push_str(&t.to_string());
+        for i in 0..schema.columns().len() {
+            line.push(',');
+            match row.get(i).and_then(Option::as_ref) {
+                None => {}
+                Some(Cell::Bool(b)) => line.push_str(if *b { "true" } else { "false" }),
+                Some(Cell::Int(x)) => line.push_str(&x.to_string()),
+                Some(Cell::UInt(x)) => line.push_str(&x.to_string()),
+                // Shortest text that reads back to the same float.
+                Some(Cell::F32(x)) => line.push_str(&x.to_string()),
+                Some(Cell::F64(x)) => line.push_str(&x.to_string()),
+                Some(Cell::Str(s)) => line.push_str(&csv_field(s)),
+                // Byte arrays as lowercase hex.
+                Some(Cell::Bytes(b)) => {
+                    for byte in b {
+                        line.push_str(&format!("{byte:02x}"));
+                    }
+                }
+            }
+        }
+        writeln!(w, "{line}")?;
+    }
+    Ok(())
+}
