@@ -116,9 +116,32 @@ fn recon_cli_reports_and_writes_files_that_load_back() {
             "--json",
             "--depth",
             "6",
+            "--mcap-out",
+            "scene.mcap",
         ],
     );
     let j = json_of(&out);
+    // The Foxglove scene: the cloud, the mesh as one triangle list, the object's frame.
+    let bytes = std::fs::read(dir.path().join("scene.mcap")).unwrap();
+    let mut topics = std::collections::BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        topics.insert(m.channel.topic.clone(), v);
+    }
+    let names: Vec<&str> = topics.keys().map(String::as_str).collect();
+    assert_eq!(names, ["/recon/cloud", "/recon/mesh", "/tf"]);
+    let tri = &topics["/recon/mesh"]["entities"][0]["triangles"][0];
+    assert_eq!(
+        tri["indices"].as_array().unwrap().len() as u64,
+        3 * j["faces"].as_u64().unwrap()
+    );
+    assert_eq!(
+        tri["points"].as_array().unwrap().len() as u64,
+        j["vertices"].as_u64().unwrap()
+    );
+    assert_eq!(topics["/recon/cloud"]["frame_id"], "object");
+    assert_eq!(topics["/tf"]["transforms"][0]["child_frame_id"], "object");
     for key in [
         "points",
         "vertices",

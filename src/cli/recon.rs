@@ -39,6 +39,10 @@ pub struct ReconArgs {
     /// Coverage distance (mm): truth area within it of a tactile point counts as covered.
     #[arg(long, default_value_t = 5.0)]
     pub coverage_mm: f64,
+    /// Also write the cloud and the mesh as a Foxglove scene (MCAP: /recon/cloud,
+    /// /recon/mesh, and /tf from world to the object frame); open it beside the run's log.
+    #[arg(long, value_name = "SCENE.mcap")]
+    pub mcap_out: Option<PathBuf>,
 }
 
 fn err(e: impl std::error::Error) -> CliError {
@@ -77,6 +81,16 @@ pub fn recon(a: ReconArgs) -> Result<(), CliError> {
     write_mesh_file(&a.out, &rec.mesh).map_err(err)?;
     if let Some(p) = &a.points {
         write_cloud_file(p, &log.cloud).map_err(err)?;
+    }
+    if let Some(p) = &a.mcap_out {
+        palpate::recon::scene::write_scene_mcap(
+            p,
+            &log.cloud,
+            &rec.mesh,
+            log.frame,
+            (log.header.object_pos, log.header.object_quat),
+        )
+        .map_err(err)?;
     }
     let cov = CoverageOptions {
         distance: a.coverage_mm * 1e-3,

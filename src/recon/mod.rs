@@ -35,6 +35,7 @@ pub mod outlier;
 pub mod pipeline;
 pub mod poisson;
 pub mod sample;
+pub mod scene;
 pub mod topology;
 pub mod trim;
 pub mod voxel;
