@@ -53,7 +53,7 @@ pub const GOLDENS: [GoldenSpec; 3] = [
         method: Method::Active,
         object: "cup1",
         seed: 1,
-        duration: 3.0,
+        duration: 4.0,
         set: SMALL_LOG,
     },
     GoldenSpec {
@@ -62,7 +62,7 @@ pub const GOLDENS: [GoldenSpec; 3] = [
         method: Method::LowCompliance,
         object: "cup3",
         seed: 2,
-        duration: 3.0,
+        duration: 4.0,
         set: SMALL_LOG,
     },
 ];

@@ -137,6 +137,9 @@ pub struct Exp2Options {
     pub jitter: f64,
     /// Rest flexion of the hand's flexion joints before contact (rad): "all joints slightly
     /// bent"; also the rest posture of the active method and the baselines' PD target.
+    /// At 0.5 the curled fingers clear the wall unless something moves them there; at 0.3
+    /// the fingertips brush the wall whatever the controller, and every method makes about
+    /// the same number of contacts (see the book's Exp 2 section).
     pub rest_flexion: f64,
     /// Rest angle of the index's first joint, opposite for the ring finger (rad). At −0.3 the
     /// outer fingers enter the cup clear of its rim; at 0 the ring finger's proximal link
@@ -162,7 +165,7 @@ impl Default for Exp2Options {
             rotate_speed_deg: 10.0,
             lift_speed: 0.02,
             jitter: 0.005,
-            rest_flexion: 0.3,
+            rest_flexion: 0.5,
             adduction: -0.3,
             arm: crate::control::ArmPoseOptions::default(),
             low_compliance: [0.05, 0.01],

@@ -4,7 +4,7 @@
 //! [`ControlOutput`] so the log looks the same whatever drove the run.
 use nalgebra::DVector;
 
-use super::exp2::CupDriver;
+use super::exp2::{CupDriver, CupPhase};
 use crate::control::{
     arm_pose_torque, joint_pd, ArmPoseOptions, ContactSets, ControlError, ControlInput,
     ControlOutput, Controller, DesiredPoint, Phase, Structure, SubChain,
@@ -156,6 +156,15 @@ impl Policy {
                 }
                 Ok((out, driver.phase().name().to_string()))
             }
+        }
+    }
+
+    /// Whether the scenario the policy drives is over (Exp 2: the hand is back above the
+    /// cup). The whole-robot controller explores until the run's duration ends.
+    pub fn finished(&self) -> bool {
+        match self {
+            Policy::Cup(cup) => cup.driver.phase() == CupPhase::Done,
+            Policy::Whole(_) => false,
         }
     }
 

@@ -431,6 +431,11 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
             outcome = Err(e.into());
             break;
         }
+        // Exp 2 is over once the hand is back above the cup: the rest would only add idle
+        // steps to the statistics.
+        if policy.finished() {
+            break;
+        }
         let snap = sim.snapshot();
         let mut frame = step_frame(step, &robot, &input, &out, &snap);
         frame.phase = phase;
