@@ -3,9 +3,11 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use palpate::experiment::{
-    default_duration, default_seeds, run_experiment, to_csv, to_markdown, ExperimentOptions,
-    RunOutcome,
+    default_duration, default_seeds, grasp_markdown, grasp_table, measurements_csv,
+    run_experiment, to_csv, to_markdown, ExperimentOptions, RunOutcome,
 };
+use palpate::metrics::grasp::grasp_measurements;
+use palpate::metrics::gws::GwsOptions;
 use palpate::plot::{build, load_runs, FigureKind};
 use palpate::scenario::Scenario;
 
@@ -57,8 +59,39 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
         }
     }
     let dir = &a.out_dir;
-    write(&dir.join("results.csv"), &to_csv(&report.table))?;
-    let md = to_markdown(&report.table);
+    let grasping = matches!(scenario, Scenario::Exp4a | Scenario::Exp4b);
+    let (csv, md, groups) = if grasping {
+        // Exp 4: the grasps at the end of every measured phase (Table 4).
+        let mut measurements = Vec::new();
+        for (r, o) in &report.runs {
+            if matches!(o, RunOutcome::Failed(_)) {
+                continue;
+            }
+            let path = r.log_path(dir);
+            match grasp_measurements(&path, &GwsOptions::default()) {
+                Ok((ms, damage)) => {
+                    if let Some(d) = damage {
+                        eprintln!("warning: {}: {d}", path.display());
+                    }
+                    measurements.extend(ms);
+                }
+                Err(e) => failed.push(format!("{}: {}", r.label(), CliError::from_err(&e).0)),
+            }
+        }
+        let rows = grasp_table(&measurements);
+        (
+            measurements_csv(&measurements),
+            grasp_markdown(scenario.name(), &rows),
+            serde_json::to_value(&rows).expect("rows serialise"),
+        )
+    } else {
+        (
+            to_csv(&report.table),
+            to_markdown(&report.table),
+            serde_json::to_value(&report.table).expect("rows serialise"),
+        )
+    };
+    write(&dir.join("results.csv"), &csv)?;
     write(&dir.join("results.md"), &md)?;
     let json = serde_json::json!({
         "experiment": scenario.name(),
@@ -69,7 +102,7 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
         "ran": ran,
         "skipped": skipped,
         "failed": failed,
-        "groups": report.table,
+        "groups": groups,
     });
     write(
         &dir.join("results.json"),
@@ -86,6 +119,7 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
         Scenario::Exp1 => FigureKind::Fig5,
         Scenario::Exp2 => FigureKind::Fig9,
         Scenario::Exp3 => FigureKind::Fig13,
+        Scenario::Exp4a | Scenario::Exp4b => FigureKind::Fig18,
     };
     let mut figures = Vec::new();
     if !logs.is_empty() {
@@ -118,7 +152,7 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
     for f in &failed {
         eprintln!("failed: {f}");
     }
-    if failed.len() == report.runs.len() && !failed.is_empty() {
+    if !failed.is_empty() && failed.len() >= report.runs.len() {
         return Err(CliError(format!("every run of {} failed", scenario.name())));
     }
     Ok(())

@@ -8,7 +8,9 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use super::desired::{desired_torque, DesiredPoint, DesiredReference};
 use super::exploration::{exploration_step, ExplorationState, ExploreTask, Phase};
 use super::nullspace::{contact_projection, Inertia, Projector};
-use super::{ContactSets, ControlError, ControlInput, ControllerOptions, Structure};
+use super::{
+    ContactSets, ControlError, ControlInput, ControllerOptions, DesiredMotion, Structure,
+};
 
 /// What the arm does besides the contact tasks.
 #[derive(Debug, Clone, PartialEq)]
@@ -82,6 +84,7 @@ pub struct Controller {
     structure: Structure,
     options: ControllerOptions,
     task: ArmTask,
+    motion: DesiredMotion,
     state: ControllerState,
 }
 
@@ -139,8 +142,21 @@ impl Controller {
             structure,
             options,
             task,
+            motion: DesiredMotion::Explore,
             state,
         })
+    }
+
+    /// The same controller with another law for the desired points' motion (default:
+    /// [`DesiredMotion::Explore`], Eq. 18).
+    pub fn with_motion(mut self, motion: DesiredMotion) -> Self {
+        self.motion = motion;
+        self
+    }
+
+    /// The desired points' motion law.
+    pub fn motion(&self) -> &DesiredMotion {
+        &self.motion
     }
 
     /// The options.
@@ -231,7 +247,12 @@ impl Controller {
         let mut desired = input.desired.clone();
         desired.sort_unstable();
         desired.dedup();
-        let sets = ContactSets::new(&self.structure, &contact_links, &desired);
+        let sets = ContactSets::with_guidance(
+            &self.structure,
+            &contact_links,
+            &desired,
+            self.motion.guides_without_contact(),
+        );
 
         // Contact Jacobians nᵀJ (as columns) and τ_c (Eq. 14).
         let row_of = |link: usize| {
@@ -260,6 +281,7 @@ impl Controller {
             input.t,
             dt,
             opts,
+            &self.motion,
         );
 
         // τ_r: PD to the rest posture for the joints in K.

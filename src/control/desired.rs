@@ -1,9 +1,9 @@
 //! Desired contact points not yet in contact (j ∈ D\C): their integrated references
-//! (Eq. 17), the exploration velocity v^j (Eq. 18 with footnote 9) and the impedance torque
-//! τ_d (Eqs. 15–16).
+//! (Eq. 17), the exploration velocity v^j (Eq. 18 with footnote 9; other laws in
+//! [`super::DesiredMotion`]) and the impedance torque τ_d (Eqs. 15–16).
 use nalgebra::{DVector, Vector3};
 
-use super::{Contact, ContactOptions, PointKinematics};
+use super::{Contact, ContactOptions, DesiredMotion, PointKinematics};
 
 /// The integrated reference of one desired point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,6 +72,7 @@ pub fn desired_torque(
     t: f64,
     dt: f64,
     opts: &ContactOptions,
+    motion: &DesiredMotion,
 ) -> (DVector<f64>, Vec<DesiredPoint>) {
     let dof = qd.len();
     let mut tau = DVector::zeros(dof);
@@ -98,7 +99,14 @@ pub fn desired_torque(
             *r = fresh;
         }
         let dt = if created { 0.0 } else { dt };
-        let v = exploration_velocity(&pk.pos, contacts, opts.desired_speed, opts.validity_check);
+        let v = motion.velocity(
+            j,
+            &pk.pos,
+            contacts,
+            points,
+            opts.desired_speed,
+            opts.validity_check,
+        );
         let velocity = match v {
             Some(v) => {
                 r.reference += v * dt;

@@ -11,10 +11,12 @@
 mod arm_pose;
 mod controller;
 mod desired;
+mod enclose;
 mod error;
 mod exploration;
 mod input;
 pub mod linalg;
+mod motion;
 pub mod nullspace;
 mod options;
 mod sets;
@@ -24,12 +26,14 @@ mod subchain;
 pub use arm_pose::{arm_pose_torque, joint_pd, ArmPoseOptions};
 pub use controller::{ArmTask, ControlOutput, Controller, ControllerState};
 pub use desired::{exploration_velocity, DesiredPoint, DesiredReference};
+pub use enclose::{Enclose, EncloseMode, EncloseOptions};
 pub use error::ControlError;
 pub use exploration::{
     angle_axis, exploration_step, hand_frame, median_normal, rotate_towards, tangential_reference,
     ExplorationState, ExploreTask, Phase,
 };
 pub use input::{Contact, ControlInput, EndEffector, PointKinematics};
+pub use motion::{DesiredMotion, Opposition};
 pub use options::{ContactOptions, ControllerOptions, ExplorationOptions};
 pub use sets::ContactSets;
 pub use structure::Structure;

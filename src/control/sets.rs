@@ -18,6 +18,18 @@ pub struct ContactSets {
 impl ContactSets {
     /// Computes the sets from the links in contact (C) and the desired links (D).
     pub fn new(structure: &Structure, contact_links: &[usize], desired_links: &[usize]) -> Self {
+        Self::with_guidance(structure, contact_links, desired_links, false)
+    }
+
+    /// The same, for a desired motion that is defined without contact
+    /// ([`super::DesiredMotion::guides_without_contact`]): then K holds only the joints on
+    /// no chain of C ∪ D, also when C = ∅.
+    pub fn with_guidance(
+        structure: &Structure,
+        contact_links: &[usize],
+        desired_links: &[usize],
+        guided: bool,
+    ) -> Self {
         let n_links = structure.links();
         let mut in_c = vec![false; n_links];
         let mut in_d = vec![false; n_links];
@@ -36,7 +48,7 @@ impl ContactSets {
                 (false, false) => {}
             }
         }
-        let no_contact = contact_links.is_empty();
+        let no_contact = contact_links.is_empty() && !guided;
         // Parent joints of the links in C ∪ D.
         let mut used = vec![false; structure.dof];
         for l in 0..n_links {

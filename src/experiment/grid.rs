@@ -1,4 +1,5 @@
-//! The grid of runs of each experiment: objects × controllers × hands × seeds.
+//! The grid of runs of each experiment: objects × controllers × hands (× Exp 4a's
+//! configurations) × seeds.
 use std::path::{Path, PathBuf};
 
 use crate::model::HandKind;
@@ -17,13 +18,18 @@ pub struct GridRun {
     pub hand: HandKind,
     /// Seed.
     pub seed: u64,
+    /// Exp 4a's object configuration (`exp4.configuration`), `None` elsewhere.
+    pub configuration: Option<usize>,
 }
 
 impl GridRun {
-    /// The run's log file in `dir`: `<exp>_<object>_<controller>_<hand>_s<seed>.mcap`.
+    /// The run's log file in `dir`: `<exp>_<object>_<controller>_<hand>[_c<k>]_s<seed>.mcap`.
     pub fn log_path(&self, dir: &Path) -> PathBuf {
+        let c = self
+            .configuration
+            .map_or(String::new(), |k| format!("_c{k}"));
         dir.join(format!(
-            "{}_{}_{}_{}_s{}.mcap",
+            "{}_{}_{}_{}{c}_s{}.mcap",
             self.scenario.name(),
             self.object,
             self.method.name(),
@@ -34,8 +40,11 @@ impl GridRun {
 
     /// A short label for messages.
     pub fn label(&self) -> String {
+        let c = self
+            .configuration
+            .map_or(String::new(), |k| format!(" configuration {k}"));
         format!(
-            "{} {} {} {} seed {}",
+            "{} {} {} {}{c} seed {}",
             self.scenario.name(),
             self.object,
             self.method.name(),
@@ -51,6 +60,7 @@ pub fn default_seeds(scenario: Scenario) -> u64 {
         Scenario::Exp1 => 10,
         Scenario::Exp2 => 3,
         Scenario::Exp3 => 3,
+        Scenario::Exp4a | Scenario::Exp4b => 2,
     }
 }
 
@@ -59,13 +69,16 @@ pub fn default_duration(scenario: Scenario) -> f64 {
     match scenario {
         Scenario::Exp1 | Scenario::Exp3 => 50.0,
         Scenario::Exp2 => 25.0,
+        // Upper bounds: a grasp run ends with its schedule (5.2 s and 17.2 s by default).
+        Scenario::Exp4a => 10.0,
+        Scenario::Exp4b => 25.0,
     }
 }
 
 /// The runs of an experiment, in a fixed order.
 pub fn grid(scenario: Scenario, seeds: u64) -> Vec<GridRun> {
     let mut runs = Vec::new();
-    let mut push = |object: &str, method: Method, hand: HandKind| {
+    let mut push_c = |object: &str, method: Method, hand: HandKind, configuration| {
         for seed in 0..seeds {
             runs.push(GridRun {
                 scenario,
@@ -73,22 +86,39 @@ pub fn grid(scenario: Scenario, seeds: u64) -> Vec<GridRun> {
                 method,
                 hand,
                 seed,
+                configuration,
             });
         }
     };
     match scenario {
-        Scenario::Exp1 => push("spheres", Method::Active, HandKind::Allegro),
+        Scenario::Exp1 => push_c("spheres", Method::Active, HandKind::Allegro, None),
         Scenario::Exp2 => {
             for cup in ["cup1", "cup2", "cup3", "cup4"] {
-                for m in Method::ALL {
-                    push(cup, m, HandKind::Allegro);
+                for m in Method::EXP2 {
+                    push_c(cup, m, HandKind::Allegro, None);
                 }
             }
         }
         Scenario::Exp3 => {
             for object in crate::scenario::exp3::OBJECTS {
                 for hand in crate::scenario::exp3::HANDS {
-                    push(object, Method::Active, hand);
+                    push_c(object, Method::Active, hand, None);
+                }
+            }
+        }
+        Scenario::Exp4a => {
+            for object in crate::scenario::exp4::OBJECTS {
+                for m in Method::EXP4 {
+                    for k in 0..crate::scenario::exp4::CONFIGURATIONS.len() {
+                        push_c(object, m, HandKind::Allegro, Some(k));
+                    }
+                }
+            }
+        }
+        Scenario::Exp4b => {
+            for object in crate::scenario::exp4::OBJECTS {
+                for m in Method::EXP4 {
+                    push_c(object, m, HandKind::Allegro, None);
                 }
             }
         }

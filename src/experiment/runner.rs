@@ -131,6 +131,10 @@ pub fn run_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, Expe
                 let i = next.fetch_add(1, Ordering::SeqCst);
                 let Some(r) = runs.get(i) else { break };
                 let out = r.log_path(&opts.out_dir);
+                let mut config = opts.config.clone();
+                if let Some(k) = r.configuration {
+                    config.exp4.configuration = k;
+                }
                 let req = RunRequest {
                     scenario: r.scenario,
                     seed: r.seed,
@@ -138,7 +142,7 @@ pub fn run_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, Expe
                     hand: r.hand,
                     object: Some(r.object.clone()),
                     method: r.method,
-                    config: opts.config.clone(),
+                    config,
                     out: out.clone(),
                     progress: false,
                 };

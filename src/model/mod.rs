@@ -32,4 +32,4 @@ pub use pocketed_disk::PocketedDisk;
 pub use primitive::{Primitive, SurfacePoint};
 pub use robot::{robot_spec, HandKind, JointSpec, LinkPart, LinkSpec, ModelError, RobotSpec};
 pub use surface::Surface;
-pub use world::{world_xml, IntoObjectSpec, World};
+pub use world::{world_xml, world_xml_mounted, IntoObjectSpec, ObjectMount, World};

@@ -267,6 +267,46 @@ impl ObjectSpec {
         out
     }
 
+    /// Inertia tensor about the centre of mass `com` (kg·m², row-major 3×3) of the solid
+    /// union at uniform density with the object's mass, estimated on a regular grid of
+    /// `n`³ cells over its bounding box.
+    pub fn estimated_inertia(&self, n: usize) -> [[f64; 3]; 3] {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in &self.primitives {
+            let (a, b) = p.aabb();
+            for k in 0..3 {
+                lo[k] = lo[k].min(a[k]);
+                hi[k] = hi[k].max(b[k]);
+            }
+        }
+        let mut acc = [[0.0; 3]; 3];
+        let mut count = 0usize;
+        for i in 0..n {
+            for j in 0..n {
+                for l in 0..n {
+                    let t = [i, j, l];
+                    let p: [f64; 3] = std::array::from_fn(|k| {
+                        lo[k] + (hi[k] - lo[k]) * (t[k] as f64 + 0.5) / n as f64
+                    });
+                    if !self.contains(p) {
+                        continue;
+                    }
+                    count += 1;
+                    let r: [f64; 3] = std::array::from_fn(|k| p[k] - self.com[k]);
+                    let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            acc[a][b] += if a == b { r2 } else { 0.0 } - r[a] * r[b];
+                        }
+                    }
+                }
+            }
+        }
+        let m = self.mass / count.max(1) as f64;
+        acc.map(|row| row.map(|x| x * m))
+    }
+
     /// Centroid of the solid union, estimated on a regular grid of `n`³ cells over its
     /// bounding box (what the built-in objects' `com` was computed with).
     pub fn estimated_com(&self, n: usize) -> [f64; 3] {
@@ -305,7 +345,8 @@ impl ObjectSpec {
 /// Names of the built-in objects.
 pub fn builtin_object_names() -> &'static [&'static str] {
     &[
-        "spheres", "sphere", "cup1", "cup2", "cup3", "cup4", "create", "mailbox",
+        "spheres", "sphere", "cup1", "cup2", "cup3", "cup4", "create", "mailbox", "cylinder",
+        "composite", "drill",
     ]
 }
 
@@ -317,6 +358,9 @@ pub fn builtin_object(name: &str) -> Result<ObjectSpec, ModelError> {
         "cup1" | "cup2" | "cup3" | "cup4" => Ok(cup(name)),
         "create" => Ok(create()),
         "mailbox" => Ok(mailbox()),
+        "cylinder" => Ok(cylinder()),
+        "composite" => Ok(composite()),
+        "drill" => Ok(drill()),
         _ => Err(ModelError::UnknownObject {
             name: name.to_string(),
             known: builtin_object_names().join(", "),
@@ -415,4 +459,41 @@ fn mailbox() -> ObjectSpec {
         body_height: 0.15,
     };
     ObjectSpec::from_surface("mailbox", Surface::ArchedBox(b), 4.5)
+}
+
+/// Exp 4's first object: a cylinder of radius 3 cm and 20 cm along z, centred on the
+/// origin; 0.3 kg.
+fn cylinder() -> ObjectSpec {
+    ObjectSpec::new("cylinder")
+        .cylinder([0.0, 0.0, -0.1], [0.0, 0.0, 0.1], 0.03)
+        .mass(0.3)
+}
+
+/// Exp 4's very non-convex object: a 2.2 cm-radius rod 20 cm along z carrying three balls
+/// (radii 3.5, 2.8 and 2.5 cm, the last off the axis towards +y) that leave deep grooves
+/// between them; 0.25 kg, centre of mass from the solid at uniform density.
+fn composite() -> ObjectSpec {
+    let o = ObjectSpec::new("composite")
+        .cylinder([0.0, 0.0, -0.1], [0.0, 0.0, 0.1], 0.022)
+        .sphere([0.004, 0.0, 0.05], 0.035)
+        .sphere([-0.004, 0.0, -0.05], 0.028)
+        .sphere([0.0, 0.022, 0.0], 0.025)
+        .mass(0.25);
+    let com = o.estimated_com(60);
+    o.com(com)
+}
+
+/// Exp 4's power-drill-like object: a handle (cylinder, radius 2 cm, z from −7 to 7 cm)
+/// under a horizontal body (cylinder, radius 3 cm, along x from −7 to 9 cm at z = 10 cm)
+/// with a chuck in front (radius 1.5 cm, x from 9 to 13 cm) and a battery block under the
+/// handle (7 × 6 × 4 cm); 1.2 kg, centre of mass from the solid at uniform density.
+fn drill() -> ObjectSpec {
+    let o = ObjectSpec::new("drill")
+        .cylinder([0.0, 0.0, -0.07], [0.0, 0.0, 0.07], 0.02)
+        .cylinder([-0.07, 0.0, 0.1], [0.09, 0.0, 0.1], 0.03)
+        .cylinder([0.09, 0.0, 0.1], [0.13, 0.0, 0.1], 0.015)
+        .boxed([0.0, 0.0, -0.09], [0.035, 0.03, 0.02], [1.0, 0.0, 0.0, 0.0])
+        .mass(1.2);
+    let com = o.estimated_com(60);
+    o.com(com)
 }

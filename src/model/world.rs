@@ -15,7 +15,8 @@
 //!   must carry 0.5 too for robot–object contacts to have μ = 0.5 (the Grasp Wrench Space
 //!   metrics use the same μ).
 //! - The object is a body named `object` without a joint (static) at the given world pose,
-//!   its geoms named `object_geom<k>`.
+//!   its geoms named `object_geom<k>`; for grasping it may instead be a free body
+//!   ([`ObjectMount::Free`]) that the driver holds with a spring.
 use super::body::BodyDef;
 use super::mjcf::{ind, v3, v4};
 use super::object::{builtin_object, ObjectSpec};
@@ -36,6 +37,28 @@ pub fn world_xml(
     object: &ObjectSpec,
     object_pos: [f64; 3],
     object_quat: [f64; 4],
+) -> String {
+    world_xml_mounted(hand, object, object_pos, object_quat, ObjectMount::Static)
+}
+
+/// How the object is attached to the world.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ObjectMount {
+    /// Welded to the world (exploration).
+    #[default]
+    Static,
+    /// A free body (a `freejoint` named `object_free`) with the object's mass, centre of
+    /// mass and inertia at uniform density; the driver holds it with a spring (grasping).
+    Free,
+}
+
+/// [`world_xml`] with a choice of [`ObjectMount`].
+pub fn world_xml_mounted(
+    hand: HandKind,
+    object: &ObjectSpec,
+    object_pos: [f64; 3],
+    object_quat: [f64; 4],
+    mount: ObjectMount,
 ) -> String {
     let robot = robot_tree(hand);
     let mut x = String::new();
@@ -64,7 +87,7 @@ pub fn world_xml(
     <geom name="floor" class="env" type="plane" size="3 3 0.05" rgba="0.9 0.9 0.9 1"/>"#
     );
     write_robot(&mut x, &robot);
-    write_object(&mut x, object, object_pos, object_quat);
+    write_object(&mut x, object, object_pos, object_quat, mount);
     let _ = writeln!(x, "  </worldbody>");
     let _ = writeln!(x, "  <actuator>");
     robot.write_actuators(&mut x, 2);
@@ -80,7 +103,13 @@ fn write_robot(x: &mut String, robot: &BodyDef) {
     let _ = writeln!(x, "    </frame>");
 }
 
-fn write_object(x: &mut String, object: &ObjectSpec, pos: [f64; 3], quat: [f64; 4]) {
+fn write_object(
+    x: &mut String,
+    object: &ObjectSpec,
+    pos: [f64; 3],
+    quat: [f64; 4],
+    mount: ObjectMount,
+) {
     let i = ind(2);
     let _ = writeln!(
         x,
@@ -88,6 +117,22 @@ fn write_object(x: &mut String, object: &ObjectSpec, pos: [f64; 3], quat: [f64; 
         v3(pos),
         v4(quat)
     );
+    if mount == ObjectMount::Free {
+        let j = object.estimated_inertia(40);
+        let _ = writeln!(x, r#"{i}  <freejoint name="object_free"/>"#);
+        let _ = writeln!(
+            x,
+            r#"{i}  <inertial pos="{}" mass="{}" fullinertia="{} {} {} {} {} {}"/>"#,
+            v3(object.com),
+            object.mass,
+            j[0][0],
+            j[1][1],
+            j[2][2],
+            j[0][1],
+            j[0][2],
+            j[1][2]
+        );
+    }
     for (k, p) in object.primitives.iter().enumerate() {
         let _ = writeln!(
             x,
@@ -142,6 +187,8 @@ pub struct World {
     pub object_pos: [f64; 3],
     /// The object's orientation in the world `(w, x, y, z)`.
     pub object_quat: [f64; 4],
+    /// How the object is attached.
+    pub mount: ObjectMount,
 }
 
 impl World {
@@ -158,7 +205,21 @@ impl World {
             object,
             object_pos,
             object_quat,
+            mount: ObjectMount::Static,
         }
+    }
+
+    /// The same world with the object attached as `mount` (the MJCF is regenerated).
+    pub fn mounted(mut self, mount: ObjectMount) -> World {
+        self.xml = world_xml_mounted(
+            self.robot.hand,
+            &self.object,
+            self.object_pos,
+            self.object_quat,
+            mount,
+        );
+        self.mount = mount;
+        self
     }
 
     /// The same for an object given by built-in name or as an [`ObjectSpec`]; fails only

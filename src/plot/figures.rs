@@ -53,6 +53,8 @@ pub enum FigureKind {
     Fig11,
     /// Figure 4: one run's tactile cloud as it grows.
     Fig4,
+    /// Exp 4: contacts per configuration and method at the measured instants.
+    Fig18,
 }
 
 impl FigureKind {
@@ -66,6 +68,7 @@ impl FigureKind {
             FigureKind::Coverage => "coverage",
             FigureKind::Fig11 => "fig11",
             FigureKind::Fig4 => "fig4",
+            FigureKind::Fig18 => "fig18",
         }
     }
 
@@ -90,6 +93,7 @@ impl FromStr for FigureKind {
             "coverage" => Ok(FigureKind::Coverage),
             "fig11" => Ok(FigureKind::Fig11),
             "fig4" => Ok(FigureKind::Fig4),
+            "fig18" => Ok(FigureKind::Fig18),
             _ => Err(PlotError::UnknownFigure(s.to_string())),
         }
     }
@@ -224,6 +228,8 @@ pub fn method_name(controller: &str) -> Option<&'static str> {
         "active" => Some("active"),
         "low-compliance" => Some("low compliance"),
         "high-compliance" => Some("high compliance"),
+        "enclose1" => Some("Enclose1"),
+        "enclose2" => Some("Enclose2"),
         _ => None,
     }
 }
@@ -254,6 +260,7 @@ pub fn build(kind: FigureKind, runs: &[RunSteps]) -> PlotResult<Figure> {
         FigureKind::Fig9 => fig9(runs),
         FigureKind::Fig13 => fig13(runs),
         FigureKind::Timeline => timeline(runs),
+        FigureKind::Fig18 => super::fig18::fig18(runs),
         FigureKind::Coverage | FigureKind::Fig11 | FigureKind::Fig4 => {
             let paths: Vec<PathBuf> = runs.iter().map(|r| r.path.clone()).collect();
             build_from_clouds(kind, &load_clouds(&paths)?)

@@ -11,6 +11,8 @@
 //!   checks of their inputs, and rendering to a file;
 //! - [`cloud_figures`]: the tactile cloud's figures (coverage over time, fig11, fig4),
 //!   built from [`crate::recon`] (the only figures not built from the step table);
+//! - [`fig18`](mod@fig18): Exp 4's contacts per object configuration and controller, from
+//!   the step table at the end of every measured grasp;
 //! - [`scatter`]: a panel of a point cloud projected on two axes, coloured by a value;
 //! - [`boxplot`]: a panel of box plots (groups on x, a series per colour, a reference line);
 //! - [`timeline`](mod@timeline): a panel of series over time;
@@ -19,6 +21,7 @@
 pub mod boxplot;
 pub mod cloud_figures;
 pub mod error;
+pub mod fig18;
 pub mod figures;
 pub mod scatter;
 pub mod style;

@@ -8,7 +8,7 @@ use mujoco_rs::prelude::MjModel;
 use super::ReplayError;
 use crate::log::{RunHeader, StepInputs};
 use crate::model::{HandKind, ModelError, RobotSpec, World};
-use crate::scenario::exp2::CupPlan;
+use crate::scenario::Plan;
 use crate::scenario::{
     build_policy, setup, Method, Policy, RunConfig, RunRequest, Scenario, Setup, TaskRecord,
 };
@@ -34,8 +34,8 @@ pub struct ReplayContext {
     pub robot: RobotSpec,
     /// The scenario's setup: task and desired links.
     pub setup: Setup,
-    /// Exp 2's cup plan.
-    pub cup: Option<CupPlan>,
+    /// Exp 2's cup plan or Exp 4's grasp plan.
+    pub plan: Option<Plan>,
     /// The kinematics and dynamics model (MuJoCo, never stepped).
     pub sim: Sim,
     /// Things the user should know (other program version, rebuilt model, ...).
@@ -81,7 +81,7 @@ impl ReplayContext {
         }
         let scenario = Scenario::from_str(&header.scenario).ok();
 
-        let (setup, cup) = match scenario {
+        let (setup, plan) = match scenario {
             Some(sc) => {
                 let hand = hand.ok_or_else(|| {
                     header_err(format!(
@@ -101,7 +101,7 @@ impl ReplayContext {
                     out: Default::default(),
                     progress: false,
                 };
-                let (mut s, cup) = setup(&req)?;
+                let (mut s, plan) = setup(&req)?;
                 if s.task_record().to_json() != header.task_json && !header.task_json.is_empty() {
                     warnings.push(
                         "the log's task differs from the one this version builds from its seed; \
@@ -120,7 +120,7 @@ impl ReplayContext {
                     );
                 }
                 s.world.robot = robot.clone();
-                (s, cup)
+                (s, plan)
             }
             None => {
                 if method != Method::Active {
@@ -175,7 +175,7 @@ impl ReplayContext {
             config,
             robot,
             setup,
-            cup,
+            plan,
             sim,
             warnings,
         })
@@ -194,7 +194,7 @@ impl ReplayContext {
             self.method,
             &self.config,
             &self.setup,
-            self.cup.as_ref(),
+            self.plan.as_ref(),
             &mut self.sim,
             &first.q,
         )?)

@@ -282,6 +282,8 @@ pub struct RunConfig {
     pub exp2: Exp2Options,
     /// Exp 3 (`[exp3]`).
     pub exp3: Exp3Options,
+    /// Exp 4 (`[exp4]`).
+    pub exp4: super::Exp4Options,
 }
 
 /// Recursively overlays `over` onto `base` (tables merge, other values replace).
@@ -414,6 +416,7 @@ impl RunConfig {
         cfg.exp1.validate().map_err(ConfigError::Invalid)?;
         cfg.exp2.validate().map_err(ConfigError::Invalid)?;
         cfg.exp3.validate().map_err(ConfigError::Invalid)?;
+        cfg.exp4.validate().map_err(ConfigError::Invalid)?;
         Ok(cfg)
     }
 

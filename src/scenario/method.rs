@@ -1,4 +1,5 @@
-//! The hand controllers compared in the experiments (Table 2 of the paper).
+//! The hand controllers compared in the experiments: Table 2 of the paper for Exp 2, the
+//! enclosing baselines of section 5.2 for Exp 4.
 use std::fmt;
 use std::str::FromStr;
 
@@ -13,15 +14,33 @@ pub enum Method {
     LowCompliance,
     /// Joint PD to the rest posture, P 0.005 N·m/rad, D 0.01 N·m·s/rad (Table 2).
     HighCompliance,
+    /// Exp 4's *Enclose1*: close the finger joints one by one from base to tip, each until a
+    /// contact (position-controlled).
+    Enclose1,
+    /// Exp 4's *Enclose2*: close all finger joints together, each until a contact on a link
+    /// it moves (position-controlled).
+    Enclose2,
 }
 
 impl Method {
     /// All methods.
-    pub const ALL: [Method; 3] = [
+    pub const ALL: [Method; 5] = [
+        Method::Active,
+        Method::LowCompliance,
+        Method::HighCompliance,
+        Method::Enclose1,
+        Method::Enclose2,
+    ];
+
+    /// The methods of Exp 2 (Table 2).
+    pub const EXP2: [Method; 3] = [
         Method::Active,
         Method::LowCompliance,
         Method::HighCompliance,
     ];
+
+    /// The methods of Exp 4 (section 5.2).
+    pub const EXP4: [Method; 3] = [Method::Active, Method::Enclose1, Method::Enclose2];
 
     /// The name on the command line and in logs.
     pub fn name(self) -> &'static str {
@@ -29,6 +48,8 @@ impl Method {
             Method::Active => "active",
             Method::LowCompliance => "low-compliance",
             Method::HighCompliance => "high-compliance",
+            Method::Enclose1 => "enclose1",
+            Method::Enclose2 => "enclose2",
         }
     }
 }
@@ -41,7 +62,9 @@ impl fmt::Display for Method {
 
 /// An unknown controller name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown controller '{0}' (expected one of: active, low-compliance, high-compliance)")]
+#[error(
+    "unknown controller '{0}' (expected one of: active, low-compliance, high-compliance, enclose1, enclose2)"
+)]
 pub struct UnknownMethod(pub String);
 
 impl FromStr for Method {

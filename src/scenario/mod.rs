@@ -3,16 +3,18 @@ mod config;
 pub mod exp1;
 pub mod exp2;
 pub mod exp3;
+pub mod exp4;
 mod method;
 mod policy;
 mod record;
 mod run;
 
 pub use config::{ConfigError, Exp1Options, Exp2Options, Exp3Options, LogOptions, RunConfig};
+pub use exp4::Exp4Options;
 pub use method::{Method, UnknownMethod};
-pub use policy::{CupPolicy, HandPolicy, Policy};
+pub use policy::{CupPolicy, GraspHand, GraspPolicy, HandPolicy, Policy};
 pub use record::{dynamics_frame, step_frame};
 pub use run::{
-    build_policy, error_chain, run, setup, RunError, RunRequest, RunResult, Scenario, Setup,
+    build_policy, error_chain, run, setup, Plan, RunError, RunRequest, RunResult, Scenario, Setup,
     TaskRecord,
 };

@@ -9,13 +9,17 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::exp2::{CupDriver, CupPlan};
-use super::policy::{CupPolicy, HandPolicy, Policy};
-use super::{exp1, exp2, exp3, step_frame, Method, RunConfig};
-use crate::control::{ArmTask, ControlError, Controller, Structure, SubChain};
+use super::exp4::GraspPlan;
+use super::policy::{CupPolicy, GraspHand, GraspPolicy, HandPolicy, Policy};
+use super::{exp1, exp2, exp3, exp4, step_frame, Method, RunConfig};
+use crate::control::{
+    ArmTask, ControlError, Controller, DesiredMotion, Enclose, EncloseMode, Opposition, Structure,
+    SubChain,
+};
 use crate::log::{LogError, LogWriter, RunFooter, RunHeader, WriterOptions};
 use crate::metrics::{Summary, SummaryBuilder};
 use crate::model::{HandKind, LinkPart, ModelError, World};
-use crate::sim::{Sim, SimError};
+use crate::sim::{spring_wrench, Sim, SimError};
 
 /// The built-in scenarios.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -26,11 +30,21 @@ pub enum Scenario {
     Exp2,
     /// Exp 3: exploration of `create` and `mailbox` with `hand1` and `hand2`.
     Exp3,
+    /// Exp 4a: grasping an object held by a spring, in one of five configurations.
+    Exp4a,
+    /// Exp 4b: grasping, then perturbing the held object four times.
+    Exp4b,
 }
 
 impl Scenario {
     /// All scenarios.
-    pub const ALL: [Scenario; 3] = [Scenario::Exp1, Scenario::Exp2, Scenario::Exp3];
+    pub const ALL: [Scenario; 5] = [
+        Scenario::Exp1,
+        Scenario::Exp2,
+        Scenario::Exp3,
+        Scenario::Exp4a,
+        Scenario::Exp4b,
+    ];
 
     /// The name used on the command line and in logs.
     pub fn name(self) -> &'static str {
@@ -38,6 +52,8 @@ impl Scenario {
             Scenario::Exp1 => "exp1",
             Scenario::Exp2 => "exp2",
             Scenario::Exp3 => "exp3",
+            Scenario::Exp4a => "exp4a",
+            Scenario::Exp4b => "exp4b",
         }
     }
 
@@ -47,6 +63,16 @@ impl Scenario {
             Scenario::Exp1 => "spheres",
             Scenario::Exp2 => "cup1",
             Scenario::Exp3 => "create",
+            Scenario::Exp4a | Scenario::Exp4b => "cylinder",
+        }
+    }
+
+    /// The hand controllers the scenario accepts.
+    pub fn methods(self) -> &'static [Method] {
+        match self {
+            Scenario::Exp1 | Scenario::Exp3 => &[Method::Active],
+            Scenario::Exp2 => &Method::EXP2,
+            Scenario::Exp4a | Scenario::Exp4b => &Method::EXP4,
         }
     }
 }
@@ -203,7 +229,7 @@ pub struct RunResult {
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// Unknown scenario name.
-    #[error("unknown scenario '{0}' (expected one of: exp1, exp2, exp3)")]
+    #[error("unknown scenario '{0}' (expected one of: exp1, exp2, exp3, exp4a, exp4b)")]
     UnknownScenario(String),
     /// Model error.
     #[error(transparent)]
@@ -242,17 +268,39 @@ pub fn error_chain(e: &dyn std::error::Error) -> String {
     msg
 }
 
-/// Builds the scenario's setup (and, for Exp 2, the cup plan).
-pub fn setup(req: &RunRequest) -> Result<(Setup, Option<CupPlan>), RunError> {
+/// What a scenario needs besides its [`Setup`]: Exp 2's cup geometry or Exp 4's grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Plan {
+    /// Exp 2.
+    Cup(CupPlan),
+    /// Exp 4a/4b.
+    Grasp(Box<GraspPlan>),
+}
+
+impl Plan {
+    /// The grasp plan, if any.
+    pub fn grasp(&self) -> Option<&GraspPlan> {
+        match self {
+            Plan::Grasp(g) => Some(g),
+            Plan::Cup(_) => None,
+        }
+    }
+}
+
+/// Builds the scenario's setup (and, for Exp 2 and 4, its plan).
+pub fn setup(req: &RunRequest) -> Result<(Setup, Option<Plan>), RunError> {
     let mut rng = ChaCha8Rng::seed_from_u64(req.seed);
     let object = req
         .object
         .clone()
         .unwrap_or_else(|| req.scenario.default_object().to_string());
-    if req.method != Method::Active && req.scenario != Scenario::Exp2 {
+    if !req.scenario.methods().contains(&req.method) {
+        let names: Vec<&str> = req.scenario.methods().iter().map(|m| m.name()).collect();
         return Err(RunError::Invalid(format!(
-            "controller '{}' is only defined for exp2 (the arm is position-controlled there)",
-            req.method
+            "controller '{}' is not defined for {} (it accepts: {})",
+            req.method,
+            req.scenario.name(),
+            names.join(", ")
         )));
     }
     match req.scenario {
@@ -266,9 +314,14 @@ pub fn setup(req: &RunRequest) -> Result<(Setup, Option<CupPlan>), RunError> {
         }
         Scenario::Exp2 => {
             let (s, plan) = exp2::setup(req.hand, &object, &req.config, &mut rng)?;
-            Ok((s, Some(plan)))
+            Ok((s, Some(Plan::Cup(plan))))
         }
         Scenario::Exp3 => Ok((exp3::setup(req.hand, &object, &req.config, &mut rng)?, None)),
+        Scenario::Exp4a | Scenario::Exp4b => {
+            let perturb = req.scenario == Scenario::Exp4b;
+            let (s, plan) = exp4::setup(req.hand, &object, &req.config.exp4, perturb, &mut rng)?;
+            Ok((s, Some(Plan::Grasp(Box::new(plan)))))
+        }
     }
 }
 
@@ -280,19 +333,71 @@ pub fn build_policy(
     method: Method,
     config: &RunConfig,
     setup: &Setup,
-    cup: Option<&CupPlan>,
+    plan: Option<&Plan>,
     sim: &mut Sim,
     start_q: &[f64],
 ) -> Result<Policy, RunError> {
     let robot = &setup.world.robot;
     let options = config.controller();
     let control_err = |source| RunError::Control { t: 0.0, source };
-    let policy = match cup {
+    let policy = match plan {
         None => Policy::Whole(Box::new(
             Controller::new(Structure::new(robot), options, setup.task.clone())
                 .map_err(control_err)?,
         )),
-        Some(plan) => {
+        Some(Plan::Grasp(plan)) => {
+            let sub = SubChain::hand(robot);
+            let hand = match method {
+                Method::Active => {
+                    let side_b = plan
+                        .thumb_links
+                        .iter()
+                        .filter_map(|&l| sub.sub_link(l))
+                        .collect();
+                    let sub_of = |l: usize| {
+                        sub.sub_link(l).ok_or_else(|| {
+                            RunError::Invalid(format!("link {l} is not on the hand"))
+                        })
+                    };
+                    let motion = DesiredMotion::Oppose(Opposition {
+                        dominant_a: sub_of(plan.dominant.0)?,
+                        dominant_b: sub_of(plan.dominant.1)?,
+                        side_b,
+                        speed: config.exp4.speed,
+                    });
+                    let ctrl = Controller::new(Structure::new(sub.spec()), options, ArmTask::None)
+                        .map_err(control_err)?
+                        .with_motion(motion);
+                    GraspHand::Active(Box::new(ctrl), sub)
+                }
+                Method::Enclose1 | Method::Enclose2 => {
+                    let mode = if method == Method::Enclose1 {
+                        EncloseMode::Sequential
+                    } else {
+                        EncloseMode::Simultaneous
+                    };
+                    GraspHand::Enclose(Enclose::new(robot, mode, config.exp4.enclose.clone()))
+                }
+                other => {
+                    return Err(RunError::Invalid(format!(
+                        "controller '{other}' is not defined for grasping"
+                    )))
+                }
+            };
+            // The timeline and hand pose from the setup; the gains from `config`.
+            let plan = GraspPlan {
+                opts: config.exp4.clone(),
+                spring: config.exp4.spring.clone(),
+                ..(**plan).clone()
+            };
+            Policy::Grasp(Box::new(GraspPolicy {
+                plan,
+                hand,
+                structure: Structure::new(robot),
+                posture: start_q[..robot.n_arm].to_vec(),
+            }))
+        }
+        Some(Plan::Cup(plan)) => {
             // The gains and speeds come from `config` (a replay may change them); the cup's
             // geometry from the setup.
             let plan = CupPlan {
@@ -325,6 +430,11 @@ pub fn build_policy(
                     kp: plan.opts.high_compliance[0],
                     kd: plan.opts.high_compliance[1],
                 },
+                other => {
+                    return Err(RunError::Invalid(format!(
+                        "controller '{other}' is not defined for exp2"
+                    )))
+                }
             };
             Policy::Cup(Box::new(CupPolicy {
                 driver,
@@ -346,11 +456,12 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
             req.duration
         )));
     }
-    let (setup, cup) = setup(req)?;
+    let (setup, plan) = setup(req)?;
     let robot = setup.world.robot.clone();
     let model = setup.world.load()?;
     let dt = model.opt().timestep;
     let mut sim = Sim::new(model, robot.clone(), req.config.skin.clone())?;
+    sim.seed_skin(req.seed);
 
     // Start posture: rest posture for the hand, IK for the arm.
     let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
@@ -366,10 +477,12 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         req.method,
         &req.config,
         &setup,
-        cup.as_ref(),
+        plan.as_ref(),
         &mut sim,
         &ik.q,
     )?;
+    let grasp = plan.as_ref().and_then(Plan::grasp);
+    let gravity = sim.gravity();
 
     let header = RunHeader {
         program: "palpate".into(),
@@ -433,8 +546,14 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         }
         // Exp 2 is over once the hand is back above the cup: the rest would only add idle
         // steps to the statistics.
-        if policy.finished() {
+        if policy.finished(input.t) {
             break;
+        }
+        // Exp 4: the object's spring pulls it to the schedule's reference.
+        if let (Some(g), Some(state)) = (grasp, sim.object_state()) {
+            let r = g.schedule.reference(input.t);
+            let (f, m) = spring_wrench(&state, &r.pos, &r.rot, &g.body, &gravity, &g.spring);
+            sim.set_object_wrench(&f, &m);
         }
         let snap = sim.snapshot();
         let mut frame = step_frame(step, &robot, &input, &out, &snap);

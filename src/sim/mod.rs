@@ -4,9 +4,13 @@
 mod error;
 mod ik;
 mod skin;
+mod spring;
+pub mod tekscan;
 mod world;
 
 pub use error::SimError;
 pub use ik::IkResult;
-pub use skin::{merge_contacts, RawContact, SkinContact, SkinOptions};
+pub use skin::{merge_contacts, RawContact, SensorKind, SkinContact, SkinOptions};
+pub use spring::{spring_wrench, BodyState, SpringBody, SpringOptions};
+pub use tekscan::TekscanOptions;
 pub use world::{quat_of, Sim, Snapshot};

@@ -10,7 +10,13 @@
 use mujoco_rs::prelude::*;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::{merge_contacts, RawContact, SimError, SkinContact, SkinOptions};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::tekscan::{read_patches, LinkFrame};
+use super::{
+    merge_contacts, BodyState, RawContact, SensorKind, SimError, SkinContact, SkinOptions,
+};
 use crate::control::{Contact, ControlInput, EndEffector, PointKinematics};
 use crate::log::BodyPose;
 use crate::model::RobotSpec;
@@ -47,6 +53,8 @@ pub struct Sim {
     ee_site: usize,
     object_body: Option<usize>,
     skin: SkinOptions,
+    patches: Vec<super::tekscan::Patch>,
+    skin_rng: ChaCha8Rng,
     mass_buf: Vec<f64>,
 }
 
@@ -111,6 +119,7 @@ impl Sim {
         let object_body = model.name_to_id(MjtObjBase::mjOBJ_BODY, "object");
         let nv = model.ffi().nv as usize;
         let data = MjData::new(Box::new(model));
+        let patches = super::tekscan::patches(&robot);
         Ok(Self {
             data,
             robot,
@@ -123,6 +132,8 @@ impl Sim {
             ee_site,
             object_body,
             skin,
+            patches,
+            skin_rng: ChaCha8Rng::seed_from_u64(0),
             mass_buf: vec![0.0; nv * nv],
         })
     }
@@ -219,9 +230,35 @@ impl Sim {
         out
     }
 
-    /// The skin's readings: one contact per link of the last constraint solve.
-    pub fn read_skin(&self) -> Vec<SkinContact> {
-        merge_contacts(&self.raw_contacts(), self.robot.links.len(), &self.skin)
+    /// Seeds the skin's noise (the Tekscan taxels'); a run seeds it from its own seed.
+    pub fn seed_skin(&mut self, seed: u64) {
+        self.skin_rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
+    /// The skin's readings of the last constraint solve: one contact per link, from the
+    /// perfect skin or the Tekscan patches ([`SkinOptions::sensor`]).
+    pub fn read_skin(&mut self) -> Vec<SkinContact> {
+        let raw = self.raw_contacts();
+        match self.skin.sensor {
+            SensorKind::Perfect => merge_contacts(&raw, self.robot.links.len(), &self.skin),
+            SensorKind::Tekscan => {
+                let frames: Vec<LinkFrame> = self
+                    .link_body
+                    .iter()
+                    .map(|&b| LinkFrame {
+                        pos: Vector3::from(self.data.xpos()[b]),
+                        rot: mat3(&self.data.xmat()[b]),
+                    })
+                    .collect();
+                read_patches(
+                    &self.patches,
+                    &frames,
+                    &raw,
+                    &self.skin.tekscan,
+                    &mut self.skin_rng,
+                )
+            }
+        }
     }
 
     /// First half of a step: kinematics, inertia, bias forces at the current state.
@@ -349,6 +386,47 @@ impl Sim {
             self.data.ctrl_mut()[a] = tau[k];
         }
         Ok(())
+    }
+
+    /// Whether the object is a free body (held by a spring) rather than welded.
+    pub fn object_is_free(&self) -> bool {
+        self.object_body
+            .is_some_and(|b| self.data.model().body_jntnum()[b] > 0)
+    }
+
+    /// The free object's state (body pose, centre-of-mass and angular velocity in the world
+    /// frame); `None` for a static object.
+    pub fn object_state(&self) -> Option<BodyState> {
+        let b = self.object_body.filter(|_| self.object_is_free())?;
+        let adr = self.data.model().body_dofadr()[b] as usize;
+        let v = &self.data.qvel()[adr..adr + 6];
+        let rot = mat3(&self.data.xmat()[b]);
+        let pos = Vector3::from(self.data.xpos()[b]);
+        let com = Vector3::from(self.data.xipos()[b]);
+        // A free joint's velocity: linear of the body origin (world frame), angular in the
+        // body frame.
+        let w = rot * Vector3::new(v[3], v[4], v[5]);
+        let com_vel = Vector3::new(v[0], v[1], v[2]) + w.cross(&(com - pos));
+        Some(BodyState {
+            pos,
+            rot,
+            com_vel,
+            ang_vel: w,
+        })
+    }
+
+    /// Sets the external force and torque on the free object at its centre of mass (world
+    /// frame) for the next [`Sim::step2`]. Does nothing for a static object.
+    pub fn set_object_wrench(&mut self, force: &Vector3<f64>, torque: &Vector3<f64>) {
+        if let Some(b) = self.object_body.filter(|_| self.object_is_free()) {
+            self.data.xfrc_applied_mut()[b] =
+                [force.x, force.y, force.z, torque.x, torque.y, torque.z];
+        }
+    }
+
+    /// The gravity vector of the model (m/s²).
+    pub fn gravity(&self) -> Vector3<f64> {
+        Vector3::from(self.data.model().opt().gravity)
     }
 
     /// The robot's and object's state.

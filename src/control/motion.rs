@@ -1,0 +1,109 @@
+//! How the desired points in D\C move: the velocity v^j of Eqs. 17–18.
+//!
+//! - [`DesiredMotion::Explore`] (Eq. 18): towards the closest current contact, mixing its
+//!   normal with the direction to it. Without a contact nothing guides the points, so
+//!   Eq. 13 puts every joint in K and the robot holds its rest posture.
+//! - [`DesiredMotion::Oppose`] (section 5.2, Fig. 14): along the line between the two
+//!   dominant patches of a grasp opposition, each side towards the other, at a fixed speed
+//!   (the paper: 5 cm/s). The line exists before any contact, so the points close in on
+//!   the object from the preshape: only the joints on no desired chain hold the rest
+//!   posture (Eq. 13 without its "C = ∅" clause).
+use nalgebra::Vector3;
+
+use super::{exploration_velocity, Contact, PointKinematics};
+
+/// A grasp opposition: two dominant patches (links) and the links on each side.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Opposition {
+    /// Dominant patch of side A (the fingers; in the paper's power grasp the middle finger).
+    pub dominant_a: usize,
+    /// Dominant patch of side B (the thumb).
+    pub dominant_b: usize,
+    /// Links on side B; every other desired link is on side A.
+    pub side_b: Vec<usize>,
+    /// ‖v^j‖ (m/s). Paper footnote 8: 0.05.
+    pub speed: f64,
+}
+
+/// The law that moves the desired points.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum DesiredMotion {
+    /// Eq. 18, exploration.
+    #[default]
+    Explore,
+    /// Grasp opposition.
+    Oppose(Opposition),
+}
+
+impl DesiredMotion {
+    /// Whether the motion is defined without any contact (then Eq. 13 does not put every
+    /// joint in K when C = ∅).
+    pub fn guides_without_contact(&self) -> bool {
+        matches!(self, DesiredMotion::Oppose(_))
+    }
+
+    /// v^j of the desired point of `link` at `p`; `None` when nothing guides it.
+    pub fn velocity(
+        &self,
+        link: usize,
+        p: &Vector3<f64>,
+        contacts: &[Contact],
+        points: &[Option<PointKinematics>],
+        explore_speed: f64,
+        validity: bool,
+    ) -> Option<Vector3<f64>> {
+        match self {
+            DesiredMotion::Explore => exploration_velocity(p, contacts, explore_speed, validity),
+            DesiredMotion::Oppose(o) => {
+                let at = |l: usize| points.get(l).and_then(|k| k.as_ref()).map(|k| k.pos);
+                let (a, b) = (at(o.dominant_a)?, at(o.dominant_b)?);
+                let d = b - a;
+                let n = d.norm();
+                if !(n > 1e-9) {
+                    return None;
+                }
+                let dir = if o.side_b.contains(&link) { -d } else { d };
+                Some(dir * (o.speed / n))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    fn pk(x: f64, y: f64, z: f64) -> Option<PointKinematics> {
+        Some(PointKinematics {
+            pos: Vector3::new(x, y, z),
+            jac: DMatrix::zeros(3, 1),
+        })
+    }
+
+    #[test]
+    fn opposition_closes_both_sides_at_the_set_speed() {
+        let points = vec![pk(0.0, 0.0, 0.0), pk(0.0, 0.1, 0.0), pk(0.05, 0.0, 0.0)];
+        let m = DesiredMotion::Oppose(Opposition {
+            dominant_a: 0,
+            dominant_b: 1,
+            side_b: vec![1],
+            speed: 0.05,
+        });
+        // Side A moves towards B's dominant patch, side B towards A's, both at 5 cm/s,
+        // whatever the point's own position.
+        let va = m.velocity(2, &Vector3::new(0.05, 0.0, 0.0), &[], &points, 0.1, false);
+        let vb = m.velocity(1, &Vector3::new(0.0, 0.1, 0.0), &[], &points, 0.1, false);
+        assert!((va.unwrap() - Vector3::new(0.0, 0.05, 0.0)).norm() < 1e-15);
+        assert!((vb.unwrap() - Vector3::new(0.0, -0.05, 0.0)).norm() < 1e-15);
+        assert!(m.guides_without_contact());
+        assert!(!DesiredMotion::Explore.guides_without_contact());
+        // Coincident patches: no direction.
+        let same = vec![pk(0.0, 0.0, 0.0), pk(0.0, 0.0, 0.0)];
+        assert!(m.velocity(0, &Vector3::zeros(), &[], &same, 0.1, false).is_none());
+        // Explore without contacts: nothing guides.
+        assert!(DesiredMotion::Explore
+            .velocity(0, &Vector3::zeros(), &[], &points, 0.1, false)
+            .is_none());
+    }
+}
