@@ -111,3 +111,67 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         p99_us: times[(times.len() * 99) / 100],
     })
 }
+
+/// Timing of the Grasp Wrench Space of one grasp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GwsTiming {
+    /// Contacts of the grasp.
+    pub contacts: usize,
+    /// Primitive wrenches (contacts × edges).
+    pub wrenches: usize,
+    /// Evaluations timed.
+    pub iterations: usize,
+    /// Mean time per evaluation (ms).
+    pub mean_ms: f64,
+    /// Median (ms).
+    pub median_ms: f64,
+    /// The grasp's volume and ε (to show what was computed).
+    pub volume: f64,
+    /// See `volume`.
+    pub epsilon: f64,
+}
+
+/// A `contacts`-contact power grasp of a 3 cm-radius cylinder: rings of four contacts at
+/// heights spread over ±6 cm, azimuths offset ring to ring, normals into the cylinder.
+pub fn cylinder_grasp(contacts: usize) -> Vec<crate::metrics::gws::GraspContact> {
+    (0..contacts)
+        .map(|i| {
+            let ring = i / 4;
+            let rings = contacts.div_ceil(4).max(1);
+            let z = -0.06 + 0.12 * (ring as f64 + 0.5) / rings as f64;
+            let a = std::f64::consts::FRAC_PI_2 * (i % 4) as f64 + 0.4 * ring as f64;
+            let (s, c) = a.sin_cos();
+            crate::metrics::gws::GraspContact {
+                position: [0.03 * c, 0.03 * s, z],
+                normal: [-c, -s, 0.0],
+            }
+        })
+        .collect()
+}
+
+/// Times [`crate::metrics::gws::grasp_wrench_space`] on [`cylinder_grasp`].
+pub fn gws_timing(contacts: usize, iterations: usize) -> Result<GwsTiming, String> {
+    use crate::metrics::gws::{grasp_wrench_space, GwsOptions};
+    let grasp = cylinder_grasp(contacts);
+    let opts = GwsOptions::default();
+    let mut times = Vec::with_capacity(iterations.max(1));
+    let mut last = None;
+    for _ in 0..iterations.max(1) {
+        let t0 = Instant::now();
+        let r = grasp_wrench_space(&grasp, [0.0; 3], &opts).map_err(|e| e.to_string())?;
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        last = Some(r);
+    }
+    let r = last.expect("at least one evaluation");
+    let mean_ms = times.iter().sum::<f64>() / times.len() as f64;
+    times.sort_by(f64::total_cmp);
+    Ok(GwsTiming {
+        contacts,
+        wrenches: r.wrenches,
+        iterations: times.len(),
+        mean_ms,
+        median_ms: times[times.len() / 2],
+        volume: r.volume,
+        epsilon: r.epsilon,
+    })
+}

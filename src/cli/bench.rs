@@ -1,5 +1,5 @@
-//! `palpate bench`: prints the controller step time, Exp 1's real-time factor and the
-//! open-loop replay speed.
+//! `palpate bench`: prints the GWS time of a 12-contact grasp, the controller step time,
+//! Exp 1's real-time factor and the open-loop replay speed.
 use palpate::model::HandKind;
 use palpate::scenario::{run, RunConfig, RunRequest, Scenario};
 
@@ -49,6 +49,11 @@ pub fn bench(
     if let Some(log) = replay {
         return replay_speed(log, true);
     }
+    let g = palpate::bench::gws_timing(12, 50).map_err(CliError)?;
+    super::print_line(&format!(
+        "GWS of a {}-contact grasp ({} wrenches, {} runs): mean {:.2} ms, median {:.2} ms (volume {:.4e}, epsilon {:.4})",
+        g.contacts, g.wrenches, g.iterations, g.mean_ms, g.median_ms, g.volume, g.epsilon
+    ))?;
     let t = palpate::bench::controller_step(steps).map_err(CliError)?;
     super::print_line(&format!(
         "controller step ({} dof, {} contacts, {} free desired points, {} steps): mean {:.2} µs, median {:.2} µs, p99 {:.2} µs ({:.0} Hz)",

@@ -112,7 +112,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Benchmarks: controller step time, simulation real-time factor, replay speed.
+    /// Benchmarks: GWS of a 12-contact grasp, controller step time, simulation real-time
+    /// factor, replay speed.
     Bench {
         /// Controller steps to time.
         #[arg(long, default_value_t = 20000)]

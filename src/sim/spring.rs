@@ -6,7 +6,9 @@
 //! The wrench is explicit (computed from the state at the start of the step), so the
 //! damping is set from the object's mass and smallest principal inertia to a damping ratio:
 //! `d = 2 ζ √(k m)`. With the defaults a 0.3 kg object has a natural period of 77 ms for
-//! translation and sags by less than 0.01 mm; rotation with 1.35e-4 kg·m² has 52 ms.
+//! translation and sags by less than 0.01 mm; rotation with 1.35e-4 kg·m² has 23 ms. The
+//! explicit damping stays stable while 2 √(k_r / I) · dt < 1, i.e. k_r < 33 N·m/rad for
+//! that inertia at 1 ms.
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -28,7 +30,7 @@ impl Default for SpringOptions {
     fn default() -> Self {
         Self {
             kp: 2000.0,
-            kr: 2.0,
+            kr: 10.0,
             damping_ratio: 1.0,
             gravity_compensation: true,
         }
@@ -135,7 +137,7 @@ mod tests {
         let com = s.pos + rot * body().com;
         let com_ref = body().com;
         assert!((f - (com_ref - com) * 2000.0).norm() < 1e-9);
-        assert!((t - Vector3::new(-0.1 * 2.0, 0.0, 0.0)).norm() < 1e-9);
+        assert!((t - Vector3::new(-0.1 * 10.0, 0.0, 0.0)).norm() < 1e-9);
         // Damping opposes motion, critical: d = 2 √(k m).
         let moving = BodyState {
             com_vel: Vector3::new(1.0, 0.0, 0.0),
