@@ -1,4 +1,5 @@
-//! `palpate figure`: the paper's figures (fig5, fig9, fig13) or a run's timeline, from logs.
+//! `palpate figure`: the paper's figures (fig5, fig9, fig13, fig18, fig4, fig11), a run's
+//! timeline or its coverage over time, from logs.
 use std::path::{Path, PathBuf};
 
 use palpate::plot::{make_figure, FigureKind};

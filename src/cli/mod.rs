@@ -66,19 +66,22 @@ enum Command {
     /// Run a scenario in simulation and log it to MCAP.
     Run {
         /// Scenario: exp1 (explore the `spheres` shape, section 5.1.1), exp2 (inside of a cup,
-        /// 5.1.2), exp3 (`create` or `mailbox` with hand1/hand2, 5.1.3).
+        /// 5.1.2), exp3 (`create` or `mailbox` with hand1/hand2, 5.1.3), exp4a (grasp an
+        /// object held by a spring, in the configuration `exp4.configuration`, 5.2), exp4b
+        /// (grasp, then perturb the held object four times).
         scenario: String,
-        /// Object (default: spheres for exp1, cup1 for exp2, create for exp3).
+        /// Object (default: spheres for exp1, cup1 for exp2, create for exp3, cylinder for
+        /// exp4a/exp4b; exp4 also grasps composite and drill).
         #[arg(long)]
         object: Option<String>,
         /// Hand controller: active, or for exp2 the baselines low-compliance and
-        /// high-compliance (Table 2).
+        /// high-compliance (Table 2), for exp4a/exp4b enclose1 and enclose2.
         #[arg(long, default_value = "active")]
         controller: String,
         /// Seed of the scenario's randomness (waypoints, start pose).
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Simulated duration in seconds.
+        /// Simulated duration in seconds (exp2 and exp4 end earlier, when their schedule does).
         #[arg(long, default_value_t = 50.0)]
         duration: f64,
         /// Hand variant: allegro, hand1 (released joint limits), hand2 (five fingers).
@@ -128,18 +131,20 @@ enum Command {
     /// Run a whole experiment grid in parallel (resumable), then write its results table.
     Experiment {
         /// exp1 (10 seeds), exp2 (4 cups × 3 controllers × seeds), exp3 (2 objects × 2 hands ×
-        /// seeds).
+        /// seeds), exp4a (3 objects × 3 controllers × 5 configurations × seeds), exp4b (3
+        /// objects × 3 controllers × seeds, four perturbations each).
         experiment: String,
         /// Folder for the logs and results (created).
         #[arg(long)]
         out_dir: PathBuf,
-        /// Seeds per cell (default: 10 for exp1, 3 otherwise).
+        /// Seeds per cell (default: 10 for exp1, 2 for exp4a/exp4b, 3 otherwise).
         #[arg(long)]
         seeds: Option<u64>,
         /// Parallel runs (default: the number of cores).
         #[arg(long)]
         jobs: Option<usize>,
-        /// Simulated seconds per run (default: 50 for exp1 and exp3, 25 for exp2).
+        /// Simulated seconds per run, an upper bound for exp2 and exp4 (default: 50 for exp1
+        /// and exp3, 25 for exp2 and exp4b, 10 for exp4a).
         #[arg(long)]
         duration: Option<f64>,
         /// TOML file with options for every run.
@@ -152,10 +157,11 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// Draw a figure from run logs: fig5 (Exp 1), fig9 (Exp 2), fig13 (Exp 3), timeline,
-    /// coverage (over time), fig11 (tactile cloud, three views), fig4 (growing cloud).
+    /// Draw a figure from run logs: fig5 (Exp 1), fig9 (Exp 2), fig13 (Exp 3), fig18 (Exp 4a
+    /// or 4b), timeline, coverage (over time), fig11 (tactile cloud, three views), fig4
+    /// (growing cloud).
     Figure {
-        /// fig5, fig9, fig13, timeline, coverage, fig11 or fig4.
+        /// fig5, fig9, fig13, fig18, timeline, coverage, fig11 or fig4.
         figure: String,
         /// The MCAP logs of the runs (exactly one for timeline).
         runs: Vec<PathBuf>,

@@ -90,7 +90,7 @@ pub enum PlotError {
     },
     /// An unknown figure name.
     #[error(
-        "unknown figure '{0}' (expected fig5, fig9, fig13, timeline, coverage, fig11 or fig4)"
+        "unknown figure '{0}' (expected fig5, fig9, fig13, fig18, timeline, coverage, fig11 or fig4)"
     )]
     UnknownFigure(String),
     /// A run's tactile cloud could not be had (unreadable log, no contact, ...).

@@ -7,6 +7,7 @@
 //! | `fig5`     | Exp 1 (`exp1`), one box per run (+ all)  | contacts, maximum force, average force            |
 //! | `fig9`     | Exp 2 (`exp2`), ≥ 2 controllers          | (a) simultaneous contacts, (b) maximum force, per cup and method |
 //! | `fig13`    | Exp 3 (`exp3`)                           | contacts, maximum force, average force, per object and hand |
+//! | `fig18`    | Exp 4a or 4b (`exp4a`, `exp4b`)          | contacts at the end of each grasp, per configuration and method ([`super::fig18`]) |
 //! | `timeline` | exactly one run, any scenario            | contacts over time, forces over time              |
 //!
 //! Every box pools the steps of its runs (each step weighs the same); forces are over the

@@ -35,9 +35,10 @@ pub struct GoldenSpec {
 /// committed.
 const SMALL_LOG: &[&str] = &["log.viz_rate_hz=5.0", "log.compression_level=19"];
 
-/// The golden runs: the start of Exp 1 (approach and first contacts), and Exp 2 lowering the
-/// hand into a cup with the active hand and with a compliance baseline.
-pub const GOLDENS: [GoldenSpec; 3] = [
+/// The golden runs: the start of Exp 1 (approach and first contacts), Exp 2 lowering the
+/// hand into a cup with the active hand and with a compliance baseline, and the closing of
+/// Exp 4a's active grasp on the composite object held by its spring.
+pub const GOLDENS: [GoldenSpec; 4] = [
     GoldenSpec {
         name: "exp1",
         scenario: Scenario::Exp1,
@@ -63,6 +64,15 @@ pub const GOLDENS: [GoldenSpec; 3] = [
         object: "cup3",
         seed: 2,
         duration: 4.0,
+        set: SMALL_LOG,
+    },
+    GoldenSpec {
+        name: "exp4a-active",
+        scenario: Scenario::Exp4a,
+        method: Method::Active,
+        object: "composite",
+        seed: 1,
+        duration: 2.5,
         set: SMALL_LOG,
     },
 ];
