@@ -12,7 +12,10 @@
 //! - [`metrics`] computes per-run figures from a log alone;
 //! - [`plot`] draws the paper's figures from logs (SVG, PNG);
 //! - [`dataset`] catalogs folders of run logs, queries them with SQL and exports their
-//!   step tables as hive-partitioned Parquet.
+//!   step tables as hive-partitioned Parquet;
+//! - [`experiment`] runs whole grids of an experiment and writes their tables;
+//! - [`replay`], [`recon`], [`bag`]: replays through the controller, tactile reconstruction,
+//!   ROS bags; [`par`] the order-preserving parallel map they share.
 // `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -24,6 +27,7 @@ pub mod experiment;
 pub mod log;
 pub mod metrics;
 pub mod model;
+pub mod par;
 pub mod plot;
 pub mod recon;
 pub mod replay;

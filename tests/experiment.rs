@@ -165,3 +165,30 @@ fn unknown_experiment_and_bad_options_are_one_line_errors() {
         assert!(!err.contains("panicked"));
     }
 }
+
+#[test]
+fn an_exp2_run_ends_when_the_hand_is_back_above_the_cup() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cup.mcap");
+    let res = palpate::scenario::run(&palpate::scenario::RunRequest {
+        scenario: Scenario::Exp2,
+        seed: 0,
+        duration: 60.0,
+        hand: HandKind::Allegro,
+        object: Some("cup2".into()),
+        method: Method::Active,
+        config: RunConfig::preset("exp2"),
+        out: out.clone(),
+        progress: false,
+    })
+    .unwrap();
+    // Lower (a few seconds), rotate 90° at 10°/s, lift: well under the 60 s asked for,
+    // and no step of the idle `done` phase is logged.
+    assert!(res.steps > 9_000 && res.steps < 25_000, "{} steps", res.steps);
+    let log = palpate::log::read_all(&out).unwrap();
+    let phases: Vec<&str> = log.steps.iter().map(|s| s.phase.as_str()).collect();
+    assert_eq!(phases.first(), Some(&"lower"));
+    assert_eq!(phases.last(), Some(&"lift"));
+    assert!(!phases.contains(&"done"));
+    assert_eq!(log.footer.unwrap().steps, res.steps);
+}

@@ -96,7 +96,14 @@ fn preshape_and_the_three_controllers_grasp_the_cylinder_as_described() {
     let cfg = RunConfig::preset("exp4a");
     let mut ends = Vec::new();
     for m in [Method::Active, Method::Enclose1, Method::Enclose2] {
-        let path = grasp_run(dir.path(), Scenario::Exp4a, m, "cylinder", cfg.clone(), 30.0);
+        let path = grasp_run(
+            dir.path(),
+            Scenario::Exp4a,
+            m,
+            "cylinder",
+            cfg.clone(),
+            30.0,
+        );
         let log = read_all(&path).unwrap();
         // The run ends with its schedule: settle 0.2 s, close 4 s, hold 1 s.
         assert_eq!(log.steps.len(), 5200, "{m}");
@@ -120,9 +127,17 @@ fn preshape_and_the_three_controllers_grasp_the_cylinder_as_described() {
     // 0.5 N, a force-closure grasp.
     assert!(a_m.contacts >= 6, "active: {a_parts:?}");
     let fingers: std::collections::BTreeSet<usize> = a_parts.iter().map(|p| p.0).collect();
-    assert_eq!(fingers.len(), 4, "active touches with every finger: {a_parts:?}");
+    assert_eq!(
+        fingers.len(),
+        4,
+        "active touches with every finger: {a_parts:?}"
+    );
     for c in &active.contacts {
-        assert!((c.force - 0.5).abs() < 0.25, "active contact force {}", c.force);
+        assert!(
+            (c.force - 0.5).abs() < 0.25,
+            "active contact force {}",
+            c.force
+        );
     }
     assert!(a_m.force_closure && a_m.gws_epsilon > 0.0);
     // Enclose1 closes from the base: proximal links touch on several fingers.
@@ -132,7 +147,10 @@ fn preshape_and_the_three_controllers_grasp_the_cylinder_as_described() {
     // every finger touches with its distal link and it makes the fewest contacts.
     let tips = e2_parts.iter().filter(|p| p.1 == 3).count();
     assert!(tips >= 3, "enclose2: {e2_parts:?}");
-    assert!(e2_m.contacts < e1_m.contacts, "{e2_parts:?} vs {e1_parts:?}");
+    assert!(
+        e2_m.contacts < e1_m.contacts,
+        "{e2_parts:?} vs {e1_parts:?}"
+    );
     assert!(a_m.contacts >= e2_m.contacts + 2);
     // The larger grasp resists more: a larger GWS volume than Enclose2's.
     assert!(a_m.gws_volume > e2_m.gws_volume);
@@ -151,7 +169,14 @@ fn the_spring_holds_the_object_at_its_configuration_and_exp4b_perturbs_it() {
     cfg.exp4.jitter = 0.0;
     cfg.exp4.close = 2.0;
     cfg.exp4.hold = 0.3;
-    let path = grasp_run(dir.path(), Scenario::Exp4a, Method::Active, "cylinder", cfg.clone(), 10.0);
+    let path = grasp_run(
+        dir.path(),
+        Scenario::Exp4a,
+        Method::Active,
+        "cylinder",
+        cfg.clone(),
+        10.0,
+    );
     let log = read_all(&path).unwrap();
     let last = log.steps.last().unwrap();
     let want = Vector3::new(1.0, 0.0, 0.0) * 17f64.to_radians();
@@ -172,7 +197,14 @@ fn the_spring_holds_the_object_at_its_configuration_and_exp4b_perturbs_it() {
     let mut max_force = Vec::new();
     let mut offsets = Vec::new();
     for m in [Method::Active, Method::Enclose1] {
-        let path = grasp_run(dir.path(), Scenario::Exp4b, m, "cylinder", cfg.clone(), 30.0);
+        let path = grasp_run(
+            dir.path(),
+            Scenario::Exp4b,
+            m,
+            "cylinder",
+            cfg.clone(),
+            30.0,
+        );
         let log = read_all(&path).unwrap();
         let p1 = end_of(&log.steps, "perturb1");
         // Shift 1: 2 cm along the fingers (world +y). The compliant hand lets the object
@@ -185,12 +217,14 @@ fn the_spring_holds_the_object_at_its_configuration_and_exp4b_perturbs_it() {
         let configurations: Vec<&str> = ms.iter().map(|m| m.configuration.as_str()).collect();
         assert_eq!(
             configurations,
-            ["shift-fingers", "shift-palm-normal", "tilt-palm-normal", "tilt-fingers"]
+            [
+                "shift-fingers",
+                "shift-palm-normal",
+                "tilt-palm-normal",
+                "tilt-fingers"
+            ]
         );
-        let worst = ms
-            .iter()
-            .filter_map(|m| m.max_force)
-            .fold(0.0, f64::max);
+        let worst = ms.iter().filter_map(|m| m.max_force).fold(0.0, f64::max);
         max_force.push(worst);
     }
     assert!(offsets[0] < 0.004, "{offsets:?}");
@@ -203,11 +237,22 @@ fn grasp_runs_replay_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = RunConfig::preset("exp4a");
     for m in [Method::Active, Method::Enclose2] {
-        let path = grasp_run(dir.path(), Scenario::Exp4a, m, "composite", cfg.clone(), 1.5);
+        let path = grasp_run(
+            dir.path(),
+            Scenario::Exp4a,
+            m,
+            "composite",
+            cfg.clone(),
+            1.5,
+        );
         let log = read_all(&path).unwrap();
         assert!(log.steps.iter().any(|s| !s.contacts.is_empty()), "{m}");
         let report = replay::replay_file(&path, None, &[], &ReplayOptions::default()).unwrap();
-        assert!(report.identical, "{m}: {:?}", report.torques.first_difference);
+        assert!(
+            report.identical,
+            "{m}: {:?}",
+            report.torques.first_difference
+        );
         assert_eq!(report.steps, 1500);
         // A changed opposition speed changes the active hand's torques.
         if m == Method::Active {
@@ -228,7 +273,14 @@ fn tekscan_patches_report_signals_on_the_palmar_links_only() {
     let dir = tempfile::tempdir().unwrap();
     let mut cfg = RunConfig::preset("exp4a");
     cfg.skin.sensor = palpate::sim::SensorKind::Tekscan;
-    let path = grasp_run(dir.path(), Scenario::Exp4a, Method::Active, "cylinder", cfg, 30.0);
+    let path = grasp_run(
+        dir.path(),
+        Scenario::Exp4a,
+        Method::Active,
+        "cylinder",
+        cfg,
+        30.0,
+    );
     let robot = robot_spec(HandKind::Allegro);
     let log = read_all(&path).unwrap();
     let mut seen = 0;
@@ -255,9 +307,9 @@ fn the_exp4_grids_and_figure_18() {
     let names: std::collections::BTreeSet<PathBuf> =
         g.iter().map(|r| r.log_path(Path::new("d"))).collect();
     assert_eq!(names.len(), g.len(), "every run has its own log");
-    assert!(g
-        .iter()
-        .any(|r| r.object == "drill" && r.method == Method::Enclose2 && r.configuration == Some(4)));
+    assert!(g.iter().any(|r| r.object == "drill"
+        && r.method == Method::Enclose2
+        && r.configuration == Some(4)));
     assert_eq!(grid(Scenario::Exp4b, 1).len(), 9);
 
     // Figure 18 from a few short runs, both formats; a run of another experiment is refused.
@@ -266,9 +318,20 @@ fn the_exp4_grids_and_figure_18() {
     cfg.exp4.close = 1.5;
     cfg.exp4.hold = 0.1;
     let mut logs = Vec::new();
-    for (m, k) in [(Method::Active, 0), (Method::Enclose2, 0), (Method::Active, 1)] {
+    for (m, k) in [
+        (Method::Active, 0),
+        (Method::Enclose2, 0),
+        (Method::Active, 1),
+    ] {
         cfg.exp4.configuration = k;
-        logs.push(grasp_run(dir.path(), Scenario::Exp4a, m, "cylinder", cfg.clone(), 10.0));
+        logs.push(grasp_run(
+            dir.path(),
+            Scenario::Exp4a,
+            m,
+            "cylinder",
+            cfg.clone(),
+            10.0,
+        ));
     }
     let mut args = vec!["figure", "fig18"];
     let strs: Vec<String> = logs.iter().map(|p| p.display().to_string()).collect();
@@ -290,7 +353,10 @@ fn the_exp4_grids_and_figure_18() {
         .unwrap()
         .path(&palpate::replay::golden::default_dir());
     let g = golden.display().to_string();
-    let o = palpate(dir.path(), &["figure", "fig18", &strs[0], &g, "--out", "x.svg"]);
+    let o = palpate(
+        dir.path(),
+        &["figure", "fig18", &strs[0], &g, "--out", "x.svg"],
+    );
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("exp4a"));
 }
@@ -300,16 +366,39 @@ fn bad_grasp_input_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let cases: [(&[&str], &str); 5] = [
         (
-            &["run", "exp4a", "--controller", "low-compliance", "--out", "a.mcap"],
+            &[
+                "run",
+                "exp4a",
+                "--controller",
+                "low-compliance",
+                "--out",
+                "a.mcap",
+            ],
             "enclose1",
         ),
-        (&["run", "exp2", "--controller", "enclose1", "--out", "a.mcap"], "exp2"),
-        (&["run", "exp4a", "--object", "teapot", "--out", "a.mcap"], "unknown object 'teapot'"),
         (
-            &["run", "exp4a", "--set", "exp4.configuration=7", "--out", "a.mcap"],
+            &["run", "exp2", "--controller", "enclose1", "--out", "a.mcap"],
+            "exp2",
+        ),
+        (
+            &["run", "exp4a", "--object", "teapot", "--out", "a.mcap"],
+            "unknown object 'teapot'",
+        ),
+        (
+            &[
+                "run",
+                "exp4a",
+                "--set",
+                "exp4.configuration=7",
+                "--out",
+                "a.mcap",
+            ],
             "exp4.configuration",
         ),
-        (&["experiment", "exp4c", "--out-dir", "x"], "unknown scenario 'exp4c'"),
+        (
+            &["experiment", "exp4c", "--out-dir", "x"],
+            "unknown scenario 'exp4c'",
+        ),
     ];
     for (args, says) in cases {
         let o = palpate(dir.path(), args);
@@ -318,6 +407,9 @@ fn bad_grasp_input_is_a_clear_error() {
         assert!(err.contains(says), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{err}");
     }
-    let o = palpate(dir.path(), &["run", "exp4a", "--set", "exp4.speed=nan", "--out", "a.mcap"]);
+    let o = palpate(
+        dir.path(),
+        &["run", "exp4a", "--set", "exp4.speed=nan", "--out", "a.mcap"],
+    );
     assert!(!o.status.success());
 }

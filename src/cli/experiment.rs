@@ -3,8 +3,8 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use palpate::experiment::{
-    default_duration, default_seeds, grasp_markdown, grasp_table, measurements_csv,
-    run_experiment, to_csv, to_markdown, ExperimentOptions, RunOutcome,
+    default_duration, default_seeds, grasp_markdown, grasp_table, measurements_csv, run_experiment,
+    to_csv, to_markdown, ExperimentOptions, RunOutcome,
 };
 use palpate::metrics::grasp::grasp_measurements;
 use palpate::metrics::gws::GwsOptions;
@@ -62,16 +62,21 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
     let grasping = matches!(scenario, Scenario::Exp4a | Scenario::Exp4b);
     let (csv, md, groups) = if grasping {
         // Exp 4: the grasps at the end of every measured phase (Table 4).
+        let ok: Vec<_> = report
+            .runs
+            .iter()
+            .filter(|(_, o)| !matches!(o, RunOutcome::Failed(_)))
+            .map(|(r, _)| r)
+            .collect();
+        let measured = palpate::par::map_ordered(&ok, opts.jobs, |r| {
+            grasp_measurements(&r.log_path(dir), &GwsOptions::default())
+        });
         let mut measurements = Vec::new();
-        for (r, o) in &report.runs {
-            if matches!(o, RunOutcome::Failed(_)) {
-                continue;
-            }
-            let path = r.log_path(dir);
-            match grasp_measurements(&path, &GwsOptions::default()) {
+        for (r, m) in ok.iter().zip(measured) {
+            match m {
                 Ok((ms, damage)) => {
                     if let Some(d) = damage {
-                        eprintln!("warning: {}: {d}", path.display());
+                        eprintln!("warning: {}: {d}", r.log_path(dir).display());
                     }
                     measurements.extend(ms);
                 }

@@ -8,9 +8,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use super::desired::{desired_torque, DesiredPoint, DesiredReference};
 use super::exploration::{exploration_step, ExplorationState, ExploreTask, Phase};
 use super::nullspace::{contact_projection, Inertia, Projector};
-use super::{
-    ContactSets, ControlError, ControlInput, ControllerOptions, DesiredMotion, Structure,
-};
+use super::{ContactSets, ControlError, ControlInput, ControllerOptions, DesiredMotion, Structure};
 
 /// What the arm does besides the contact tasks.
 #[derive(Debug, Clone, PartialEq)]

@@ -188,14 +188,20 @@ mod tests {
     }
 
     fn joint(robot: &RobotSpec, finger: usize, segment: usize) -> usize {
-        robot.links[link(robot, finger, segment)].parent_joint().unwrap()
+        robot.links[link(robot, finger, segment)]
+            .parent_joint()
+            .unwrap()
     }
 
     #[test]
     fn enclose1_closes_base_to_tip_and_stops_on_contact() {
         let robot = robot_spec(HandKind::Allegro);
         let mut e = Enclose::new(&robot, EncloseMode::Sequential, EncloseOptions::default());
-        let (j1, j2, j3) = (joint(&robot, 0, 1), joint(&robot, 0, 2), joint(&robot, 0, 3));
+        let (j1, j2, j3) = (
+            joint(&robot, 0, 1),
+            joint(&robot, 0, 2),
+            joint(&robot, 0, 3),
+        );
         let rest = e.targets().to_vec();
         for k in 0..=100 {
             e.step(k as f64 * 0.001, &[]);

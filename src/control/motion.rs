@@ -100,7 +100,9 @@ mod tests {
         assert!(!DesiredMotion::Explore.guides_without_contact());
         // Coincident patches: no direction.
         let same = vec![pk(0.0, 0.0, 0.0), pk(0.0, 0.0, 0.0)];
-        assert!(m.velocity(0, &Vector3::zeros(), &[], &same, 0.1, false).is_none());
+        assert!(m
+            .velocity(0, &Vector3::zeros(), &[], &same, 0.1, false)
+            .is_none());
         // Explore without contacts: nothing guides.
         assert!(DesiredMotion::Explore
             .velocity(0, &Vector3::zeros(), &[], &points, 0.1, false)

@@ -262,7 +262,10 @@ mod tests {
         let rows = grasp_table(&ms);
         assert_eq!(rows.len(), 2 + 4);
         let a = &rows[0];
-        assert_eq!((a.object.as_str(), a.controller.as_str()), ("all", "active"));
+        assert_eq!(
+            (a.object.as_str(), a.controller.as_str()),
+            ("all", "active")
+        );
         assert_eq!(a.contacts.mean, 7.0);
         assert_eq!(a.contacts.std, 1.0);
         assert!((a.max_force.mean - 0.8).abs() < 1e-12);

@@ -208,6 +208,28 @@ pub struct ReplayFrame {
     pub tau_diff: Vec<f64>,
 }
 
+/// The fields of a step record that the grasp metrics read (time, phase, contacts and
+/// the object's pose), decoded without the joint-space vectors.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+pub struct StepContacts {
+    /// Step index from the start of the run.
+    pub step: u64,
+    /// Time (s).
+    #[serde(deserialize_with = "lenient")]
+    pub t: f64,
+    /// Tactile contacts.
+    pub contacts: Vec<ContactRecord>,
+    /// Phase name.
+    #[serde(default)]
+    pub phase: String,
+    /// Object position (m).
+    #[serde(default, deserialize_with = "lenient")]
+    pub object_pos: [f64; 3],
+    /// Object orientation (w, x, y, z).
+    #[serde(default = "identity_quat", deserialize_with = "lenient")]
+    pub object_quat: [f64; 4],
+}
+
 /// The part of a [`StepFrame`] that a replay reads: the controller's measured inputs and
 /// the logged torques, with the poses for a replay log. Decoding this view skips the other
 /// fields (τ parts, sets, references), about twice as fast as a whole [`StepFrame`]. Fields

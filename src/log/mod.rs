@@ -39,7 +39,7 @@ pub use cloud::TactileCloud;
 pub use error::{LogError, LogResult};
 pub use frame::{
     BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, ReplayFrame, RunFooter, RunHeader,
-    SceneBody, ScenePrimitive, StepFrame, StepInputs,
+    SceneBody, ScenePrimitive, StepContacts, StepFrame, StepInputs,
 };
 pub use reader::{read_all, read_all_steps, LogContents, LogReader, LogRecord, ReaderOptions};
 pub use writer::{LogStats, LogWriter, WriterOptions};

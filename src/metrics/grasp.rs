@@ -9,7 +9,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Serialize;
 
 use super::gws::{grasp_wrench_space, GraspContact, GwsError, GwsOptions, GwsResult};
-use crate::log::{LogError, LogReader, StepFrame};
+use crate::log::{LogError, LogReader, StepContacts, StepFrame};
 use crate::model::{builtin_object, ModelError};
 
 /// Why the grasp quality of a log could not be computed.
@@ -63,7 +63,25 @@ pub fn frame_gws(
     object: &crate::model::ObjectSpec,
     opts: &GwsOptions,
 ) -> Result<(GwsResult, [f64; 3]), GwsError> {
-    let c = rotate(frame.object_quat, object.com) + Vector3::from(frame.object_pos);
+    contacts_gws(
+        &frame.contacts,
+        frame.object_pos,
+        frame.object_quat,
+        object,
+        opts,
+    )
+}
+
+/// The GWS of logged contacts about the centre of mass of `object` at pose
+/// `(object_pos, object_quat)`.
+pub fn contacts_gws(
+    contacts: &[crate::log::ContactRecord],
+    object_pos: [f64; 3],
+    object_quat: [f64; 4],
+    object: &crate::model::ObjectSpec,
+    opts: &GwsOptions,
+) -> Result<(GwsResult, [f64; 3]), GwsError> {
+    let c = rotate(object_quat, object.com) + Vector3::from(object_pos);
     let center = [c.x, c.y, c.z];
     let mut opts = opts.clone();
     if opts.torque_scale.is_none() {
@@ -72,8 +90,7 @@ pub fn frame_gws(
             opts.torque_scale = Some(rho);
         }
     }
-    let contacts: Vec<GraspContact> = frame
-        .contacts
+    let contacts: Vec<GraspContact> = contacts
         .iter()
         .map(|c| GraspContact {
             position: c.pos,
@@ -124,7 +141,11 @@ pub fn gws_at(path: &Path, at: Option<f64>, opts: &GwsOptions) -> Result<GraspAt
 /// `exp4.configuration` for its `grasp`, the shift of Exp 4b's `perturb<k>`. `None` for a
 /// phase that is not measured (Exp 4b's first `grasp` is the start of its perturbations,
 /// the same grasp as Exp 4a's nominal one).
-pub fn measured_configuration(scenario: &str, configuration: usize, phase: &str) -> Option<&'static str> {
+pub fn measured_configuration(
+    scenario: &str,
+    configuration: usize,
+    phase: &str,
+) -> Option<&'static str> {
     use crate::scenario::exp4::CONFIGURATIONS;
     if phase == "grasp" {
         // Exp 4b's first grasp is only the start of its perturbations.
@@ -187,9 +208,9 @@ pub fn grasp_measurements(
     let signal = config
         .as_ref()
         .is_some_and(|c| c.skin.sensor == crate::sim::SensorKind::Tekscan);
-    let mut last: Vec<StepFrame> = Vec::new();
+    let mut last: Vec<StepContacts> = Vec::new();
     let mut damage = None;
-    while let Some(step) = reader.next_step() {
+    while let Some(step) = reader.next_step_as::<StepContacts>() {
         match step {
             Ok(f) => match last.last_mut() {
                 Some(prev) if prev.phase == f.phase => *prev = f,
@@ -210,7 +231,7 @@ pub fn grasp_measurements(
         let Some(conf) = measured_configuration(&header.scenario, configuration, &f.phase) else {
             continue;
         };
-        let (gws, _) = frame_gws(f, &object, opts)?;
+        let (gws, _) = contacts_gws(&f.contacts, f.object_pos, f.object_quat, &object, opts)?;
         let forces: Vec<f64> = f.contacts.iter().map(|c| c.force).collect();
         out.push(GraspMeasurement {
             path: path.display().to_string(),
@@ -223,7 +244,8 @@ pub fn grasp_measurements(
             t: f.t,
             contacts: f.contacts.len(),
             max_force: forces.iter().copied().reduce(f64::max),
-            avg_force: (!forces.is_empty()).then(|| forces.iter().sum::<f64>() / forces.len() as f64),
+            avg_force: (!forces.is_empty())
+                .then(|| forces.iter().sum::<f64>() / forces.len() as f64),
             gws_volume: gws.volume,
             gws_epsilon: gws.epsilon,
             force_closure: gws.force_closure,

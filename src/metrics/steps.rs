@@ -40,7 +40,9 @@
 use std::borrow::Borrow;
 use std::path::{Path, PathBuf};
 
-use crate::log::{ContactRecord, LogError, LogReader, RunFooter, RunHeader, StepFrame};
+use crate::log::{
+    ContactRecord, LogError, LogReader, RunFooter, RunHeader, StepContacts, StepFrame,
+};
 
 /// One row of a [`StepTable`], for reading a table row by row.
 #[derive(Debug, Clone, PartialEq)]
@@ -68,15 +70,24 @@ pub struct StepRow {
 impl StepRow {
     /// The row of one frame.
     pub fn of(f: &StepFrame) -> StepRow {
-        let forces = || f.contacts.iter().map(|c| c.force);
-        let (max_force, avg_force) = if f.contacts.is_empty() {
+        Self::of_parts(f.step, f.t, &f.phase, &f.contacts)
+    }
+
+    /// The row of a step decoded without its joint-space vectors.
+    pub fn of_contacts(f: &StepContacts) -> StepRow {
+        Self::of_parts(f.step, f.t, &f.phase, &f.contacts)
+    }
+
+    fn of_parts(step: u64, t: f64, phase: &str, contacts: &[ContactRecord]) -> StepRow {
+        let forces = || contacts.iter().map(|c| c.force);
+        let (max_force, avg_force) = if contacts.is_empty() {
             (None, None)
         } else {
             let max = forces().fold(f64::MIN, f64::max);
-            let avg = forces().sum::<f64>() / f.contacts.len() as f64;
+            let avg = forces().sum::<f64>() / contacts.len() as f64;
             (Some(max), Some(avg))
         };
-        let undesired = || f.contacts.iter().filter(|c| !c.desired);
+        let undesired = || contacts.iter().filter(|c| !c.desired);
         let undesired_contacts = count(undesired().count());
         let undesired_force_max = if undesired_contacts == 0 {
             None
@@ -87,13 +98,13 @@ impl StepRow {
                     .fold(f64::MIN, f64::max),
             )
         };
-        let contacts = count(f.contacts.len());
+        let n = count(contacts.len());
         StepRow {
-            step: f.step,
-            t: f.t,
-            phase: f.phase.clone(),
-            contacts,
-            desired_contacts: contacts - undesired_contacts,
+            step,
+            t,
+            phase: phase.to_string(),
+            contacts: n,
+            desired_contacts: n - undesired_contacts,
             undesired_contacts,
             max_force,
             avg_force,
@@ -218,13 +229,13 @@ impl StepTable {
         table
     }
 
-    /// Reads the steps of `reader` to the end. A damaged log gives the rows up to the damage
-    /// and the damage.
+    /// Reads the steps of `reader` to the end (decoding only the fields the rows need). A
+    /// damaged log gives the rows up to the damage and the damage.
     pub fn from_reader<R: std::io::Read>(reader: &mut LogReader<R>) -> (Self, Option<LogError>) {
         let mut table = StepTable::new();
-        while let Some(step) = reader.next_step() {
+        while let Some(step) = reader.next_step_as::<StepContacts>() {
             match step {
-                Ok(f) => table.push(&f),
+                Ok(f) => table.push_row(StepRow::of_contacts(&f)),
                 Err(e) => return (table, Some(e)),
             }
         }

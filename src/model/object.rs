@@ -345,8 +345,17 @@ impl ObjectSpec {
 /// Names of the built-in objects.
 pub fn builtin_object_names() -> &'static [&'static str] {
     &[
-        "spheres", "sphere", "cup1", "cup2", "cup3", "cup4", "create", "mailbox", "cylinder",
-        "composite", "drill",
+        "spheres",
+        "sphere",
+        "cup1",
+        "cup2",
+        "cup3",
+        "cup4",
+        "create",
+        "mailbox",
+        "cylinder",
+        "composite",
+        "drill",
     ]
 }
 

@@ -17,8 +17,8 @@ const METHODS: [&str; 3] = ["active", "enclose1", "enclose2"];
 
 /// The (configuration, contacts) of each measured grasp of a run.
 fn grasps(run: &RunSteps) -> Vec<(&'static str, u32)> {
-    let configuration = RunConfig::from_toml(&run.header.options_toml)
-        .map_or(0, |c| c.exp4.configuration);
+    let configuration =
+        RunConfig::from_toml(&run.header.options_toml).map_or(0, |c| c.exp4.configuration);
     let t = &run.table;
     let mut out = Vec::new();
     for i in 0..t.len() {
@@ -26,8 +26,7 @@ fn grasps(run: &RunSteps) -> Vec<(&'static str, u32)> {
         if !last_of_phase {
             continue;
         }
-        if let Some(c) = measured_configuration(&run.header.scenario, configuration, &t.phase[i])
-        {
+        if let Some(c) = measured_configuration(&run.header.scenario, configuration, &t.phase[i]) {
             out.push((c, t.contacts[i]));
         }
     }
@@ -69,7 +68,11 @@ pub fn fig18(runs: &[RunSteps]) -> PlotResult<Figure> {
         });
     }
     let present: BTreeSet<&str> = runs.iter().map(|r| r.header.controller.as_str()).collect();
-    let order: Vec<&str> = METHODS.iter().copied().filter(|m| present.contains(m)).collect();
+    let order: Vec<&str> = METHODS
+        .iter()
+        .copied()
+        .filter(|m| present.contains(m))
+        .collect();
     let used: BTreeSet<&str> = per_run.iter().flatten().map(|(c, _)| *c).collect();
     let groups: Vec<BoxGroup> = CONFIGURATIONS
         .iter()

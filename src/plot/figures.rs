@@ -242,15 +242,15 @@ const METHODS: [&str; 3] = ["active", "low-compliance", "high-compliance"];
 /// which is left in [`RunSteps::damage`] for the caller to report; a log that cannot be
 /// opened is [`PlotError::Read`].
 pub fn load_runs(paths: &[PathBuf]) -> PlotResult<Vec<RunSteps>> {
-    paths
-        .iter()
-        .map(|p| {
-            RunSteps::load(p).map_err(|source| PlotError::Read {
-                path: p.clone(),
-                source,
-            })
+    // One log per core at a time; the order of the runs is the order of `paths`.
+    crate::par::map_ordered(paths, crate::par::default_jobs(), |p| {
+        RunSteps::load(p).map_err(|source| PlotError::Read {
+            path: p.clone(),
+            source,
         })
-        .collect()
+    })
+    .into_iter()
+    .collect()
 }
 
 /// Builds `kind` from runs (for the cloud figures, see [`build_from_clouds`]: their runs'

@@ -292,7 +292,12 @@ pub struct GraspPlan {
 
 /// The object pose of configuration `k` relative to `nominal`, the shifts expressed in the
 /// hand frame `hand_rot`.
-pub fn configuration_pose(o: &Exp4Options, hand_rot: &Matrix3<f64>, nominal: Pose, k: usize) -> Pose {
+pub fn configuration_pose(
+    o: &Exp4Options,
+    hand_rot: &Matrix3<f64>,
+    nominal: Pose,
+    k: usize,
+) -> Pose {
     let x = hand_rot.column(0).into_owned();
     let y = hand_rot.column(1).into_owned();
     let tilt = o.tilt_deg.to_radians();
@@ -326,7 +331,11 @@ fn finger_link(robot: &RobotSpec, finger: usize, segment: usize) -> Option<usize
 /// `flexion`, the thumb's four joints from `thumb`.
 pub fn set_preshape(robot: &mut RobotSpec, flexion: f64, thumb: [f64; 4]) {
     for j in robot.joints.iter_mut().skip(robot.n_arm) {
-        let k = j.name.rsplit("_j").next().and_then(|s| s.parse::<usize>().ok());
+        let k = j
+            .name
+            .rsplit("_j")
+            .next()
+            .and_then(|s| s.parse::<usize>().ok());
         let v = match (j.name.starts_with("thumb"), k) {
             (true, Some(k)) if k < 4 => thumb[k],
             (false, Some(0)) => 0.0,
@@ -411,7 +420,9 @@ pub fn setup(
     let thumb_links: Vec<usize> = desired
         .iter()
         .copied()
-        .filter(|&l| matches!(robot.links[l].part, LinkPart::Finger { finger, .. } if finger == thumb))
+        .filter(
+            |&l| matches!(robot.links[l].part, LinkPart::Finger { finger, .. } if finger == thumb),
+        )
         .collect();
     // The dominant patches of the power grasp: the middle finger's middle link and the
     // thumb's distal link.

@@ -104,7 +104,15 @@ impl Policy {
                         pd_hand(tau_r, input, structure, &ref_pos, &ref_rot)
                     }
                 };
-                add_arm(&mut out, input, structure.n_arm, &ref_pos, &ref_rot, posture, arm)?;
+                add_arm(
+                    &mut out,
+                    input,
+                    structure.n_arm,
+                    &ref_pos,
+                    &ref_rot,
+                    posture,
+                    arm,
+                )?;
                 Ok((out, driver.phase().name().to_string()))
             }
             Policy::Grasp(g) => {
@@ -133,7 +141,15 @@ impl Policy {
                     }
                 };
                 let arm = plan.opts.arm.clone();
-                add_arm(&mut out, input, structure.n_arm, &ref_pos, &ref_rot, posture, &arm)?;
+                add_arm(
+                    &mut out,
+                    input,
+                    structure.n_arm,
+                    &ref_pos,
+                    &ref_rot,
+                    posture,
+                    &arm,
+                )?;
                 Ok((out, phase))
             }
         }

@@ -118,7 +118,11 @@ pub fn patches(robot: &RobotSpec) -> Vec<Patch> {
                 (_, 2, _) => 3,
                 _ => 4,
             };
-            let z1 = if segment == 3 { len + 0.5 * TIP_RADIUS } else { len };
+            let z1 = if segment == 3 {
+                len + 0.5 * TIP_RADIUS
+            } else {
+                len
+            };
             Some(Patch {
                 link,
                 cols: 4,
@@ -160,9 +164,8 @@ pub fn read_patches(
         for c in raw.iter().filter(|c| c.link == p.link && c.force > 0.0) {
             let local = frame.rot.transpose() * (c.pos - frame.pos);
             let n = frame.rot.transpose() * c.normal;
-            let on_patch = n.x > 0.5
-                && (p.z0..=p.z1).contains(&local.z)
-                && local.y.abs() <= p.half_width;
+            let on_patch =
+                n.x > 0.5 && (p.z0..=p.z1).contains(&local.z) && local.y.abs() <= p.half_width;
             if !on_patch {
                 continue;
             }
