@@ -184,7 +184,11 @@ fn an_exp2_run_ends_when_the_hand_is_back_above_the_cup() {
     .unwrap();
     // Lower (a few seconds), rotate 90° at 10°/s, lift: well under the 60 s asked for,
     // and no step of the idle `done` phase is logged.
-    assert!(res.steps > 9_000 && res.steps < 25_000, "{} steps", res.steps);
+    assert!(
+        res.steps > 9_000 && res.steps < 25_000,
+        "{} steps",
+        res.steps
+    );
     let log = palpate::log::read_all(&out).unwrap();
     let phases: Vec<&str> = log.steps.iter().map(|s| s.phase.as_str()).collect();
     assert_eq!(phases.first(), Some(&"lower"));

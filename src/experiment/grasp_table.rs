@@ -145,7 +145,8 @@ fn markdown_block(rows: &[&GraspRow], heading: &str) -> String {
         ("Max force (N)", "Average force (N)")
     };
     // The GWS figures are small in our units (unit normal forces, torques over ρ).
-    let lines: [(&str, fn(&GraspRow) -> &MeanStd, usize); 5] = [
+    type Line<'a> = (&'a str, fn(&GraspRow) -> &MeanStd, usize);
+    let lines: [Line; 5] = [
         ("Nb. contacts", |r| &r.contacts, 2),
         (unit.0, |r| &r.max_force, 2),
         (unit.1, |r| &r.avg_force, 2),

@@ -272,7 +272,7 @@ pub fn error_chain(e: &dyn std::error::Error) -> String {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Plan {
     /// Exp 2.
-    Cup(CupPlan),
+    Cup(Box<CupPlan>),
     /// Exp 4a/4b.
     Grasp(Box<GraspPlan>),
 }
@@ -314,7 +314,7 @@ pub fn setup(req: &RunRequest) -> Result<(Setup, Option<Plan>), RunError> {
         }
         Scenario::Exp2 => {
             let (s, plan) = exp2::setup(req.hand, &object, &req.config, &mut rng)?;
-            Ok((s, Some(Plan::Cup(plan))))
+            Ok((s, Some(Plan::Cup(Box::new(plan)))))
         }
         Scenario::Exp3 => Ok((exp3::setup(req.hand, &object, &req.config, &mut rng)?, None)),
         Scenario::Exp4a | Scenario::Exp4b => {
@@ -402,7 +402,7 @@ pub fn build_policy(
             // geometry from the setup.
             let plan = CupPlan {
                 opts: config.exp2.clone(),
-                ..plan.clone()
+                ..(**plan).clone()
             };
             // The fingertips' drop below the end-effector at the start posture.
             let tips: Vec<usize> = (0..robot.links.len())

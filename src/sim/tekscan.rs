@@ -260,7 +260,7 @@ mod tests {
             force: 0.5,
         }];
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let out = read_patches(&[patch.clone()], &[f], &raw, &opts, &mut rng);
+        let out = read_patches(std::slice::from_ref(&patch), &[f], &raw, &opts, &mut rng);
         assert_eq!(out.len(), 1);
         assert!((out[0].force - 6.0).abs() < 1e-9);
         assert_eq!(out[0].normal, Vector3::x());
@@ -271,7 +271,9 @@ mod tests {
             normal: -Vector3::x(),
             ..raw[0]
         }];
-        assert!(read_patches(&[patch.clone()], &[f], &back, &opts, &mut rng).is_empty());
+        assert!(
+            read_patches(std::slice::from_ref(&patch), &[f], &back, &opts, &mut rng).is_empty()
+        );
         let light = [RawContact {
             force: 0.05,
             ..raw[0]
