@@ -271,45 +271,24 @@ impl ObjectSpec {
     /// union at uniform density with the object's mass, estimated on a regular grid of
     /// `n`³ cells over its bounding box.
     pub fn estimated_inertia(&self, n: usize) -> [[f64; 3]; 3] {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for p in &self.primitives {
-            let (a, b) = p.aabb();
-            for k in 0..3 {
-                lo[k] = lo[k].min(a[k]);
-                hi[k] = hi[k].max(b[k]);
-            }
-        }
+        let cells = self.interior_cells(n);
         let mut acc = [[0.0; 3]; 3];
-        let mut count = 0usize;
-        for i in 0..n {
-            for j in 0..n {
-                for l in 0..n {
-                    let t = [i, j, l];
-                    let p: [f64; 3] = std::array::from_fn(|k| {
-                        lo[k] + (hi[k] - lo[k]) * (t[k] as f64 + 0.5) / n as f64
-                    });
-                    if !self.contains(p) {
-                        continue;
-                    }
-                    count += 1;
-                    let r: [f64; 3] = std::array::from_fn(|k| p[k] - self.com[k]);
-                    let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-                    for a in 0..3 {
-                        for b in 0..3 {
-                            acc[a][b] += if a == b { r2 } else { 0.0 } - r[a] * r[b];
-                        }
-                    }
+        for p in &cells {
+            let r: [f64; 3] = std::array::from_fn(|k| p[k] - self.com[k]);
+            let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+            for a in 0..3 {
+                for b in 0..3 {
+                    acc[a][b] += if a == b { r2 } else { 0.0 } - r[a] * r[b];
                 }
             }
         }
-        let m = self.mass / count.max(1) as f64;
+        let m = self.mass / cells.len().max(1) as f64;
         acc.map(|row| row.map(|x| x * m))
     }
 
-    /// Centroid of the solid union, estimated on a regular grid of `n`³ cells over its
-    /// bounding box (what the built-in objects' `com` was computed with).
-    pub fn estimated_com(&self, n: usize) -> [f64; 3] {
+    /// Centres of the cells of a regular `n`³ grid over the primitives' bounding box that
+    /// lie inside the union (the quadrature of the mass properties).
+    fn interior_cells(&self, n: usize) -> Vec<[f64; 3]> {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for p in &self.primitives {
@@ -319,8 +298,7 @@ impl ObjectSpec {
                 hi[k] = hi[k].max(b[k]);
             }
         }
-        let mut sum = [0.0; 3];
-        let mut count = 0usize;
+        let mut out = Vec::new();
         for i in 0..n {
             for j in 0..n {
                 for l in 0..n {
@@ -329,15 +307,25 @@ impl ObjectSpec {
                         lo[k] + (hi[k] - lo[k]) * (t[k] as f64 + 0.5) / n as f64
                     });
                     if self.contains(p) {
-                        count += 1;
-                        for k in 0..3 {
-                            sum[k] += p[k];
-                        }
+                        out.push(p);
                     }
                 }
             }
         }
-        let c = count.max(1) as f64;
+        out
+    }
+
+    /// Centroid of the solid union, estimated on a regular grid of `n`³ cells over its
+    /// bounding box (what the built-in objects' `com` was computed with).
+    pub fn estimated_com(&self, n: usize) -> [f64; 3] {
+        let cells = self.interior_cells(n);
+        let mut sum = [0.0; 3];
+        for p in &cells {
+            for k in 0..3 {
+                sum[k] += p[k];
+            }
+        }
+        let c = cells.len().max(1) as f64;
         [sum[0] / c, sum[1] / c, sum[2] / c]
     }
 }
