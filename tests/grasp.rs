@@ -359,6 +359,23 @@ fn the_exp4_grids_and_figure_18() {
     );
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("exp4a"));
+
+    // `metrics gws --phases`: the measured grasps of one log as JSON, the rows of the table.
+    let o = palpate(dir.path(), &["metrics", "gws", &strs[2], "--phases"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0]["phase"], "grasp");
+    assert_eq!(rows[0]["configuration"], "shift-fingers");
+    assert_eq!(rows[0]["controller"], "active");
+    assert_eq!(
+        rows[0]["contacts"].as_u64().unwrap(),
+        measure(&logs[2])[0].contacts as u64
+    );
+    let o = palpate(dir.path(), &["metrics", "gws", &g, "--phases"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no finished grasp phase"));
 }
 
 #[test]

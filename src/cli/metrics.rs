@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use palpate::metrics::grasp::gws_at;
+use palpate::metrics::grasp::{grasp_measurements, gws_at};
 use palpate::metrics::gws::{GraspContacts, GwsOptions};
 
 use super::{print_line, CliError};
@@ -22,11 +22,15 @@ pub struct GwsArgs {
     /// The MCAP log (its object must be a built-in one: its centre of mass is the centre).
     log: Option<PathBuf>,
     /// Time (s) of the step to evaluate: the last step at or before it (default: the last).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "phases")]
     at: Option<f64>,
+    /// For an Exp 4 log: every measured grasp (the last step of `grasp` and of each
+    /// `perturb<k>`) with its contacts, forces, GWS volume and ε, as a JSON list.
+    #[arg(long)]
+    phases: bool,
     /// JSON file with `center` [x,y,z], optional `torque_scale`, and `contacts`: a list of
     /// `{"position": [x,y,z], "normal": [x,y,z]}`, normals pointing into the object.
-    #[arg(long, conflicts_with_all = ["log", "at"])]
+    #[arg(long, conflicts_with_all = ["log", "at", "phases"])]
     contacts: Option<PathBuf>,
     /// Friction coefficient μ.
     #[arg(long, default_value_t = palpate::metrics::gws::DEFAULT_MU)]
@@ -86,6 +90,20 @@ pub fn metrics(cmd: MetricsCommand) -> Result<(), CliError> {
                         .into(),
                 ));
             };
+            if a.phases {
+                let (ms, damage) =
+                    grasp_measurements(&log, &opts).map_err(|e| CliError::from_err(&e))?;
+                if let Some(d) = &damage {
+                    eprintln!("warning: {d}");
+                }
+                if ms.is_empty() {
+                    return Err(CliError(format!(
+                        "{}: no finished grasp phase (--phases is for exp4a/exp4b logs)",
+                        log.display()
+                    )));
+                }
+                return print_line(&json(&ms));
+            }
             if a.at.is_some_and(|t| !t.is_finite()) {
                 return Err(CliError("--at must be a finite time in seconds".into()));
             }
