@@ -337,7 +337,13 @@ impl RunConfig {
     /// (translational 40 N/m and 30 N·s/m, rotational 3 N·m/rad and 0.3 N·m·s/rad) with a
     /// 3 cm tangential step; with the paper's footnote-10 gains (300/300, 10/3, the
     /// struct defaults) the hand presses harder (average contact force ≈ 1 N instead of
-    /// ≈ 0.7 N). Every other option keeps its default.
+    /// ≈ 0.7 N).
+    ///
+    /// Exp 2 moves the desired points at λ = 0.05 m/s (Eq. 18; the paper gives no value
+    /// for exploration, 0.05 m/s is its grasping speed): the fingers reach a wall a few
+    /// centimetres away, and at Exp 1's 0.1 m/s their references run ahead and they hit it
+    /// harder (mean maximum force 2.06 N instead of 1.13 N on `cup3`, for the same
+    /// contacts). Every other option keeps its default.
     pub fn preset(scenario: &str) -> Self {
         let mut cfg = RunConfig::default();
         if scenario == "exp1" || scenario == "exp3" {
@@ -346,6 +352,9 @@ impl RunConfig {
             cfg.exploration.kr = 3.0;
             cfg.exploration.dr = 0.3;
             cfg.exploration.gain = 0.03;
+        }
+        if scenario == "exp2" {
+            cfg.control.desired_speed = 0.05;
         }
         cfg
     }
