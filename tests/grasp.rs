@@ -381,7 +381,7 @@ fn the_exp4_grids_and_figure_18() {
 #[test]
 fn bad_grasp_input_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 6] = [
         (
             &[
                 "run",
@@ -416,6 +416,11 @@ fn bad_grasp_input_is_a_clear_error() {
             &["experiment", "exp4c", "--out-dir", "x"],
             "unknown scenario 'exp4c'",
         ),
+        // An object that the open hand already overlaps.
+        (
+            &["run", "exp4a", "--object", "spheres", "--out", "a.mcap"],
+            "overlaps the hand's preshape",
+        ),
     ];
     for (args, says) in cases {
         let o = palpate(dir.path(), args);
@@ -429,4 +434,35 @@ fn bad_grasp_input_is_a_clear_error() {
         &["run", "exp4a", "--set", "exp4.speed=nan", "--out", "a.mcap"],
     );
     assert!(!o.status.success());
+}
+
+#[test]
+fn every_object_and_configuration_starts_clear_of_the_open_hand() {
+    // A run refuses to start when the object overlaps the preshape by more than 1 mm, so
+    // a short run of every cell of the grid (and a few seeds of jitter) must start.
+    let dir = tempfile::tempdir().unwrap();
+    for object in palpate::scenario::exp4::OBJECTS {
+        for k in 0..palpate::scenario::exp4::CONFIGURATIONS.len() {
+            for seed in 0..2 {
+                let mut cfg = RunConfig::preset("exp4a");
+                cfg.exp4.configuration = k;
+                let r = run(&RunRequest {
+                    scenario: Scenario::Exp4a,
+                    seed,
+                    duration: 0.002,
+                    hand: HandKind::Allegro,
+                    object: Some(object.into()),
+                    method: Method::Enclose1,
+                    config: cfg,
+                    out: dir.path().join("start.mcap"),
+                    progress: false,
+                });
+                assert!(
+                    r.is_ok(),
+                    "{object} configuration {k} seed {seed}: {:?}",
+                    r.err()
+                );
+            }
+        }
+    }
 }

@@ -480,16 +480,18 @@ fn composite() -> ObjectSpec {
     o.com(com)
 }
 
-/// Exp 4's power-drill-like object: a handle (cylinder, radius 2 cm, z from −7 to 7 cm)
-/// under a horizontal body (cylinder, radius 3 cm, along x from −7 to 9 cm at z = 10 cm)
+/// Exp 4's power-drill-like object: a handle (cylinder, radius 2 cm, z from −8 to 8 cm)
+/// under a horizontal body (cylinder, radius 3 cm, along x from −7 to 9 cm at z = 11 cm)
 /// with a chuck in front (radius 1.5 cm, x from 9 to 13 cm) and a battery block under the
-/// handle (7 × 6 × 4 cm); 1.2 kg, centre of mass from the solid at uniform density.
+/// handle (7 × 6 × 4 cm); 1.2 kg, centre of mass from the solid at uniform density. The
+/// handle is long enough for the body and the battery to clear the open hand in every
+/// Exp 4 configuration.
 fn drill() -> ObjectSpec {
     let o = ObjectSpec::new("drill")
-        .cylinder([0.0, 0.0, -0.07], [0.0, 0.0, 0.07], 0.02)
-        .cylinder([-0.07, 0.0, 0.1], [0.09, 0.0, 0.1], 0.03)
-        .cylinder([0.09, 0.0, 0.1], [0.13, 0.0, 0.1], 0.015)
-        .boxed([0.0, 0.0, -0.09], [0.035, 0.03, 0.02], [1.0, 0.0, 0.0, 0.0])
+        .cylinder([0.0, 0.0, -0.08], [0.0, 0.0, 0.08], 0.02)
+        .cylinder([-0.07, 0.0, 0.11], [0.09, 0.0, 0.11], 0.03)
+        .cylinder([0.09, 0.0, 0.11], [0.13, 0.0, 0.11], 0.015)
+        .boxed([0.0, 0.0, -0.1], [0.035, 0.03, 0.02], [1.0, 0.0, 0.0, 0.0])
         .mass(1.2);
     let com = o.estimated_com(60);
     o.com(com)

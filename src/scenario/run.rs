@@ -21,6 +21,9 @@ use crate::metrics::{Summary, SummaryBuilder};
 use crate::model::{HandKind, LinkPart, ModelError, World};
 use crate::sim::{spring_wrench, Sim, SimError};
 
+/// Deepest overlap of robot and object allowed when a grasp starts (m).
+const START_OVERLAP_TOLERANCE: f64 = 0.001;
+
 /// The built-in scenarios.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Scenario {
@@ -471,6 +474,23 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
             "start pose unreachable (IK error {:.1} mm)",
             ik.pos_error * 1e3
         )));
+    }
+    // A grasp starts from an open hand around the object: an object that already overlaps
+    // the preshape would be thrown out by the contact solver with kilonewtons.
+    if plan.as_ref().and_then(Plan::grasp).is_some() {
+        if let Some((link, depth)) = sim.deepest_penetration() {
+            if depth > START_OVERLAP_TOLERANCE {
+                return Err(RunError::Invalid(format!(
+                    "the object '{}' overlaps the hand's preshape at the start ({} is {:.1} mm \
+                     inside it); {} grasps {} (or change exp4.object_offset)",
+                    setup.world.object.name,
+                    robot.links[link].name,
+                    depth * 1e3,
+                    req.scenario.name(),
+                    exp4::OBJECTS.join(", ")
+                )));
+            }
+        }
     }
 
     let mut policy = build_policy(

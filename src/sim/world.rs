@@ -200,6 +200,29 @@ impl Sim {
         Ok(())
     }
 
+    /// The deepest robot–environment penetration of the current state: `(link, depth)`
+    /// with depth > 0 in metres, or `None` when nothing overlaps. Meaningful after a forward
+    /// pass (`set_joint_positions` does one).
+    pub fn deepest_penetration(&self) -> Option<(usize, f64)> {
+        let geom_body = self.data.model().geom_bodyid();
+        let ncon = self.data.ncon().max(0) as usize;
+        self.data
+            .contact()
+            .iter()
+            .take(ncon)
+            .filter(|c| c.exclude == 0 && c.dist < 0.0)
+            .filter_map(|c| {
+                let b1 = geom_body[c.geom1 as usize] as usize;
+                let b2 = geom_body[c.geom2 as usize] as usize;
+                let link = match (self.body_link[b1], self.body_link[b2]) {
+                    (Some(l), None) | (None, Some(l)) => l,
+                    _ => return None,
+                };
+                Some((link, -c.dist))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+    }
+
     /// Raw robot–environment contacts of the last solve.
     pub fn raw_contacts(&self) -> Vec<RawContact> {
         let model = self.data.model();
