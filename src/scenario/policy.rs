@@ -124,13 +124,19 @@ impl Policy {
                 } = &mut **g;
                 let (ref_pos, ref_rot) = (plan.hand.pos, plan.hand.rot);
                 let phase = plan.schedule.phase(input.t).name.clone();
+                // Every hand holds its preshape until the closing starts (after `settle`).
+                let closing = input.t >= plan.schedule.phases[0].end;
                 let mut out = match hand {
+                    GraspHand::Active(ctrl, sub) if !closing => {
+                        // No desired point yet: K is every hand joint, at the preshape.
+                        let mut held = input.clone();
+                        held.desired.clear();
+                        active_hand(ctrl, sub, &held, &ref_pos, &ref_rot)?
+                    }
                     GraspHand::Active(ctrl, sub) => {
                         active_hand(ctrl, sub, input, &ref_pos, &ref_rot)?
                     }
                     GraspHand::Enclose(e) => {
-                        // The hand holds its preshape until the closing starts.
-                        let closing = input.t >= plan.schedule.phases[0].end;
                         let links: Vec<usize> = input.contacts.iter().map(|c| c.link).collect();
                         if closing {
                             e.step(input.t, &links);
@@ -140,7 +146,6 @@ impl Policy {
                         pd_hand(tau_r, input, structure, &ref_pos, &ref_rot)
                     }
                 };
-                let arm = plan.opts.arm.clone();
                 add_arm(
                     &mut out,
                     input,
@@ -148,7 +153,7 @@ impl Policy {
                     &ref_pos,
                     &ref_rot,
                     posture,
-                    &arm,
+                    &plan.opts.arm,
                 )?;
                 Ok((out, phase))
             }

@@ -5,10 +5,10 @@
 //!
 //! The wrench is explicit (computed from the state at the start of the step), so the
 //! damping is set from the object's mass and smallest principal inertia to a damping ratio:
-//! `d = 2 ζ √(k m)`. With the defaults a 0.3 kg object has a natural period of 77 ms for
-//! translation and sags by less than 0.01 mm; rotation with 1.35e-4 kg·m² has 23 ms. The
-//! explicit damping stays stable while 2 √(k_r / I) · dt < 1, i.e. k_r < 33 N·m/rad for
-//! that inertia at 1 ms.
+//! `d = 2 ζ √(k m)`. With the defaults a 0.3 kg object has a natural period of 77 ms in
+//! translation (its weight is compensated; without that it would sag by m g / k_p =
+//! 1.5 mm) and, with 1.35e-4 kg·m², 23 ms in rotation. The explicit damping stays stable
+//! while 2 √(k_r / I) · dt < 1, i.e. k_r < 33 N·m/rad for that inertia at 1 ms.
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
 
