@@ -466,3 +466,27 @@ fn every_object_and_configuration_starts_clear_of_the_open_hand() {
         }
     }
 }
+
+#[test]
+fn set_takes_bare_words_for_strings_and_dotted_subtables() {
+    use palpate::sim::SensorKind;
+    let base = RunConfig::preset("exp4a");
+    let set = |kv: &[&str]| {
+        let kv: Vec<String> = kv.iter().map(|s| s.to_string()).collect();
+        base.with_overrides(None, &kv)
+    };
+    assert_eq!(
+        set(&["skin.sensor=tekscan"]).unwrap().skin.sensor,
+        SensorKind::Tekscan
+    );
+    assert_eq!(
+        set(&["skin.sensor=\"tekscan\""]).unwrap().skin.sensor,
+        SensorKind::Tekscan
+    );
+    let c = set(&["exp4.spring.kp=500", "skin.tekscan.gain=3"]).unwrap();
+    assert_eq!((c.exp4.spring.kp, c.skin.tekscan.gain), (500.0, 3.0));
+    // A bare word is still checked against the option's type and variants.
+    assert!(set(&["skin.sensor=capacitive"]).is_err());
+    assert!(set(&["control.contact_force=abc"]).is_err());
+    assert!(set(&["exp4.configuration=-1"]).is_err());
+}

@@ -430,13 +430,26 @@ impl RunConfig {
     }
 
     /// Sets one option from a dotted key (`control.contact_force`) and a TOML value
-    /// (`0.8`, `true`, `"text"`); unknown keys and wrong types are errors.
+    /// (`0.8`, `true`, `"text"`, or a bare word such as `tekscan` for a string); unknown
+    /// keys and wrong types are errors.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), ConfigError> {
         let (table, field) = key.split_once('.').ok_or_else(|| {
             ConfigError::Invalid(format!(
                 "option key '{key}' must be table.field, e.g. control.contact_force"
             ))
         })?;
+        // A bare word that is not a TOML value (`tekscan`) is taken as a string, so that
+        // `--set skin.sensor=tekscan` needs no shell-quoted TOML quotes.
+        let bare = !value.is_empty()
+            && value
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            && format!("v = {value}").parse::<toml::Table>().is_err();
+        let value = if bare {
+            format!("\"{value}\"")
+        } else {
+            value.to_string()
+        };
         let text = format!("[{table}]\n{field} = {value}\n");
         *self = Self::from_toml_over(self, &text).map_err(|e| ConfigError::Set {
             key: key.to_string(),
