@@ -6,13 +6,16 @@ setup:
 	./scripts/setup.sh
 
 # Exp 1 of the paper, 50 s simulated, logged to out/exp1.mcap (open it in Foxglove).
+# The dev profile optimises every dependency (opt-level 3) and shares its build with
+# `make test`; the simulation runs at about 14x real time in it. A cold release build
+# (polars) takes about an hour on two cores for little gain here.
 demo: setup
 	mkdir -p out
-	cargo run --release -- run exp1 --seed 0 --duration 50 --out out/exp1.mcap
+	cargo run -- run exp1 --seed 0 --duration 50 --out out/exp1.mcap
 
 test: setup
 	./scripts/setup-python.sh
 	cargo test --no-fail-fast
 
 bench: setup
-	cargo run --release -- bench
+	cargo run -- bench
