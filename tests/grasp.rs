@@ -490,3 +490,37 @@ fn set_takes_bare_words_for_strings_and_dotted_subtables() {
     assert!(set(&["control.contact_force=abc"]).is_err());
     assert!(set(&["exp4.configuration=-1"]).is_err());
 }
+
+#[test]
+fn the_summary_read_back_from_a_log_equals_the_runs_own() {
+    // `summarize_log` decodes only the contacts (`StepContacts`); its figures, desired
+    // contacts included, must be those the run loop computed from the full frames.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.mcap");
+    let res = run(&RunRequest {
+        scenario: Scenario::Exp4a,
+        seed: 3,
+        duration: 2.5,
+        hand: HandKind::Allegro,
+        object: Some("cylinder".into()),
+        method: Method::Active,
+        config: RunConfig::preset("exp4a"),
+        out: out.clone(),
+        progress: false,
+    })
+    .unwrap();
+    let (read, damage) = palpate::metrics::summarize_log(&out).unwrap();
+    assert!(damage.is_none());
+    let live = res.summary;
+    assert!(
+        live.desired_contacts.mean > 0.5,
+        "{:?}",
+        live.desired_contacts
+    );
+    assert_eq!(read.contacts, live.contacts);
+    assert_eq!(read.desired_contacts, live.desired_contacts);
+    assert_eq!(read.max_force_n, live.max_force_n);
+    assert_eq!(read.avg_force_n, live.avg_force_n);
+    assert_eq!(read.steps_in_contact, live.steps_in_contact);
+    assert_eq!(read.steps, live.steps);
+}

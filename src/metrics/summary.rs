@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::stats::{Running, Stats};
-use crate::log::{RunHeader, StepFrame};
+use crate::log::{ContactRecord, RunHeader, StepContacts, StepFrame};
 
 /// Contacts per step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -93,12 +93,23 @@ impl SummaryBuilder {
 
     /// Adds one step.
     pub fn push(&mut self, f: &StepFrame) {
+        self.push_parts(&f.contacts, f.c_and_d.len());
+    }
+
+    /// Adds one step decoded without its joint-space vectors; its desired contacts are the
+    /// contacts flagged `desired` (C∩D, as the run loop writes them).
+    pub fn push_contacts(&mut self, f: &StepContacts) {
+        let desired = f.contacts.iter().filter(|c| c.desired).count();
+        self.push_parts(&f.contacts, desired);
+    }
+
+    fn push_parts(&mut self, contacts: &[ContactRecord], desired: usize) {
         self.steps += 1;
-        self.contacts.push(f.contacts.len() as f64);
-        self.desired.push(f.c_and_d.len() as f64);
-        if !f.contacts.is_empty() {
-            let max = f.contacts.iter().map(|c| c.force).fold(f64::MIN, f64::max);
-            let avg = f.contacts.iter().map(|c| c.force).sum::<f64>() / f.contacts.len() as f64;
+        self.contacts.push(contacts.len() as f64);
+        self.desired.push(desired as f64);
+        if !contacts.is_empty() {
+            let max = contacts.iter().map(|c| c.force).fold(f64::MIN, f64::max);
+            let avg = contacts.iter().map(|c| c.force).sum::<f64>() / contacts.len() as f64;
             self.max_force.push(max);
             self.avg_force.push(avg);
         }
@@ -203,9 +214,9 @@ pub fn summarize_log(
     let mut reader = crate::log::LogReader::open(path)?;
     let mut builder = SummaryBuilder::new();
     let mut damage = None;
-    while let Some(step) = reader.next_step() {
+    while let Some(step) = reader.next_step_as::<StepContacts>() {
         match step {
-            Ok(f) => builder.push(&f),
+            Ok(f) => builder.push_contacts(&f),
             Err(e) => {
                 damage = Some(e);
                 break;
