@@ -452,3 +452,39 @@ fn dataset_index_query_export_and_incremental_reindex() {
         paths
     );
 }
+
+#[test]
+fn the_catalog_names_exp4_configurations_and_sensors_and_reads_older_catalogs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("runs");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(golden("exp1"), dir.join("exp1.mcap")).unwrap();
+    std::fs::copy(golden("exp4a-active"), dir.join("grasp.mcap")).unwrap();
+    let catalog = tmp.path().join("catalog.parquet");
+    dataset::index(&dir, &catalog).unwrap();
+    let rows = dataset::read_catalog(&catalog).unwrap();
+    let by: Vec<(&str, &str, &str)> = rows
+        .iter()
+        .map(|r| (r.path.as_str(), r.configuration.as_str(), r.sensor.as_str()))
+        .collect();
+    assert_eq!(
+        by,
+        [
+            ("exp1.mcap", "", "perfect"),
+            ("grasp.mcap", "nominal", "perfect")
+        ]
+    );
+    let q = dataset::query(&catalog, Some("configuration = 'nominal'")).unwrap();
+    assert_eq!(q.height(), 1);
+    // A catalog written before the two columns existed still reads, with empty values.
+    let mut df = dataset::to_dataframe(&rows).unwrap();
+    df = df.drop("configuration").unwrap().drop("sensor").unwrap();
+    let old = tmp.path().join("old.parquet");
+    dataset::write_parquet_file(&mut df, &old).unwrap();
+    let back = dataset::read_catalog(&old).unwrap();
+    assert_eq!(back.len(), 2);
+    assert!(back
+        .iter()
+        .all(|r| r.configuration.is_empty() && r.sensor.is_empty()));
+    assert_eq!(back[1].steps, rows[1].steps);
+}

@@ -85,6 +85,12 @@ pub struct CatalogRow {
     pub object: String,
     /// Seed.
     pub seed: u64,
+    /// Exp 4a's object configuration (`nominal`, `shift-fingers`, …); empty for other
+    /// scenarios.
+    pub configuration: String,
+    /// Tactile sensor of the run (`perfect`, `tekscan`); empty when the options are not
+    /// palpate's (hardware imports).
+    pub sensor: String,
     /// Time covered by the logged steps (s): steps × dt.
     pub duration: f64,
     /// Steps read.
@@ -203,6 +209,8 @@ pub fn index_file(path: &Path, rel: &str) -> DatasetResult<CatalogRow> {
         hand: String::new(),
         object: String::new(),
         seed: 0,
+        configuration: String::new(),
+        sensor: String::new(),
         duration: 0.0,
         steps: 0,
         contacts_mean: f64::NAN,
@@ -225,9 +233,9 @@ pub fn index_file(path: &Path, rel: &str) -> DatasetResult<CatalogRow> {
     let mut builder = SummaryBuilder::new();
     let mut reasons = Vec::new();
     let mut damaged = false;
-    while let Some(step) = reader.next_step() {
+    while let Some(step) = reader.next_step_as::<crate::log::StepContacts>() {
         match step {
-            Ok(f) => builder.push(&f),
+            Ok(f) => builder.push_contacts(&f),
             Err(e) => {
                 reasons.push(format!("truncated: {e}"));
                 damaged = true;
@@ -263,6 +271,18 @@ pub fn index_file(path: &Path, rel: &str) -> DatasetResult<CatalogRow> {
     row.hand = header.hand;
     row.object = header.object;
     row.seed = header.seed;
+    if let Ok(cfg) = crate::scenario::RunConfig::from_toml(&header.options_toml) {
+        row.sensor = match cfg.skin.sensor {
+            crate::sim::SensorKind::Perfect => "perfect",
+            crate::sim::SensorKind::Tekscan => "tekscan",
+        }
+        .to_string();
+        if row.scenario == "exp4a" {
+            row.configuration = crate::scenario::exp4::CONFIGURATIONS
+                .get(cfg.exp4.configuration)
+                .map_or(String::new(), |c| c.to_string());
+        }
+    }
     row.version = header.version;
     row.steps = summary.steps;
     row.duration = summary.sim_time_s;
@@ -275,13 +295,15 @@ pub fn index_file(path: &Path, rel: &str) -> DatasetResult<CatalogRow> {
 }
 
 /// The column names of a catalog, in order.
-pub const COLUMNS: [&str; 17] = [
+pub const COLUMNS: [&str; 19] = [
     "path",
     "scenario",
     "controller",
     "hand",
     "object",
     "seed",
+    "configuration",
+    "sensor",
     "duration",
     "steps",
     "contacts_mean",
@@ -317,6 +339,14 @@ pub fn to_dataframe(rows: &[CatalogRow]) -> DatasetResult<DataFrame> {
             Series::new("".into(), s(rows, |r| r.object.clone())),
         ),
         c("seed", Series::new("".into(), s(rows, |r| r.seed))),
+        c(
+            "configuration",
+            Series::new("".into(), s(rows, |r| r.configuration.clone())),
+        ),
+        c(
+            "sensor",
+            Series::new("".into(), s(rows, |r| r.sensor.clone())),
+        ),
         c("duration", Series::new("".into(), s(rows, |r| r.duration))),
         c("steps", Series::new("".into(), s(rows, |r| r.steps))),
         c(
@@ -396,6 +426,16 @@ pub fn from_dataframe(df: &DataFrame, label: &Path) -> DatasetResult<Vec<Catalog
     let hand = strings("hand")?;
     let object = strings("object")?;
     let seed = u64s("seed")?;
+    // Catalogs written before these two columns existed read as empty strings.
+    let optional = |name: &str| -> DatasetResult<Vec<String>> {
+        if df.column(name).is_ok() {
+            strings(name)
+        } else {
+            Ok(vec![String::new(); df.height()])
+        }
+    };
+    let configuration = optional("configuration")?;
+    let sensor = optional("sensor")?;
     let duration = f64s("duration")?;
     let steps = u64s("steps")?;
     let contacts_mean = f64s("contacts_mean")?;
@@ -415,6 +455,8 @@ pub fn from_dataframe(df: &DataFrame, label: &Path) -> DatasetResult<Vec<Catalog
             hand: hand[i].clone(),
             object: object[i].clone(),
             seed: seed[i],
+            configuration: configuration[i].clone(),
+            sensor: sensor[i].clone(),
             duration: duration[i],
             steps: steps[i],
             contacts_mean: contacts_mean[i],
