@@ -97,6 +97,15 @@ pub struct JointSpec {
     pub initial: f64,
 }
 
+impl JointSpec {
+    /// Makes `angle`, clamped to the limits, both the rest posture and the start position.
+    pub fn set_rest_and_initial(&mut self, angle: f64) {
+        let v = angle.clamp(self.lower, self.upper);
+        self.rest = v;
+        self.initial = v;
+    }
+}
+
 /// What a sensorised link is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -25,9 +25,7 @@ pub fn set_thumb_posture(robot: &mut RobotSpec, posture: &[f64; 4]) {
         .filter(|j| j.name.starts_with("thumb"))
         .take(4);
     for (j, &v) in thumb.zip(posture) {
-        let v = v.clamp(j.lower, j.upper);
-        j.rest = v;
-        j.initial = v;
+        j.set_rest_and_initial(v);
     }
 }
 

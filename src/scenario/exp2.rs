@@ -192,9 +192,7 @@ pub fn set_hand_rest(robot: &mut RobotSpec, flexion: f64, adduction: f64) {
         } else {
             flexion
         };
-        let v = v.clamp(j.lower, j.upper);
-        j.rest = v;
-        j.initial = v;
+        j.set_rest_and_initial(v);
     }
 }
 

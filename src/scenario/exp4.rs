@@ -341,9 +341,7 @@ pub fn set_preshape(robot: &mut RobotSpec, flexion: f64, thumb: [f64; 4]) {
             (false, Some(0)) => 0.0,
             _ => flexion,
         };
-        let v = v.clamp(j.lower, j.upper);
-        j.rest = v;
-        j.initial = v;
+        j.set_rest_and_initial(v);
     }
 }
 
