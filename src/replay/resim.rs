@@ -35,7 +35,7 @@ pub fn request_of(
 ) -> Result<RunRequest, ReplayError> {
     let scenario = Scenario::from_str(&header.scenario).map_err(|_| {
         ReplayError::Header(format!(
-            "scenario '{}' is not one palpate can simulate (exp1, exp2, exp3); \
+            "scenario '{}' is not one palpate can simulate (exp1, exp2, exp3, exp4a, exp4b); \
              `palpate replay` replays any log open-loop",
             header.scenario
         ))
