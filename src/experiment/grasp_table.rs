@@ -7,6 +7,7 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::grasp::GraspMeasurement;
+use crate::metrics::Running;
 
 /// Mean and population standard deviation of a sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -20,19 +21,17 @@ pub struct MeanStd {
 }
 
 impl MeanStd {
-    /// Of the finite values of `xs`.
+    /// Of the finite values of `xs` ([`Running`]'s population statistics).
     pub fn of(xs: impl IntoIterator<Item = f64>) -> Self {
-        let v: Vec<f64> = xs.into_iter().filter(|x| x.is_finite()).collect();
-        if v.is_empty() {
-            return Self::default();
+        let mut r = Running::default();
+        for x in xs.into_iter().filter(|x| x.is_finite()) {
+            r.push(x);
         }
-        let n = v.len() as f64;
-        let mean = v.iter().sum::<f64>() / n;
-        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+        let s = r.stats();
         Self {
-            mean,
-            std: var.sqrt(),
-            n: v.len(),
+            mean: s.mean,
+            std: s.std,
+            n: r.count() as usize,
         }
     }
 }
