@@ -232,7 +232,7 @@ pub fn grasp_measurements(
             continue;
         };
         let (gws, _) = contacts_gws(&f.contacts, f.object_pos, f.object_quat, &object, opts)?;
-        let forces: Vec<f64> = f.contacts.iter().map(|c| c.force).collect();
+        let forces = super::steps::max_and_mean_force(&f.contacts);
         out.push(GraspMeasurement {
             path: path.display().to_string(),
             scenario: header.scenario.clone(),
@@ -243,9 +243,8 @@ pub fn grasp_measurements(
             phase: f.phase.clone(),
             t: f.t,
             contacts: f.contacts.len(),
-            max_force: forces.iter().copied().reduce(f64::max),
-            avg_force: (!forces.is_empty())
-                .then(|| forces.iter().sum::<f64>() / forces.len() as f64),
+            max_force: forces.map(|f| f.0),
+            avg_force: forces.map(|f| f.1),
             gws_volume: gws.volume,
             gws_epsilon: gws.epsilon,
             force_closure: gws.force_closure,

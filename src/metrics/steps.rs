@@ -79,13 +79,9 @@ impl StepRow {
     }
 
     fn of_parts(step: u64, t: f64, phase: &str, contacts: &[ContactRecord]) -> StepRow {
-        let forces = || contacts.iter().map(|c| c.force);
-        let (max_force, avg_force) = if contacts.is_empty() {
-            (None, None)
-        } else {
-            let max = forces().fold(f64::MIN, f64::max);
-            let avg = forces().sum::<f64>() / contacts.len() as f64;
-            (Some(max), Some(avg))
+        let (max_force, avg_force) = match max_and_mean_force(contacts) {
+            Some((max, avg)) => (Some(max), Some(avg)),
+            None => (None, None),
         };
         let undesired = || contacts.iter().filter(|c| !c.desired);
         let undesired_contacts = count(undesired().count());
@@ -111,6 +107,17 @@ impl StepRow {
             undesired_force_max,
         }
     }
+}
+
+/// The largest and the mean force of a step's contacts; `None` without contact.
+pub fn max_and_mean_force(contacts: &[ContactRecord]) -> Option<(f64, f64)> {
+    if contacts.is_empty() {
+        return None;
+    }
+    let forces = || contacts.iter().map(|c| c.force);
+    let max = forces().fold(f64::MIN, f64::max);
+    let avg = forces().sum::<f64>() / contacts.len() as f64;
+    Some((max, avg))
 }
 
 fn count(n: usize) -> u32 {

@@ -107,9 +107,7 @@ impl SummaryBuilder {
         self.steps += 1;
         self.contacts.push(contacts.len() as f64);
         self.desired.push(desired as f64);
-        if !contacts.is_empty() {
-            let max = contacts.iter().map(|c| c.force).fold(f64::MIN, f64::max);
-            let avg = contacts.iter().map(|c| c.force).sum::<f64>() / contacts.len() as f64;
+        if let Some((max, avg)) = super::steps::max_and_mean_force(contacts) {
             self.max_force.push(max);
             self.avg_force.push(avg);
         }
