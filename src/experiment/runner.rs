@@ -1,8 +1,6 @@
 //! Runs a grid over the machine's cores with one progress bar, skipping runs whose log
 //! already exists for the same configuration and isolating failures.
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -110,8 +108,6 @@ pub fn run_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, Expe
         source,
     })?;
     let runs = grid(opts.scenario, opts.seeds);
-    let outcomes: Vec<Mutex<Option<RunOutcome>>> = runs.iter().map(|_| Mutex::new(None)).collect();
-    let next = AtomicUsize::new(0);
     let bar = if opts.progress {
         let b = ProgressBar::new(runs.len() as u64);
         b.set_style(
@@ -124,56 +120,39 @@ pub fn run_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, Expe
     } else {
         ProgressBar::hidden()
     };
-    let jobs = opts.jobs.max(1).min(runs.len().max(1));
-    std::thread::scope(|scope| {
-        for _ in 0..jobs {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                let Some(r) = runs.get(i) else { break };
-                let out = r.log_path(&opts.out_dir);
-                let mut config = opts.config.clone();
-                if let Some(k) = r.configuration {
-                    config.exp4.configuration = k;
-                }
-                let req = RunRequest {
-                    scenario: r.scenario,
-                    seed: r.seed,
-                    duration: opts.duration,
-                    hand: r.hand,
-                    object: Some(r.object.clone()),
-                    method: r.method,
-                    config,
-                    out: out.clone(),
-                    progress: false,
-                };
-                let outcome = match up_to_date(&out, &req) {
-                    Some(s) => RunOutcome::Skipped(s),
-                    None => match run(&req) {
-                        Ok(res) => RunOutcome::Ran(res.summary),
-                        Err(e) => {
-                            let msg = crate::scenario::error_chain(&e);
-                            bar.println(format!("run failed: {} ({msg})", r.label()));
-                            RunOutcome::Failed(msg)
-                        }
-                    },
-                };
-                *outcomes[i].lock().expect("outcome lock") = Some(outcome);
-                bar.inc(1);
-            });
+    let outcomes = crate::par::map_ordered(&runs, opts.jobs, |r| {
+        let out = r.log_path(&opts.out_dir);
+        let mut config = opts.config.clone();
+        if let Some(k) = r.configuration {
+            config.exp4.configuration = k;
         }
+        let req = RunRequest {
+            scenario: r.scenario,
+            seed: r.seed,
+            duration: opts.duration,
+            hand: r.hand,
+            object: Some(r.object.clone()),
+            method: r.method,
+            config,
+            out: out.clone(),
+            progress: false,
+        };
+        let outcome = match up_to_date(&out, &req) {
+            Some(s) => RunOutcome::Skipped(s),
+            None => match run(&req) {
+                Ok(res) => RunOutcome::Ran(res.summary),
+                Err(e) => {
+                    let msg = crate::scenario::error_chain(&e);
+                    bar.println(format!("run failed: {} ({msg})", r.label()));
+                    RunOutcome::Failed(msg)
+                }
+            },
+        };
+        bar.inc(1);
+        outcome
     });
     bar.finish_and_clear();
-    let runs: Vec<(GridRun, RunOutcome)> = runs
-        .into_iter()
-        .zip(outcomes)
-        .map(|(r, o)| {
-            let o = o
-                .into_inner()
-                .expect("outcome lock")
-                .unwrap_or_else(|| RunOutcome::Failed("not run".into()));
-            (r, o)
-        })
-        .collect();
+    let runs: Vec<(GridRun, RunOutcome)> = runs.into_iter().zip(outcomes).collect();
     let table = results_table(&runs);
     Ok(ExperimentReport { runs, table })
 }
