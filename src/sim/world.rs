@@ -212,15 +212,23 @@ impl Sim {
             .take(ncon)
             .filter(|c| c.exclude == 0 && c.dist < 0.0)
             .filter_map(|c| {
-                let b1 = geom_body[c.geom1 as usize] as usize;
-                let b2 = geom_body[c.geom2 as usize] as usize;
-                let link = match (self.body_link[b1], self.body_link[b2]) {
-                    (Some(l), None) | (None, Some(l)) => l,
-                    _ => return None,
-                };
+                let (link, _) = self.robot_side(geom_body, c.geom1, c.geom2)?;
                 Some((link, -c.dist))
             })
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+    }
+
+    /// For a contact between geoms `g1` and `g2`: the robot link touching the environment
+    /// and the sign that turns the contact normal (geom1 to geom2) into one from the link
+    /// into the environment; `None` for contacts within the robot or the environment.
+    fn robot_side(&self, geom_body: &[i32], g1: i32, g2: i32) -> Option<(usize, f64)> {
+        let b1 = geom_body[g1 as usize] as usize;
+        let b2 = geom_body[g2 as usize] as usize;
+        match (self.body_link[b1], self.body_link[b2]) {
+            (Some(l), None) => Some((l, 1.0)),
+            (None, Some(l)) => Some((l, -1.0)),
+            _ => None,
+        }
     }
 
     /// Raw robot–environment contacts of the last solve.
@@ -233,12 +241,8 @@ impl Sim {
             if c.exclude != 0 || c.efc_address < 0 {
                 continue;
             }
-            let b1 = geom_body[c.geom1 as usize] as usize;
-            let b2 = geom_body[c.geom2 as usize] as usize;
-            let (link, sign) = match (self.body_link[b1], self.body_link[b2]) {
-                (Some(l), None) => (l, 1.0),
-                (None, Some(l)) => (l, -1.0),
-                _ => continue,
+            let Some((link, sign)) = self.robot_side(geom_body, c.geom1, c.geom2) else {
+                continue;
             };
             let f = self.data.contact_force(i);
             // The contact frame's first row is the normal from geom1 to geom2.
