@@ -277,8 +277,6 @@ pub struct GraspPlan {
     pub schedule: GraspSchedule,
     /// The hand's fixed pose.
     pub hand: Pose,
-    /// The object's spring.
-    pub spring: SpringOptions,
     /// Mass properties for the spring.
     pub body: SpringBody,
     /// The dominant patches of the opposition: (fingers' side, thumb's side), full-robot
@@ -435,7 +433,6 @@ pub fn setup(
     let plan = GraspPlan {
         schedule,
         hand: hand_pose,
-        spring: o.spring.clone(),
         body,
         dominant,
         thumb_links,

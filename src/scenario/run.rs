@@ -390,7 +390,6 @@ pub fn build_policy(
             // The timeline and hand pose from the setup; the gains from `config`.
             let plan = GraspPlan {
                 opts: config.exp4.clone(),
-                spring: config.exp4.spring.clone(),
                 ..(**plan).clone()
             };
             Policy::Grasp(Box::new(GraspPolicy {
@@ -572,7 +571,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         // Exp 4: the object's spring pulls it to the schedule's reference.
         if let (Some(g), Some(state)) = (grasp, sim.object_state()) {
             let r = g.schedule.reference(input.t);
-            let (f, m) = spring_wrench(&state, &r.pos, &r.rot, &g.body, &gravity, &g.spring);
+            let (f, m) = spring_wrench(&state, &r.pos, &r.rot, &g.body, &gravity, &g.opts.spring);
             sim.set_object_wrench(&f, &m);
         }
         let snap = sim.snapshot();
