@@ -402,6 +402,16 @@ fn dataset_index_query_export_and_incremental_reindex() {
         "nope > 1",
     ]);
     assert!(!bad.status.success());
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        msg.contains("nope") && msg.contains("WHERE nope > 1"),
+        "{msg}"
+    );
+    // Booleans compare as SQL booleans too, and the selection keeps path order.
+    let t = dataset::query(&catalog, Some("valid = true")).unwrap();
+    let v = dataset::query(&catalog, Some("valid")).unwrap();
+    assert_eq!(t, v);
+    assert_eq!(t.height(), rows.iter().filter(|r| r.valid).count());
 
     // Export: hive folder and metadata.
     let export = tmp.path().join("export");

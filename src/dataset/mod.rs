@@ -10,7 +10,7 @@
 //!   its step channel. A log that cannot be read is a row with `valid = false`, never an
 //!   error of the whole index. Re-indexing into an existing catalog reads only files whose
 //!   size or modification time changed (both are recorded in the catalog).
-//! - [`query`] runs `SELECT * FROM catalog WHERE <expr>` with polars SQL; [`duplicates`]
+//! - [`query`] runs `SELECT * FROM catalog WHERE <expr>` in SQLite; [`duplicates`]
 //!   groups rows by content hash.
 //! - [`export`] writes `scenario=…/controller=…/object=…/<run>.parquet` (the step table of
 //!   [`crate::metrics::StepTable`]) and the selected catalog rows as `catalog.parquet` and
@@ -21,7 +21,8 @@ use std::io::{BufWriter, Read};
 use std::path::{Path, PathBuf};
 
 use polars::prelude::{
-    Column, DataFrame, IntoLazy, NamedFrom, ParquetReader, PolarsError, SerReader, Series,
+    AnyValue, Column, DataFrame, IdxCa, IdxSize, NamedFrom, ParquetReader, PolarsError, SerReader,
+    Series,
 };
 use serde::Serialize;
 
@@ -40,7 +41,7 @@ pub enum DatasetError {
         #[source]
         source: std::io::Error,
     },
-    /// A table operation failed (reading or writing Parquet, running SQL).
+    /// A table operation failed (reading or writing Parquet).
     #[error("{what}: {source}")]
     Table {
         /// What was being done.
@@ -48,6 +49,14 @@ pub enum DatasetError {
         /// The polars error.
         #[source]
         source: PolarsError,
+    },
+    /// The SQL of a query is not valid over the catalog's columns.
+    #[error("query `{sql}`: {detail}")]
+    Query {
+        /// The statement run.
+        sql: String,
+        /// SQLite's message.
+        detail: String,
     },
     /// A catalog file lacks a column or has it with another type.
     #[error("{}: not a palpate catalog: {detail}", path.display())]
@@ -546,22 +555,74 @@ pub fn index(dir: &Path, out: &Path) -> DatasetResult<IndexReport> {
 }
 
 /// The rows of a catalog selected by an SQL expression (`None`: all), in path order:
-/// `SELECT * FROM catalog WHERE <expr> ORDER BY path` with polars SQL.
+/// `SELECT * FROM catalog WHERE <expr> ORDER BY path`, run by SQLite over an in-memory
+/// copy of the catalog (every column; booleans are 0/1, so `valid` and `valid = true`
+/// both work).
 pub fn query(catalog: &Path, where_: Option<&str>) -> DatasetResult<DataFrame> {
     let df = read_parquet(catalog)?;
     // Checks the columns before running SQL on them.
     from_dataframe(&df, catalog)?;
-    let sql = match where_ {
-        Some(w) if !w.trim().is_empty() => {
-            format!("SELECT * FROM catalog WHERE {w} ORDER BY path")
-        }
-        _ => "SELECT * FROM catalog ORDER BY path".to_string(),
+    let filter = match where_ {
+        Some(w) if !w.trim().is_empty() => format!(" WHERE {w}"),
+        _ => String::new(),
     };
-    let mut ctx = polars::sql::SQLContext::new();
-    ctx.register("catalog", df.lazy());
-    ctx.execute(&sql)
-        .and_then(|lf| lf.collect())
-        .map_err(table(format!("query `{sql}`")))
+    let sql = format!("SELECT {ROW} FROM catalog{filter} ORDER BY path, {ROW}");
+    let rows = sql_rows(&df, &sql).map_err(|e| DatasetError::Query {
+        sql: format!("SELECT * FROM catalog{filter} ORDER BY path"),
+        detail: e.to_string(),
+    })?;
+    let idx = IdxCa::from_vec("".into(), rows);
+    df.take(&idx)
+        .map_err(table(format!("selecting rows of {}", catalog.display())))
+}
+
+/// The row-number column `query` adds to SQLite's copy of the catalog.
+const ROW: &str = "__palpate_row";
+
+/// Loads `df` into an in-memory SQLite table `catalog` (plus the row number [`ROW`]) and
+/// returns the row numbers `sql` selects.
+fn sql_rows(df: &DataFrame, sql: &str) -> rusqlite::Result<Vec<IdxSize>> {
+    use rusqlite::types::Value;
+    let db = rusqlite::Connection::open_in_memory()?;
+    let cols = df.columns();
+    let quote = |n: &str| format!("\"{}\"", n.replace('"', "\"\""));
+    let mut decl = vec![format!("{ROW} INTEGER")];
+    decl.extend(cols.iter().map(|c| quote(c.name().as_str())));
+    db.execute_batch(&format!("CREATE TABLE catalog ({})", decl.join(", ")))?;
+    let marks = vec!["?"; cols.len() + 1].join(", ");
+    {
+        let tx = db.unchecked_transaction()?;
+        let mut ins = tx.prepare(&format!("INSERT INTO catalog VALUES ({marks})"))?;
+        let mut values = Vec::with_capacity(cols.len() + 1);
+        for i in 0..df.height() {
+            values.clear();
+            values.push(Value::Integer(i as i64));
+            for c in cols {
+                values.push(match c.get(i) {
+                    Ok(AnyValue::Boolean(b)) => Value::Integer(b as i64),
+                    Ok(AnyValue::String(s)) => Value::Text(s.to_string()),
+                    Ok(AnyValue::StringOwned(s)) => Value::Text(s.to_string()),
+                    Ok(AnyValue::Float64(x)) => Value::Real(x),
+                    Ok(AnyValue::Float32(x)) => Value::Real(x as f64),
+                    Ok(AnyValue::UInt64(x)) => Value::Integer(x as i64),
+                    Ok(AnyValue::UInt32(x)) => Value::Integer(x as i64),
+                    Ok(AnyValue::Int64(x)) => Value::Integer(x),
+                    Ok(AnyValue::Int32(x)) => Value::Integer(x as i64),
+                    Ok(other) => Value::Text(other.to_string()),
+                    Err(_) => Value::Null,
+                });
+            }
+            ins.execute(rusqlite::params_from_iter(values.iter()))?;
+        }
+        drop(ins);
+        tx.commit()?;
+    }
+    let mut sel = db.prepare(sql)?;
+    let out = sel
+        .query_map([], |r| r.get::<_, i64>(0))?
+        .map(|r| r.map(|i| i as IdxSize))
+        .collect();
+    out
 }
 
 /// Groups of rows with the same content hash (two or more paths each), by hash.
