@@ -13,9 +13,12 @@ demo: setup
 	mkdir -p out
 	cargo run -- run exp1 --seed 0 --duration 50 --out out/exp1.mcap
 
-test: setup
-	./scripts/setup-python.sh
-	cargo test --no-fail-fast
+# Each phase prints its wall time (scripts/phase.sh), so a slow step shows in CI's log.
+test:
+	@./scripts/phase.sh set-up ./scripts/setup.sh
+	@./scripts/phase.sh set-up-python ./scripts/setup-python.sh
+	@./scripts/phase.sh build cargo test --no-fail-fast --no-run
+	@./scripts/phase.sh tests cargo test --no-fail-fast
 
 bench: setup
 	cargo run -- bench

@@ -24,6 +24,7 @@ pub mod bench;
 pub mod control;
 pub mod dataset;
 pub mod experiment;
+pub mod live;
 pub mod log;
 pub mod metrics;
 pub mod model;

@@ -339,6 +339,8 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
             "/palpate/step" => "palpate.StepFrame",
             "/palpate/dynamics" => "palpate.DynamicsFrame",
             "/palpate/footer" => "palpate.RunFooter",
+            "/palpate/stats" => "palpate.StepStats",
+            "/log" => "foxglove.Log",
             "/tf" => "foxglove.FrameTransforms",
             "/scene" | "/tactile/contacts" => SCENE_UPDATE_SCHEMA,
             "/tactile/cloud" => POINT_CLOUD_SCHEMA,
@@ -353,6 +355,13 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
             "/palpate/step" => {
                 let t = msg["t"].as_f64().unwrap();
                 assert_eq!(m.log_time, (t * 1e9).round() as u64);
+            }
+            "/palpate/stats" => {
+                // The step's own contact count and forces, at the step's time.
+                let t = msg["t"].as_f64().unwrap();
+                assert_eq!(m.log_time, (t * 1e9).round() as u64);
+                assert_eq!(msg["contacts"], 8);
+                assert!(msg["max_force"].as_f64().unwrap() >= msg["avg_force"].as_f64().unwrap());
             }
             "/palpate/header" => assert_eq!(m.log_time, 0),
             "/palpate/footer" => {
@@ -389,6 +398,7 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
     assert_eq!(counts["/palpate/header"], 1);
     assert_eq!(counts["/scene"], 1);
     assert_eq!(counts["/palpate/step"], 1000);
+    assert_eq!(counts["/palpate/stats"], 1000);
     assert_eq!(counts["/palpate/dynamics"], 100);
     assert_eq!(counts["/palpate/footer"], 1);
     assert_eq!(counts["/tf"], 50);
@@ -411,7 +421,7 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
         .chunk_indexes
         .iter()
         .all(|c| c.compression == "zstd" && c.compressed_size < c.uncompressed_size));
-    assert_eq!(summary.channels.len(), 9);
+    assert_eq!(summary.channels.len(), 11);
     let meta = summary
         .metadata_indexes
         .iter()

@@ -127,6 +127,7 @@ fn replay_with_a_tolerance_and_an_output_log_for_foxglove() {
             tolerance: 1e9,
             out: Some(out.clone()),
             progress: false,
+            ..ReplayOptions::default()
         },
     )
     .unwrap();

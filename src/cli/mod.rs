@@ -6,6 +6,7 @@ mod dataset;
 mod experiment;
 mod export;
 mod figure;
+mod live;
 mod metrics;
 mod object;
 mod recon;
@@ -106,6 +107,8 @@ enum Command {
         /// after --config).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        #[command(flatten)]
+        live: live::LiveArgs,
     },
     /// Per-run figures computed from a log alone.
     Summary {
@@ -224,6 +227,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             json,
             quiet,
             set,
+            live,
         } => run::run(run::RunArgs {
             scenario,
             object,
@@ -237,6 +241,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             json,
             quiet,
             set,
+            live,
         }),
         Command::Summary { file, json } => summary::summary(&file, json),
         Command::Bench {

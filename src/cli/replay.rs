@@ -33,6 +33,8 @@ pub struct ReplayArgs {
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
+    #[command(flatten)]
+    live: super::live::LiveArgs,
 }
 
 /// Arguments of `palpate resim`.
@@ -205,13 +207,16 @@ pub fn replay(args: ReplayArgs) -> Result<(), CliError> {
             args.tolerance
         )));
     }
+    let (server, watch) = args.live.start()?;
     let opts = ReplayOptions {
         tolerance: args.tolerance,
         out: args.out.clone(),
         progress: !args.quiet && !args.json,
+        watch,
     };
     let report = replay::replay_file(&args.log, args.config.as_deref(), &args.set, &opts)
         .map_err(|e| CliError::from_err(&e))?;
+    drop(server);
     if args.json {
         print_line(&json(&report))?;
     } else {

@@ -3,7 +3,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use palpate::model::HandKind;
-use palpate::scenario::{run as run_scenario, Method, RunRequest, Scenario};
+use palpate::scenario::{run_watched, Method, RunRequest, Scenario};
 
 use super::CliError;
 
@@ -21,6 +21,7 @@ pub struct RunArgs {
     pub set: Vec<String>,
     pub object: Option<String>,
     pub controller: String,
+    pub live: super::live::LiveArgs,
 }
 
 pub fn run(a: RunArgs) -> Result<(), CliError> {
@@ -42,7 +43,9 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         out: a.out.clone(),
         progress: !a.quiet && std::io::stderr().is_terminal(),
     };
-    let result = run_scenario(&req).map_err(|e| CliError::from_err(&e))?;
+    let (server, watch) = a.live.start()?;
+    let result = run_watched(&req, &watch).map_err(|e| CliError::from_err(&e))?;
+    drop(server);
     let summary = result.summary;
     if a.json {
         super::print_line(&serde_json::to_string_pretty(&summary).expect("summary serialises"))?;

@@ -53,6 +53,9 @@ pub enum LogError {
         /// What was being written (`a step`, `the footer`, ...).
         what: &'static str,
     },
+    /// A channel could not be advertised on the live server.
+    #[error(transparent)]
+    Live(#[from] crate::live::LiveError),
     /// A record could not be encoded as JSON.
     #[error("cannot encode a message for channel {channel}: {source}")]
     Encode {

@@ -42,4 +42,4 @@ pub use frame::{
     SceneBody, ScenePrimitive, StepContacts, StepFrame, StepInputs,
 };
 pub use reader::{read_all, read_all_steps, LogContents, LogReader, LogRecord, ReaderOptions};
-pub use writer::{LogStats, LogWriter, WriterOptions};
+pub use writer::{Discard, LogSink, LogStats, LogWriter, WriterOptions};

@@ -235,6 +235,37 @@ pub fn run_footer() -> Value {
     ))
 }
 
+/// Schema of [`crate::metrics::StepRow`] on [`super::topic::STATS`].
+pub fn step_stats() -> Value {
+    root(object(
+        "palpate.StepStats",
+        "One control step's contacts and forces, for plots",
+        vec![
+            ("step", uint("Step index")),
+            ("t", num("Time (s)")),
+            ("phase", string("Phase of the scenario")),
+            ("contacts", uint("Contacts the skin senses this step")),
+            ("desired_contacts", uint("Contacts on desired links (C∩D)")),
+            (
+                "undesired_contacts",
+                uint("Contacts on undesired links (C\\D)"),
+            ),
+            (
+                "max_force",
+                num("Largest contact force (N); null without contact"),
+            ),
+            (
+                "avg_force",
+                num("Mean contact force (N); null without contact"),
+            ),
+            (
+                "undesired_force_max",
+                num("Largest undesired contact force (N); null without one"),
+            ),
+        ],
+    ))
+}
+
 /// Schema of [`super::ReplayFrame`].
 pub fn replay_frame() -> Value {
     root(object(
@@ -330,5 +361,23 @@ mod tests {
         assert_eq!(keys(&f), schema_keys(&run_footer()));
         let r = serde_json::to_value(ReplayFrame::default()).unwrap();
         assert_eq!(keys(&r), schema_keys(&replay_frame()));
+        let stats = serde_json::to_value(crate::metrics::StepRow::of(&step)).unwrap();
+        assert_eq!(keys(&stats), schema_keys(&step_stats()));
+        let log = serde_json::to_value(super::super::foxglove::Log {
+            timestamp: super::super::foxglove::Time::from_nanos(1_500_000_000),
+            level: super::super::foxglove::LogLevel::Warning,
+            message: String::new(),
+            name: String::new(),
+            file: String::new(),
+            line: 0,
+        })
+        .unwrap();
+        assert_eq!(
+            keys(&log),
+            schema_keys(&super::super::foxglove::log_schema())
+        );
+        assert_eq!(log["level"], 3);
+        assert_eq!(log["timestamp"]["sec"], 1);
+        assert_eq!(log["timestamp"]["nsec"], 500_000_000);
     }
 }

@@ -11,6 +11,11 @@ pub const DYNAMICS: &str = "/palpate/dynamics";
 pub const FOOTER: &str = "/palpate/footer";
 /// One [`ReplayFrame`](super::ReplayFrame) per step of a replay log (`palpate replay --out`).
 pub const REPLAY: &str = "/palpate/replay";
+/// One [`StepRow`](crate::metrics::StepRow) per control step: the contact count and forces
+/// as plottable fields (Foxglove's Plot panel: `/palpate/stats.contacts`, `.max_force`).
+pub const STATS: &str = "/palpate/stats";
+/// `foxglove.Log`: phase changes, simulator warnings and errors of a run, as they happen.
+pub const LOG: &str = "/log";
 /// `foxglove.FrameTransforms` from `world` to every body.
 pub const TF: &str = "/tf";
 /// `foxglove.SceneUpdate` with the shapes of every body, once, at t = 0.
@@ -28,6 +33,8 @@ pub const STEP_SCHEMA: &str = "palpate.StepFrame";
 pub const DYNAMICS_SCHEMA: &str = "palpate.DynamicsFrame";
 /// Schema name of [`REPLAY`].
 pub const REPLAY_SCHEMA: &str = "palpate.ReplayFrame";
+/// Schema name of [`STATS`].
+pub const STATS_SCHEMA: &str = "palpate.StepStats";
 /// Schema name of [`FOOTER`].
 pub const FOOTER_SCHEMA: &str = "palpate.RunFooter";
 

@@ -29,6 +29,8 @@ use super::frame::{
 };
 use super::schema;
 use super::topic;
+use crate::live::{LivePublisher, LiveTap};
+use crate::metrics::StepRow;
 
 /// Options of [`LogWriter`]. The defaults suit a 1 kHz simulation.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,6 +62,10 @@ pub struct WriterOptions {
     /// caller waits. 0: no thread, everything happens in the caller's thread. A killed
     /// process loses the queued messages along with the open chunk.
     pub queue_len: usize,
+    /// A live server to stream the log to while it is written (see [`crate::live`]): every
+    /// channel is advertised there too, and every message written to the file is published
+    /// with the same bytes, on the writer's thread. Default: none.
+    pub live: Option<LiveTap>,
 }
 
 impl Default for WriterOptions {
@@ -74,6 +80,7 @@ impl Default for WriterOptions {
             arrows: ArrowStyle::default(),
             buffer_size: 1 << 16,
             queue_len: 256,
+            live: None,
         }
     }
 }
@@ -131,6 +138,8 @@ impl Chan {
 struct Channels {
     header: Chan,
     step: Chan,
+    stats: Chan,
+    log: Chan,
     dynamics: Chan,
     tf: Chan,
     scene: Chan,
@@ -140,12 +149,13 @@ struct Channels {
     footer: Chan,
 }
 
-/// The MCAP writer and the chunking policy.
+/// The MCAP writer and the chunking policy, and the live server's side of the same messages.
 struct Sink<W: Write + Seek> {
     path: PathBuf,
     mcap: mcap::Writer<W>,
     chunk_size: u64,
     chunk_bytes: u64,
+    live: Option<LivePublisher>,
 }
 
 /// Bytes a message record adds to a chunk besides its payload: opcode, length, channel id,
@@ -160,6 +170,9 @@ impl<W: Write + Seek> Sink<W> {
     fn write(&mut self, header: &MessageHeader, data: &[u8]) -> LogResult<()> {
         if let Err(e) = self.mcap.write_to_known_channel(header, data) {
             return Err(self.err(e));
+        }
+        if let Some(live) = &mut self.live {
+            live.publish(header.channel_id, header.log_time, data);
         }
         self.chunk_bytes += data.len() as u64 + MESSAGE_OVERHEAD;
         if self.chunk_bytes >= self.chunk_size {
@@ -423,6 +436,43 @@ fn failed(path: &Path) -> LogError {
     mcap_error(path, McapError::AttemptedWriteAfterFailure)
 }
 
+/// A `Write + Seek` that keeps nothing: the file side of a log that is only streamed live
+/// (`palpate replay --live` without `--out`). It tracks the position and length the MCAP
+/// writer asks for.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct Discard {
+    pos: u64,
+    len: u64,
+}
+
+impl Write for Discard {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.pos += buf.len() as u64;
+        self.len = self.len.max(self.pos);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Seek for Discard {
+    fn seek(&mut self, to: SeekFrom) -> io::Result<u64> {
+        let target = match to {
+            SeekFrom::Start(p) => Some(p),
+            SeekFrom::End(d) => self.len.checked_add_signed(d),
+            SeekFrom::Current(d) => self.pos.checked_add_signed(d),
+        };
+        self.pos = target.ok_or_else(|| io::Error::other("seek before the start"))?;
+        Ok(self.pos)
+    }
+}
+
+/// A boxed log destination: a file, or [`Discard`].
+pub trait LogSink: Write + Seek + Send {}
+impl<T: Write + Seek + Send> LogSink for T {}
+
 /// Simulation time (s) to MCAP nanoseconds; negative and non-finite times map to 0.
 pub fn nanos(t: f64) -> u64 {
     if t.is_finite() && t > 0.0 {
@@ -501,6 +551,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
             mcap,
             chunk_size: opts.chunk_size.max(1),
             chunk_bytes: 0,
+            live: opts.live.as_ref().map(LiveTap::publisher),
         };
         let ch = register_channels(&mut sink)?;
         let stats = LogStats {
@@ -572,6 +623,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
         self.check_open("a step")?;
         let t_ns = nanos(frame.t);
         self.ch.step = self.put(topic::STEP, self.ch.step, t_ns, frame)?;
+        self.ch.stats = self.put(topic::STATS, self.ch.stats, t_ns, &StepRow::of(frame))?;
         self.after_step(frame, t_ns)
     }
 
@@ -588,14 +640,15 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
             // as on the inline path.
             let t = frame.t;
             let contacts = frame.contacts.clone();
+            let row = StepRow::of(&frame);
             self.backend.send(
                 &self.path,
                 Command::Message(Item::Step(header, Box::new(frame))),
             )?;
+            self.ch.stats = self.put(topic::STATS, self.ch.stats, t_ns, &row)?;
             self.after_contacts(t, &contacts, t_ns)
         } else {
-            self.ch.step = self.put(topic::STEP, self.ch.step, t_ns, &frame)?;
-            self.after_step(&frame, t_ns)
+            self.write_step(&frame)
         }
     }
 
@@ -642,6 +695,29 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
                 self.arrows_shown = !contacts.is_empty();
             }
         }
+        Ok(())
+    }
+
+    /// Writes one `foxglove.Log` message on [`topic::LOG`] at simulation time `t` (s): `name`
+    /// says who speaks (`palpate.run`, `palpate.sim`, ...).
+    pub fn write_log(
+        &mut self,
+        t: f64,
+        level: foxglove::LogLevel,
+        name: &str,
+        message: impl Into<String>,
+    ) -> LogResult<()> {
+        self.check_open("a log message")?;
+        let t_ns = nanos(t);
+        let msg = foxglove::Log {
+            timestamp: Time::from_nanos(t_ns),
+            level,
+            message: message.into(),
+            name: name.to_string(),
+            file: String::new(),
+            line: 0,
+        };
+        self.ch.log = self.put(topic::LOG, self.ch.log, t_ns, &msg)?;
         Ok(())
     }
 
@@ -775,11 +851,23 @@ fn register_channels<W: Write + Seek>(sink: &mut Sink<W>) -> LogResult<Channels>
                     &BTreeMap::new(),
                 )
                 .map_err(|e| mcap_error(&sink.path, e))?;
+            if let Some(live) = &mut sink.live {
+                live.add_channel(
+                    id,
+                    channel,
+                    topic::MESSAGE_ENCODING,
+                    schema_name,
+                    topic::SCHEMA_ENCODING,
+                    &data,
+                )?;
+            }
             Ok(Chan { id, seq: 0 })
         };
     Ok(Channels {
         header: add(topic::HEADER, topic::HEADER_SCHEMA, schema::run_header())?,
         step: add(topic::STEP, topic::STEP_SCHEMA, schema::step_frame())?,
+        stats: add(topic::STATS, topic::STATS_SCHEMA, schema::step_stats())?,
+        log: add(topic::LOG, foxglove::LOG_SCHEMA, foxglove::log_schema())?,
         dynamics: add(
             topic::DYNAMICS,
             topic::DYNAMICS_SCHEMA,

@@ -44,8 +44,9 @@ use crate::log::{
     ContactRecord, LogError, LogReader, RunFooter, RunHeader, StepContacts, StepFrame,
 };
 
-/// One row of a [`StepTable`], for reading a table row by row.
-#[derive(Debug, Clone, PartialEq)]
+/// One row of a [`StepTable`], for reading a table row by row; also the message of the
+/// log's [`crate::log::topic::STATS`] channel.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct StepRow {
     /// Step index.
     pub step: u64,

@@ -1,5 +1,6 @@
 //! Open-loop replay: the logged inputs through a (possibly changed) controller.
-use std::io::Read;
+use std::fs::File;
+use std::io::{BufWriter, Read};
 use std::path::{Path, PathBuf};
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -7,10 +8,12 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::{ReplayContext, ReplayError, TorqueDiff};
+use crate::live::Pacer;
 use crate::log::{
-    LogError, LogReader, LogWriter, ReplayFrame, RunFooter, StepInputs, WriterOptions,
+    Discard, LogError, LogReader, LogSink, LogWriter, ReplayFrame, RunFooter, StepInputs,
+    WriterOptions,
 };
-use crate::scenario::{step_frame, RunConfig};
+use crate::scenario::{step_frame, RunConfig, Watch};
 use crate::sim::{SkinContact, Snapshot};
 
 /// Options of [`replay`].
@@ -24,6 +27,9 @@ pub struct ReplayOptions {
     pub out: Option<PathBuf>,
     /// Show a progress bar.
     pub progress: bool,
+    /// Stream the replayed run live (its log channels, with `/palpate/replay`), and pace it.
+    /// With a live server and no [`Self::out`] the replayed log is streamed only.
+    pub watch: Watch,
 }
 
 /// One changed option.
@@ -131,19 +137,33 @@ pub fn replay<R: Read>(
     check_frame(&first, n_joints, n_links)?;
     let mut policy = ctx.policy(&first)?;
 
-    let mut writer = match &opts.out {
-        Some(path) => {
-            let mut header = ctx.header.clone();
-            header.options_toml = ctx.config.to_toml();
-            Some(LogWriter::create(
-                path,
-                &header,
-                &ctx.sim.scene_bodies(),
-                WriterOptions::default(),
-            )?)
-        }
-        None => None,
+    let mut header = ctx.header.clone();
+    header.options_toml = ctx.config.to_toml();
+    let writer_opts = WriterOptions {
+        live: opts.watch.live.clone(),
+        ..WriterOptions::default()
     };
+    let scene = ctx.sim.scene_bodies();
+    let mut writer: Option<LogWriter<Box<dyn LogSink>>> = match (&opts.out, &opts.watch.live) {
+        (Some(path), _) => {
+            let f = File::create(path).map_err(|source| LogError::Create {
+                path: path.clone(),
+                source,
+            })?;
+            let sink: Box<dyn LogSink> = Box::new(BufWriter::new(f));
+            Some(LogWriter::new(sink, path, &header, &scene, writer_opts)?)
+        }
+        (None, Some(_)) => {
+            let sink: Box<dyn LogSink> = Box::new(Discard::default());
+            Some(LogWriter::new(sink, "live", &header, &scene, writer_opts)?)
+        }
+        (None, None) => None,
+    };
+    if let (Some(tap), Some(timeout)) = (&opts.watch.live, opts.watch.wait_for_client) {
+        tap.wait_for_subscriber(crate::log::topic::STEP, timeout);
+    }
+    let pacer = opts.watch.pace.and_then(Pacer::new);
+    let t0 = first.t;
 
     let dt = ctx.header.dt;
     let expected = if dt > 0.0 && ctx.header.duration.is_finite() {
@@ -239,6 +259,9 @@ pub fn replay<R: Read>(
         if steps.is_multiple_of(1000) {
             bar.set_position(steps);
         }
+        if let Some(p) = &pacer {
+            p.wait(frame.t - t0);
+        }
         next = reader.next_step_as::<StepInputs>();
     }
     bar.finish_and_clear();
@@ -258,7 +281,7 @@ pub fn replay<R: Read>(
                 completed: stopped.is_none(),
             })?;
             let stats = w.finish()?;
-            Some(stats.path.display().to_string())
+            opts.out.as_ref().map(|_| stats.path.display().to_string())
         }
         None => None,
     };

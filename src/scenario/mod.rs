@@ -15,6 +15,6 @@ pub use method::{Method, UnknownMethod};
 pub use policy::{CupPolicy, GraspHand, GraspPolicy, HandPolicy, Policy};
 pub use record::{dynamics_frame, step_frame};
 pub use run::{
-    build_policy, error_chain, run, setup, Plan, RunError, RunRequest, RunResult, Scenario, Setup,
-    TaskRecord,
+    build_policy, error_chain, run, run_watched, setup, Plan, RunError, RunRequest, RunResult,
+    Scenario, Setup, TaskRecord, Watch,
 };

@@ -16,10 +16,12 @@ use crate::control::{
     ArmTask, ControlError, Controller, DesiredMotion, Enclose, EncloseMode, Opposition, Structure,
     SubChain,
 };
+use crate::live::{LiveTap, Pacer};
+use crate::log::foxglove::LogLevel;
 use crate::log::{LogError, LogWriter, RunFooter, RunHeader, WriterOptions};
 use crate::metrics::{Summary, SummaryBuilder};
 use crate::model::{HandKind, LinkPart, ModelError, World};
-use crate::sim::{spring_wrench, Sim, SimError};
+use crate::sim::{spring_wrench, Sim, SimError, WARNING_NAMES};
 
 /// Deepest overlap of robot and object allowed when a grasp starts (m).
 const START_OVERLAP_TOLERANCE: f64 = 0.001;
@@ -271,6 +273,83 @@ pub fn error_chain(e: &dyn std::error::Error) -> String {
     msg
 }
 
+/// The `foxglove.Log` messages of a run: phase changes and new simulator warnings.
+///
+/// A phase is reported once it has lasted [`PHASE_HOLD_S`]: Exp 1 flickers between
+/// `explore` and `recover` for a step or two at a time, which the step channel records and
+/// a person reading the log does not need.
+struct RunEvents {
+    /// The phase last reported, and one that has not lasted long enough yet (since when).
+    phase: Option<String>,
+    pending: Option<(String, f64)>,
+    /// Warnings per kind, and their total (checked every step without allocating).
+    warnings: Vec<u64>,
+    total: u64,
+}
+
+/// How long a new phase must last before it is reported on the log channel (s).
+const PHASE_HOLD_S: f64 = 0.05;
+
+impl RunEvents {
+    fn new(sim: &Sim) -> Self {
+        RunEvents {
+            phase: None,
+            pending: None,
+            warnings: sim.warning_counts(),
+            total: sim.warnings(),
+        }
+    }
+
+    fn phase(&mut self, writer: &mut LogWriter, t: f64, phase: &str) -> Result<(), LogError> {
+        let Some(old) = &self.phase else {
+            self.phase = Some(phase.to_string());
+            let message = if phase.is_empty() {
+                "run started".to_string()
+            } else {
+                format!("run started in phase {phase}")
+            };
+            return writer.write_log(t, LogLevel::Info, "palpate.run", message);
+        };
+        if old == phase {
+            self.pending = None;
+            return Ok(());
+        }
+        match &self.pending {
+            Some((p, since)) if p == phase => {
+                if t - since + 1e-9 >= PHASE_HOLD_S {
+                    let message = format!("phase {old} -> {phase} (at t = {since:.3} s)");
+                    self.phase = Some(phase.to_string());
+                    self.pending = None;
+                    writer.write_log(t, LogLevel::Info, "palpate.run", message)?;
+                }
+            }
+            _ => self.pending = Some((phase.to_string(), t)),
+        }
+        Ok(())
+    }
+
+    fn warnings(&mut self, writer: &mut LogWriter, t: f64, sim: &Sim) -> Result<(), LogError> {
+        if sim.warnings() == self.total {
+            return Ok(());
+        }
+        self.total = sim.warnings();
+        let now = sim.warning_counts();
+        for (k, (&n, &before)) in now.iter().zip(&self.warnings).enumerate() {
+            if n > before {
+                let kind = WARNING_NAMES.get(k).copied().unwrap_or("unknown warning");
+                writer.write_log(
+                    t,
+                    LogLevel::Warning,
+                    "palpate.sim",
+                    format!("MuJoCo warning: {kind} ({n} so far)"),
+                )?;
+            }
+        }
+        self.warnings = now;
+        Ok(())
+    }
+}
+
 /// What a scenario needs besides its [`Setup`]: Exp 2's cup geometry or Exp 4's grasp.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Plan {
@@ -450,8 +529,27 @@ pub fn build_policy(
     Ok(policy)
 }
 
+/// How a run is watched while it happens: a live server its log is streamed to, and a pace.
+/// Neither changes what is logged.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Watch {
+    /// Stream the log to this live server as it is written.
+    pub live: Option<LiveTap>,
+    /// Hold simulated time to this multiple of wall-clock time (1: real time); `None`: as
+    /// fast as possible.
+    pub pace: Option<f64>,
+    /// Before the first step, wait up to this long for a live client to subscribe to the
+    /// step channel (with [`Self::live`] only).
+    pub wait_for_client: Option<std::time::Duration>,
+}
+
 /// Runs a scenario to completion, writing its log.
 pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
+    run_watched(req, &Watch::default())
+}
+
+/// [`run`], streamed live and paced as `watch` says.
+pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunError> {
     if !(req.duration > 0.0) || !req.duration.is_finite() {
         return Err(RunError::Invalid(format!(
             "duration must be a positive number of seconds, got {}",
@@ -526,9 +624,19 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         &sim.scene_bodies(),
         WriterOptions {
             compression_level: req.config.log.compression_level,
+            live: watch.live.clone(),
             ..WriterOptions::default()
         },
     )?;
+    if let (Some(tap), Some(timeout)) = (&watch.live, watch.wait_for_client) {
+        tap.wait_for_subscriber(crate::log::topic::STEP, timeout);
+    }
+    let pacer = match watch.pace {
+        None => None,
+        Some(x) => Some(Pacer::new(x).ok_or_else(|| {
+            RunError::Invalid(format!("pace must be a positive number, got {x}"))
+        })?),
+    };
 
     let steps = (req.duration / dt).round() as u64;
     let viz_every = ((1.0 / req.config.log.viz_rate_hz) / dt).round().max(1.0) as u64;
@@ -548,6 +656,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
     let started = Instant::now();
     let mut done = 0u64;
     let mut outcome: Result<(), RunError> = Ok(());
+    let mut events = RunEvents::new(&sim);
     for step in 0..steps {
         let skin = sim.read_skin();
         sim.step1();
@@ -578,6 +687,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
         let mut frame = step_frame(step, &robot, &input, &out, &snap);
         frame.phase = phase;
         summary.push(&frame);
+        events.phase(&mut writer, input.t, &frame.phase)?;
         writer.write_step_owned(frame)?;
         if req.config.log.log_dynamics {
             writer.write_dynamics(&policy.dynamics(step, &input, &out))?;
@@ -590,9 +700,21 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
             outcome = Err(e.into());
             break;
         }
+        events.warnings(&mut writer, input.t, &sim)?;
         if step % 100 == 0 {
             bar.set_position(step);
         }
+        if let Some(p) = &pacer {
+            p.wait(done as f64 * dt);
+        }
+    }
+    if let Err(e) = &outcome {
+        writer.write_log(
+            done as f64 * dt,
+            LogLevel::Error,
+            "palpate.run",
+            format!("the run stopped: {}", error_chain(e)),
+        )?;
     }
     bar.finish_and_clear();
     let wall_time = started.elapsed().as_secs_f64();

@@ -40,6 +40,18 @@ pub struct Snapshot {
     pub ee_quat: [f64; 4],
 }
 
+/// MuJoCo's warning kinds (`mjtWarning`), as [`Sim::warning_counts`] orders them.
+pub const WARNING_NAMES: [&str; 8] = [
+    "inertia too small",
+    "contact buffer full",
+    "constraint buffer full",
+    "visual geom buffer full",
+    "bad qpos",
+    "bad qvel",
+    "bad qacc",
+    "bad ctrl",
+];
+
 /// A MuJoCo world with the robot resolved.
 pub struct Sim {
     data: MjData<Box<MjModel>>,
@@ -307,6 +319,16 @@ impl Sim {
             return Err(SimError::Diverged { t });
         }
         Ok(())
+    }
+
+    /// MuJoCo's warnings raised so far, per kind, in `mjtWarning` order (see
+    /// [`WARNING_NAMES`]).
+    pub fn warning_counts(&self) -> Vec<u64> {
+        self.data
+            .warning()
+            .iter()
+            .map(|w| w.number.max(0) as u64)
+            .collect()
     }
 
     /// Number of MuJoCo warnings raised so far (all kinds).
