@@ -309,3 +309,57 @@ fn a_port_in_use_and_a_bad_address_are_clear_errors() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--pace"));
 }
+
+#[test]
+fn a_live_replay_streams_both_torque_streams() {
+    let dir = tempfile::tempdir().unwrap();
+    let recv = dir.path().join("replay.bin");
+    let golden = Path::new(ROOT).join("data/golden/exp1.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_palpate"))
+        .args([
+            "replay",
+            golden.to_str().unwrap(),
+            "--quiet",
+            "--check",
+            "--live",
+            "--live-port",
+            "0",
+            "--live-wait",
+            "60",
+            "--pace",
+            "4",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let url = lines.next().unwrap().unwrap();
+    let url = url.strip_prefix("live: ").expect("a live line").to_string();
+    let rest = std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<_>>());
+    let c = client(&url, &recv, &["/palpate/replay", "/palpate/step"], "read", 120.0);
+    let status = child.wait().unwrap();
+    let report = rest.join().unwrap().join("\n");
+    assert!(status.success(), "{report}");
+    assert!(report.contains("bit-identical"), "{report}");
+    finished(c, "the live client");
+    let got = received(&recv);
+    let logged_steps = log_messages(&golden)
+        .iter()
+        .filter(|m| m.0 == "/palpate/step")
+        .count();
+    let replay: Vec<Json> = got
+        .iter()
+        .filter(|m| m.0 == "/palpate/replay")
+        .map(|m| serde_json::from_slice(&m.2).unwrap())
+        .collect();
+    assert_eq!(replay.len(), logged_steps);
+    // The golden replays bit for bit: every difference is zero.
+    assert!(replay
+        .iter()
+        .all(|r| r["tau_diff"].as_array().unwrap().iter().all(|d| d == 0.0)));
+    assert_eq!(
+        got.iter().filter(|m| m.0 == "/palpate/step").count(),
+        logged_steps
+    );
+}
