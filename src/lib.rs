@@ -15,7 +15,8 @@
 //!   step tables as hive-partitioned Parquet;
 //! - [`experiment`] runs whole grids of an experiment and writes their tables;
 //! - [`replay`], [`recon`], [`bag`]: replays through the controller, tactile reconstruction,
-//!   ROS bags; [`par`] the order-preserving parallel map they share.
+//!   ROS bags; [`par`] the order-preserving parallel map they share, [`shard`] the stable
+//!   split of grids and log sets into the parts of a cluster job.
 // `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -32,6 +33,7 @@ pub mod plot;
 pub mod recon;
 pub mod replay;
 pub mod scenario;
+pub mod shard;
 pub mod sim;
 
 /// Program version written into every log.
