@@ -52,6 +52,8 @@ fn runner_resumes_and_isolates_failures() {
         jobs: 2,
         duration: 0.2,
         config: RunConfig::preset("exp1"),
+        sweep: Vec::new(),
+        shard: None,
         progress: false,
     };
     // Seed 1's log path is taken by a folder: that run fails, seed 0 still runs.

@@ -128,35 +128,10 @@ enum Command {
         #[arg(long, value_name = "LOG")]
         replay: Option<PathBuf>,
     },
-    /// Run a whole experiment grid in parallel (resumable), then write its results table.
-    Experiment {
-        /// exp1 (10 seeds), exp2 (4 cups × 3 controllers × seeds), exp3 (2 objects × 2 hands ×
-        /// seeds), exp4a (3 objects × 3 controllers × 5 configurations × seeds), exp4b (3
-        /// objects × 3 controllers × seeds, four perturbations each).
-        experiment: String,
-        /// Folder for the logs and results (created).
-        #[arg(long)]
-        out_dir: PathBuf,
-        /// Seeds per cell (default: 10 for exp1, 2 for exp4a/exp4b, 3 otherwise).
-        #[arg(long)]
-        seeds: Option<u64>,
-        /// Parallel runs (default: the number of cores).
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// Simulated seconds per run, an upper bound for exp2 and exp4 (default: 50 for exp1
-        /// and exp3, 25 for exp2 and exp4b, 10 for exp4a).
-        #[arg(long)]
-        duration: Option<f64>,
-        /// TOML file with options for every run.
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Override one option, e.g. `--set control.contact_force=0.8` (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Hide the progress bar.
-        #[arg(long)]
-        quiet: bool,
-    },
+    /// Run a whole experiment grid in parallel (resumable), then write its results table;
+    /// or one shard of it (--shard), its plan (--plan), its tables from logs made elsewhere
+    /// (--collect).
+    Experiment(experiment::ExperimentArgs),
     /// Draw a figure from run logs: fig5 (Exp 1), fig9 (Exp 2), fig13 (Exp 3), fig18 (Exp 4a
     /// or 4b), timeline, coverage (over time), fig11 (tactile cloud, three views), fig4
     /// (growing cloud).
@@ -244,25 +219,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             sim_seconds,
             replay,
         } => bench::bench(steps, sim_seconds, replay.as_deref()),
-        Command::Experiment {
-            experiment,
-            out_dir,
-            seeds,
-            jobs,
-            duration,
-            config,
-            set,
-            quiet,
-        } => experiment::experiment(experiment::ExperimentArgs {
-            experiment,
-            out_dir,
-            seeds,
-            jobs,
-            duration,
-            config,
-            set,
-            quiet,
-        }),
+        Command::Experiment(args) => experiment::experiment(args),
         Command::Figure { figure, runs, out } => figure::figure(&figure, &runs, &out),
         Command::Replay(args) => replay::replay(args),
         Command::Resim(args) => replay::resim(args),

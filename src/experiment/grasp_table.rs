@@ -1,7 +1,9 @@
 //! The results of Exp 4 in the layout of the paper's Table 4: per controller, mean ± std
 //! over every measured grasp (objects × configurations × seeds) of the number of contacts,
 //! the maximum and average contact force (or tactile signal), the GWS volume and ε; plus
-//! the same per object, and every measurement as CSV.
+//! the same per object, and every measurement as CSV. A swept grid has one column per
+//! controller and point of the sweep.
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
@@ -43,6 +45,9 @@ pub struct GraspRow {
     pub object: String,
     /// Hand controller.
     pub controller: String,
+    /// The sweep's settings of the column; empty (and left out of the JSON) without sweep.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub sweep: BTreeMap<String, String>,
     /// Grasps measured.
     pub grasps: usize,
     /// Contacts.
@@ -61,10 +66,16 @@ pub struct GraspRow {
     pub signal: bool,
 }
 
-fn row(object: &str, controller: &str, ms: &[&GraspMeasurement]) -> GraspRow {
+fn row(
+    object: &str,
+    controller: &str,
+    sweep: &BTreeMap<String, String>,
+    ms: &[&GraspMeasurement],
+) -> GraspRow {
     GraspRow {
         object: object.to_string(),
         controller: controller.to_string(),
+        sweep: sweep.clone(),
         grasps: ms.len(),
         contacts: MeanStd::of(ms.iter().map(|m| m.contacts as f64)),
         max_force: MeanStd::of(ms.iter().filter_map(|m| m.max_force)),
@@ -79,29 +90,46 @@ fn row(object: &str, controller: &str, ms: &[&GraspMeasurement]) -> GraspRow {
 /// Rows per controller over everything (`object = "all"`, first) then per object and
 /// controller, in the order the measurements come (the grid's order).
 pub fn grasp_table(ms: &[GraspMeasurement]) -> Vec<GraspRow> {
-    let mut controllers: Vec<&str> = Vec::new();
+    grasp_table_swept(ms, &vec![BTreeMap::new(); ms.len()])
+}
+
+/// [`grasp_table`] of a swept grid: `points[i]` is the sweep point of `ms[i]`'s run, and
+/// each (controller, point) is a column of its own.
+pub fn grasp_table_swept(
+    ms: &[GraspMeasurement],
+    points: &[BTreeMap<String, String>],
+) -> Vec<GraspRow> {
+    let empty = BTreeMap::new();
+    let point = |i: usize| points.get(i).unwrap_or(&empty);
+    let mut columns: Vec<(&str, &BTreeMap<String, String>)> = Vec::new();
     let mut objects: Vec<&str> = Vec::new();
-    for m in ms {
-        if !controllers.contains(&m.controller.as_str()) {
-            controllers.push(&m.controller);
+    for (i, m) in ms.iter().enumerate() {
+        let c = (m.controller.as_str(), point(i));
+        if !columns.contains(&c) {
+            columns.push(c);
         }
         if !objects.contains(&m.object.as_str()) {
             objects.push(&m.object);
         }
     }
+    let select = |c: &(&str, &BTreeMap<String, String>), object: Option<&str>| {
+        ms.iter()
+            .enumerate()
+            .filter(|(i, m)| {
+                m.controller == c.0 && point(*i) == c.1 && object.is_none_or(|o| m.object == o)
+            })
+            .map(|(_, m)| m)
+            .collect::<Vec<&GraspMeasurement>>()
+    };
     let mut rows = Vec::new();
-    for c in &controllers {
-        let sel: Vec<&GraspMeasurement> = ms.iter().filter(|m| m.controller == *c).collect();
-        rows.push(row("all", c, &sel));
+    for c in &columns {
+        rows.push(row("all", c.0, c.1, &select(c, None)));
     }
     for o in &objects {
-        for c in &controllers {
-            let sel: Vec<&GraspMeasurement> = ms
-                .iter()
-                .filter(|m| m.controller == *c && m.object == *o)
-                .collect();
+        for c in &columns {
+            let sel = select(c, Some(o));
             if !sel.is_empty() {
-                rows.push(row(o, c, &sel));
+                rows.push(row(o, c.0, c.1, &sel));
             }
         }
     }
@@ -132,6 +160,11 @@ fn markdown_block(rows: &[&GraspRow], heading: &str) -> String {
     let mut s = format!("| {heading} |");
     for r in rows {
         let _ = write!(s, " {} |", title(&r.controller));
+        if !r.sweep.is_empty() {
+            let settings: Vec<String> = r.sweep.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            s.pop();
+            let _ = write!(s, "({}) |", settings.join(", "));
+        }
     }
     s.push_str("\n|---|");
     for _ in rows {
@@ -200,11 +233,25 @@ fn opt(x: Option<f64>) -> String {
 
 /// Every measurement as CSV, one row per grasp.
 pub fn measurements_csv(ms: &[GraspMeasurement]) -> String {
+    measurements_csv_swept(ms, &vec![BTreeMap::new(); ms.len()])
+}
+
+/// [`measurements_csv`] of a swept grid (`points[i]` for `ms[i]`): one more column per
+/// swept key, at the end.
+pub fn measurements_csv_swept(
+    ms: &[GraspMeasurement],
+    points: &[BTreeMap<String, String>],
+) -> String {
+    let keys = super::table::sweep_keys(points);
     let mut s = String::from(
-        "scenario,object,controller,seed,configuration,phase,t,contacts,max_force,avg_force,gws_volume,gws_epsilon,force_closure,signal,log\n",
+        "scenario,object,controller,seed,configuration,phase,t,contacts,max_force,avg_force,gws_volume,gws_epsilon,force_closure,signal,log",
     );
-    for m in ms {
-        let _ = writeln!(
+    for k in &keys {
+        let _ = write!(s, ",{}", super::table::csv_field(k));
+    }
+    s.push('\n');
+    for (i, m) in ms.iter().enumerate() {
+        let _ = write!(
             s,
             "{},{},{},{},{},{},{:.3},{},{},{},{:.6e},{:.6e},{},{},{}",
             m.scenario,
@@ -223,6 +270,11 @@ pub fn measurements_csv(ms: &[GraspMeasurement]) -> String {
             m.signal,
             m.path
         );
+        for k in &keys {
+            let v = points.get(i).and_then(|p| p.get(k)).map_or("", |v| v);
+            let _ = write!(s, ",{}", super::table::csv_field(v));
+        }
+        s.push('\n');
     }
     s
 }

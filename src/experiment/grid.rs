@@ -1,9 +1,11 @@
 //! The grid of runs of each experiment: objects × controllers × hands (× Exp 4a's
-//! configurations) × seeds.
+//! configurations) (× the points of a sweep) × seeds.
 use std::path::{Path, PathBuf};
 
+use super::sweep::{point_tag, points, SweepAxis, SweepPoint};
 use crate::model::HandKind;
 use crate::scenario::{Method, Scenario};
+use crate::shard::{shard_of, Shard};
 
 /// One run of a grid.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
@@ -20,22 +22,47 @@ pub struct GridRun {
     pub seed: u64,
     /// Exp 4a's object configuration (`exp4.configuration`), `None` elsewhere.
     pub configuration: Option<usize>,
+    /// The run's point of the sweep (`--sweep`), one `(key, value)` per axis; empty
+    /// without sweep.
+    pub sweep: SweepPoint,
 }
 
 impl GridRun {
-    /// The run's log file in `dir`: `<exp>_<object>_<controller>_<hand>[_c<k>]_s<seed>.mcap`.
-    pub fn log_path(&self, dir: &Path) -> PathBuf {
+    /// The run's log file name:
+    /// `<exp>_<object>_<controller>_<hand>[_c<k>][_<key>=<value>...]_s<seed>.mcap`.
+    pub fn log_name(&self) -> String {
         let c = self
             .configuration
             .map_or(String::new(), |k| format!("_c{k}"));
-        dir.join(format!(
-            "{}_{}_{}_{}{c}_s{}.mcap",
+        let tag = point_tag(&self.sweep);
+        let sweep = if tag.is_empty() {
+            tag
+        } else {
+            format!("_{tag}")
+        };
+        format!(
+            "{}_{}_{}_{}{c}{sweep}_s{}.mcap",
             self.scenario.name(),
             self.object,
             self.method.name(),
             self.hand.name(),
             self.seed
-        ))
+        )
+    }
+
+    /// The run's log file in `dir` ([`Self::log_name`]).
+    pub fn log_path(&self, dir: &Path) -> PathBuf {
+        dir.join(self.log_name())
+    }
+
+    /// The run's shard among `count` ([`crate::shard`]: FNV-1a of [`Self::log_name`]).
+    pub fn shard(&self, count: usize) -> usize {
+        shard_of(&self.log_name(), count)
+    }
+
+    /// Whether the run belongs to `shard`.
+    pub fn in_shard(&self, shard: &Shard) -> bool {
+        shard.contains(&self.log_name())
     }
 
     /// A short label for messages.
@@ -43,8 +70,13 @@ impl GridRun {
         let c = self
             .configuration
             .map_or(String::new(), |k| format!(" configuration {k}"));
+        let sweep: String = self
+            .sweep
+            .iter()
+            .map(|(k, v)| format!(" {k}={v}"))
+            .collect();
         format!(
-            "{} {} {} {}{c} seed {}",
+            "{} {} {} {}{c}{sweep} seed {}",
             self.scenario.name(),
             self.object,
             self.method.name(),
@@ -77,6 +109,32 @@ pub fn default_duration(scenario: Scenario) -> f64 {
 
 /// The runs of an experiment, in a fixed order.
 pub fn grid(scenario: Scenario, seeds: u64) -> Vec<GridRun> {
+    grid_with_sweep(scenario, seeds, &[])
+}
+
+/// The runs of an experiment at every point of a sweep, in a fixed order: per cell of the
+/// grid (object, controller, hand, configuration), every point
+/// ([`super::sweep::points`]), then every seed. The axes are not checked here
+/// ([`super::check_sweep`] does).
+pub fn grid_with_sweep(scenario: Scenario, seeds: u64, axes: &[SweepAxis]) -> Vec<GridRun> {
+    let cells = base_grid(scenario, 1);
+    let points = points(axes);
+    let mut runs = Vec::with_capacity(cells.len() * points.len() * seeds as usize);
+    for cell in cells {
+        for p in &points {
+            for seed in 0..seeds {
+                runs.push(GridRun {
+                    seed,
+                    sweep: p.clone(),
+                    ..cell.clone()
+                });
+            }
+        }
+    }
+    runs
+}
+
+fn base_grid(scenario: Scenario, seeds: u64) -> Vec<GridRun> {
     let mut runs = Vec::new();
     let mut push_c = |object: &str, method: Method, hand: HandKind, configuration| {
         for seed in 0..seeds {
@@ -87,6 +145,7 @@ pub fn grid(scenario: Scenario, seeds: u64) -> Vec<GridRun> {
                 hand,
                 seed,
                 configuration,
+                sweep: Vec::new(),
             });
         }
     };

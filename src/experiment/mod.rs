@@ -3,11 +3,20 @@
 mod grasp_table;
 mod grid;
 mod runner;
+mod sweep;
 mod table;
 
-pub use grasp_table::{grasp_markdown, grasp_table, measurements_csv, GraspRow, MeanStd};
-pub use grid::{default_duration, default_seeds, grid, GridRun};
-pub use runner::{
-    run_experiment, ExperimentError, ExperimentOptions, ExperimentReport, RunOutcome,
+pub use grasp_table::{
+    grasp_markdown, grasp_table, grasp_table_swept, measurements_csv, measurements_csv_swept,
+    GraspRow, MeanStd,
 };
-pub use table::{results_table, to_csv, to_markdown, GroupRow, PooledStats};
+pub use grid::{default_duration, default_seeds, grid, grid_with_sweep, GridRun};
+pub use runner::{
+    collect_experiment, log_status, run_experiment, ExperimentError, ExperimentOptions,
+    ExperimentReport, RunOutcome,
+};
+pub use sweep::{
+    apply_point, check_sweep, name_safe, point_map, point_tag, points, SweepAxis, SweepError,
+    SweepPoint,
+};
+pub use table::{csv_field, results_table, sweep_keys, to_csv, to_markdown, GroupRow, PooledStats};

@@ -1,13 +1,17 @@
-//! Runs a grid over the machine's cores with one progress bar, skipping runs whose log
-//! already exists for the same configuration and isolating failures.
+//! Runs a grid (or one shard of it) over the machine's cores with one progress bar,
+//! skipping runs whose log already exists for the same configuration and isolating
+//! failures; and collects a grid whose runs were made elsewhere (the shards of a cluster
+//! job) from the logs in its folder.
 use std::path::{Path, PathBuf};
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::{grid, results_table, GridRun, GroupRow};
+use super::{apply_point, check_sweep, grid_with_sweep, results_table, GridRun, GroupRow};
+use super::{SweepAxis, SweepError};
 use crate::log::LogReader;
 use crate::metrics::{summarize_log, Summary};
 use crate::scenario::{run, RunConfig, RunRequest, Scenario};
+use crate::shard::Shard;
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -22,10 +26,65 @@ pub struct ExperimentOptions {
     pub jobs: usize,
     /// Simulated duration of each run (s).
     pub duration: f64,
-    /// Configuration of every run.
+    /// Configuration of every run (before the sweep's settings).
     pub config: RunConfig,
+    /// Sweep axes (`--sweep`); empty: none.
+    pub sweep: Vec<SweepAxis>,
+    /// Only the runs of this shard (`--shard K/N`); `None`: every run.
+    pub shard: Option<Shard>,
     /// Show a progress bar.
     pub progress: bool,
+}
+
+impl ExperimentOptions {
+    /// Every run of the experiment's grid with its sweep (all shards), in grid order.
+    pub fn grid(&self) -> Vec<GridRun> {
+        grid_with_sweep(self.scenario, self.seeds, &self.sweep)
+    }
+
+    /// The runs of [`Self::shard`] (all without one), in grid order.
+    pub fn runs(&self) -> Vec<GridRun> {
+        let mut runs = self.grid();
+        if let Some(shard) = &self.shard {
+            runs.retain(|r| r.in_shard(shard));
+        }
+        runs
+    }
+
+    /// The request that makes `run`'s log in [`Self::out_dir`].
+    pub fn request(&self, run: &GridRun) -> Result<RunRequest, SweepError> {
+        let mut config = apply_point(&self.config, &run.sweep)?;
+        if let Some(k) = run.configuration {
+            config.exp4.configuration = k;
+        }
+        Ok(RunRequest {
+            scenario: run.scenario,
+            seed: run.seed,
+            duration: self.duration,
+            hand: run.hand,
+            object: Some(run.object.clone()),
+            method: run.method,
+            config,
+            out: run.log_path(&self.out_dir),
+            progress: false,
+        })
+    }
+
+    /// Checks the seeds, the duration and the sweep.
+    pub fn validate(&self) -> Result<(), ExperimentError> {
+        if self.seeds == 0 {
+            return Err(ExperimentError::Invalid(
+                "--seeds must be at least 1".into(),
+            ));
+        }
+        if !(self.duration > 0.0) || !self.duration.is_finite() {
+            return Err(ExperimentError::Invalid(
+                "--duration must be positive".into(),
+            ));
+        }
+        check_sweep(self.scenario, &self.config, &self.sweep, &[])?;
+        Ok(())
+    }
 }
 
 /// How one run of the grid ended.
@@ -62,6 +121,9 @@ pub enum ExperimentError {
     /// Invalid options.
     #[error("invalid experiment options: {0}")]
     Invalid(String),
+    /// A sweep axis that cannot be run.
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
     /// Writing the results failed.
     #[error("cannot write {path}: {source}")]
     Write {
@@ -72,80 +134,123 @@ pub enum ExperimentError {
     },
 }
 
-/// Whether `path` holds a complete log of exactly this run and configuration.
-fn up_to_date(path: &Path, req: &RunRequest) -> Option<Summary> {
-    let reader = LogReader::open(path).ok()?;
-    let h = reader.header();
-    let same = h.scenario == req.scenario.name()
-        && h.controller == req.method.name()
-        && h.hand == req.hand.name()
-        && Some(h.object.as_str()) == req.object.as_deref()
-        && h.seed == req.seed
-        && h.duration == req.duration
-        && h.version == crate::VERSION
-        && h.options_toml == req.config.to_toml();
-    if !same {
-        return None;
+/// `Ok` with the log's summary when `path` holds a complete, undamaged log of exactly this
+/// run and configuration written by this program version; else why not (`missing`, …).
+pub fn log_status(path: &Path, req: &RunRequest) -> Result<Summary, String> {
+    if !path.exists() {
+        return Err("missing".into());
     }
-    let (summary, damage) = summarize_log(path).ok()?;
-    (damage.is_none() && summary.wall_time_s.is_some()).then_some(summary)
+    let reader = LogReader::open(path)
+        .map_err(|e| format!("unreadable: {}", crate::scenario::error_chain(&e)))?;
+    let h = reader.header();
+    let differing: Vec<&str> = [
+        ("scenario", h.scenario == req.scenario.name()),
+        ("controller", h.controller == req.method.name()),
+        ("hand", h.hand == req.hand.name()),
+        ("object", Some(h.object.as_str()) == req.object.as_deref()),
+        ("seed", h.seed == req.seed),
+        ("duration", h.duration == req.duration),
+        ("program version", h.version == crate::VERSION),
+        ("options", h.options_toml == req.config.to_toml()),
+    ]
+    .into_iter()
+    .filter(|(_, same)| !same)
+    .map(|(what, _)| what)
+    .collect();
+    if !differing.is_empty() {
+        return Err(format!(
+            "the log is of another run ({} differ)",
+            differing.join(", ")
+        ));
+    }
+    drop(reader);
+    let (summary, damage) = summarize_log(path)
+        .map_err(|e| format!("unreadable: {}", crate::scenario::error_chain(&e)))?;
+    if let Some(d) = damage {
+        return Err(format!("damaged: {d}"));
+    }
+    if summary.wall_time_s.is_none() {
+        return Err("incomplete: no footer (the run was killed or is still running)".into());
+    }
+    Ok(summary)
 }
 
-/// Runs the experiment's grid.
+fn bar(opts: &ExperimentOptions, len: usize, what: &str) -> ProgressBar {
+    if !opts.progress {
+        return ProgressBar::hidden();
+    }
+    let b = ProgressBar::new(len as u64);
+    b.set_style(
+        ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} runs ({eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    b.set_message(what.to_string());
+    b
+}
+
+/// Runs the experiment's grid, or the runs of [`ExperimentOptions::shard`]; the report has
+/// the runs done, in grid order.
 pub fn run_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, ExperimentError> {
-    if opts.seeds == 0 {
-        return Err(ExperimentError::Invalid(
-            "--seeds must be at least 1".into(),
-        ));
-    }
-    if !(opts.duration > 0.0) || !opts.duration.is_finite() {
-        return Err(ExperimentError::Invalid(
-            "--duration must be positive".into(),
-        ));
-    }
+    opts.validate()?;
     std::fs::create_dir_all(&opts.out_dir).map_err(|source| ExperimentError::OutDir {
         path: opts.out_dir.display().to_string(),
         source,
     })?;
-    let runs = grid(opts.scenario, opts.seeds);
-    let bar = if opts.progress {
-        let b = ProgressBar::new(runs.len() as u64);
-        b.set_style(
-            ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} runs ({eta})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b.set_message(opts.scenario.name().to_string());
-        b
-    } else {
-        ProgressBar::hidden()
+    let runs = opts.runs();
+    let label = match &opts.shard {
+        Some(s) => format!("{} shard {s}", opts.scenario.name()),
+        None => opts.scenario.name().to_string(),
     };
+    let bar = bar(opts, runs.len(), &label);
     let outcomes = crate::par::map_ordered(&runs, opts.jobs, |r| {
-        let out = r.log_path(&opts.out_dir);
-        let mut config = opts.config.clone();
-        if let Some(k) = r.configuration {
-            config.exp4.configuration = k;
-        }
-        let req = RunRequest {
-            scenario: r.scenario,
-            seed: r.seed,
-            duration: opts.duration,
-            hand: r.hand,
-            object: Some(r.object.clone()),
-            method: r.method,
-            config,
-            out: out.clone(),
-            progress: false,
+        let outcome = match opts.request(r) {
+            Err(e) => RunOutcome::Failed(e.to_string()),
+            Ok(req) => match log_status(&req.out, &req) {
+                Ok(s) => RunOutcome::Skipped(s),
+                Err(_) => match run(&req) {
+                    Ok(res) => RunOutcome::Ran(res.summary),
+                    Err(e) => {
+                        let msg = crate::scenario::error_chain(&e);
+                        bar.println(format!("run failed: {} ({msg})", r.label()));
+                        RunOutcome::Failed(msg)
+                    }
+                },
+            },
         };
-        let outcome = match up_to_date(&out, &req) {
-            Some(s) => RunOutcome::Skipped(s),
-            None => match run(&req) {
-                Ok(res) => RunOutcome::Ran(res.summary),
-                Err(e) => {
-                    let msg = crate::scenario::error_chain(&e);
-                    bar.println(format!("run failed: {} ({msg})", r.label()));
-                    RunOutcome::Failed(msg)
-                }
+        bar.inc(1);
+        outcome
+    });
+    bar.finish_and_clear();
+    let runs: Vec<(GridRun, RunOutcome)> = runs.into_iter().zip(outcomes).collect();
+    let table = results_table(&runs);
+    Ok(ExperimentReport { runs, table })
+}
+
+/// Reads the logs of every run of the grid (all shards) from [`ExperimentOptions::out_dir`]
+/// without running anything: an up-to-date log is [`RunOutcome::Skipped`], any other is
+/// [`RunOutcome::Failed`] with the reason ([`log_status`]: `missing`, of another run,
+/// damaged, incomplete). The table is over the usable logs.
+pub fn collect_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, ExperimentError> {
+    opts.validate()?;
+    if !opts.out_dir.is_dir() {
+        return Err(ExperimentError::OutDir {
+            path: opts.out_dir.display().to_string(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder"),
+        });
+    }
+    let runs = opts.grid();
+    let bar = bar(
+        opts,
+        runs.len(),
+        &format!("{} collect", opts.scenario.name()),
+    );
+    let outcomes = crate::par::map_ordered(&runs, opts.jobs, |r| {
+        let outcome = match opts.request(r) {
+            Err(e) => RunOutcome::Failed(e.to_string()),
+            Ok(req) => match log_status(&req.out, &req) {
+                Ok(s) => RunOutcome::Skipped(s),
+                Err(why) => RunOutcome::Failed(why),
             },
         };
         bar.inc(1);

@@ -1,6 +1,8 @@
 //! The results table of an experiment in the paper's Table 3 layout: per object, controller
 //! and hand, mean ± std over all time steps of all seeds of the contacts per step and the
-//! maximum and average contact force per step; written as CSV, Markdown and JSON.
+//! maximum and average contact force per step; written as CSV, Markdown and JSON. A swept
+//! grid has one row per point of the sweep too, named by its settings.
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
@@ -49,6 +51,10 @@ pub struct GroupRow {
     pub controller: String,
     /// Hand variant.
     pub hand: String,
+    /// The sweep's settings of the row (`control.contact_force` → `0.8`); empty (and left
+    /// out of the JSON) without sweep.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub sweep: BTreeMap<String, String>,
     /// Runs that contributed.
     pub runs: usize,
     /// Runs that failed.
@@ -61,28 +67,34 @@ pub struct GroupRow {
     pub avg_force_n: PooledStats,
 }
 
-/// Groups the runs by (object, controller, hand), in grid order.
+type GroupKey = (String, String, String, Vec<(String, String)>);
+
+fn group_key(r: &GridRun) -> GroupKey {
+    (
+        r.object.clone(),
+        r.method.name().to_string(),
+        r.hand.name().to_string(),
+        r.sweep.clone(),
+    )
+}
+
+/// Groups the runs by (object, controller, hand, sweep point), in grid order.
 pub fn results_table(runs: &[(GridRun, RunOutcome)]) -> Vec<GroupRow> {
-    let mut keys: Vec<(String, String, String)> = Vec::new();
+    let mut keys: Vec<GroupKey> = Vec::new();
     for (r, _) in runs {
-        let k = (
-            r.object.clone(),
-            r.method.name().to_string(),
-            r.hand.name().to_string(),
-        );
+        let k = group_key(r);
         if !keys.contains(&k) {
             keys.push(k);
         }
     }
     keys.into_iter()
-        .map(|(object, controller, hand)| {
+        .map(|key| {
             let group: Vec<&RunOutcome> = runs
                 .iter()
-                .filter(|(r, _)| {
-                    r.object == object && r.method.name() == controller && r.hand.name() == hand
-                })
+                .filter(|(r, _)| group_key(r) == key)
                 .map(|(_, o)| o)
                 .collect();
+            let (object, controller, hand, point) = key;
             let summaries: Vec<_> = group
                 .iter()
                 .filter_map(|o| match o {
@@ -106,6 +118,7 @@ pub fn results_table(runs: &[(GridRun, RunOutcome)]) -> Vec<GroupRow> {
                 object,
                 controller,
                 hand,
+                sweep: super::point_map(&point),
                 runs: summaries.len(),
                 failed: group.len() - summaries.len(),
                 contacts: PooledStats::pool(&contacts),
@@ -116,13 +129,35 @@ pub fn results_table(runs: &[(GridRun, RunOutcome)]) -> Vec<GroupRow> {
         .collect()
 }
 
-/// The table as CSV.
+/// The swept keys of a table's rows, sorted.
+pub fn sweep_keys<'a>(rows: impl IntoIterator<Item = &'a BTreeMap<String, String>>) -> Vec<String> {
+    let mut keys: Vec<String> = rows.into_iter().flat_map(|m| m.keys().cloned()).collect();
+    keys.sort();
+    keys.dedup();
+    keys
+}
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break.
+pub fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The table as CSV; a swept table has one more column per swept key, at the end.
 pub fn to_csv(rows: &[GroupRow]) -> String {
+    let keys = sweep_keys(rows.iter().map(|r| &r.sweep));
     let mut s = String::from(
-        "object,controller,hand,runs,failed,contacts_mean,contacts_std,max_force_mean_n,max_force_std_n,avg_force_mean_n,avg_force_std_n\n",
+        "object,controller,hand,runs,failed,contacts_mean,contacts_std,max_force_mean_n,max_force_std_n,avg_force_mean_n,avg_force_std_n",
     );
+    for k in &keys {
+        let _ = write!(s, ",{}", csv_field(k));
+    }
+    s.push('\n');
     for r in rows {
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
             r.object,
@@ -137,19 +172,35 @@ pub fn to_csv(rows: &[GroupRow]) -> String {
             r.avg_force_n.mean,
             r.avg_force_n.std
         );
+        for k in &keys {
+            let _ = write!(s, ",{}", csv_field(r.sweep.get(k).map_or("", |v| v)));
+        }
+        s.push('\n');
     }
     s
 }
 
-/// The table as Markdown, in the layout of the paper's Table 3.
+/// The table as Markdown, in the layout of the paper's Table 3; a swept table has one
+/// more column per swept key, after the hand.
 pub fn to_markdown(rows: &[GroupRow]) -> String {
-    let mut s = String::from(
-        "| Object | Controller | Hand | Runs | Contacts per step | Max force per step (N) | Avg force per step (N) |\n|---|---|---|---|---|---|---|\n",
-    );
+    let keys = sweep_keys(rows.iter().map(|r| &r.sweep));
+    let mut s = String::from("| Object | Controller | Hand |");
+    for k in &keys {
+        let _ = write!(s, " {k} |");
+    }
+    s.push_str(" Runs | Contacts per step | Max force per step (N) | Avg force per step (N) |\n|---|---|---|");
+    for _ in &keys {
+        s.push_str("---|");
+    }
+    s.push_str("---|---|---|---|\n");
     for r in rows {
+        let mut swept = String::new();
+        for k in &keys {
+            let _ = write!(swept, " {} |", r.sweep.get(k).map_or("", |v| v));
+        }
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {}{} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} |",
+            "| {} | {} | {} |{swept} {}{} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} |",
             r.object,
             r.controller,
             r.hand,
