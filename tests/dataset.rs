@@ -498,3 +498,67 @@ fn the_catalog_names_exp4_configurations_and_sensors_and_reads_older_catalogs() 
         .all(|r| r.configuration.is_empty() && r.sensor.is_empty()));
     assert_eq!(back[1].steps, rows[1].steps);
 }
+
+#[test]
+fn a_sweeps_options_are_catalog_columns_that_queries_compare_as_numbers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let runs = tmp.path().join("runs");
+    let r = runs.to_str().unwrap();
+    ok(&palpate(&[
+        "experiment",
+        "exp1",
+        "--seeds",
+        "1",
+        "--duration",
+        "0.2",
+        "--sweep",
+        "control.contact_force=0.5,0.7",
+        "--set",
+        "skin.threshold=0.01",
+        "--jobs",
+        "2",
+        "--quiet",
+        "--out-dir",
+        r,
+    ]));
+    let catalog = tmp.path().join("catalog.parquet");
+    let c = catalog.to_str().unwrap();
+    ok(&palpate(&["dataset", "index", r, "--out", c]));
+    let rows = dataset::read_catalog(&catalog).unwrap();
+    assert_eq!(rows.len(), 2);
+    // 0.5 is the preset's contact force: only the other run's differs from it.
+    let opts: Vec<&BTreeMap<String, String>> = rows.iter().map(|r| &r.options).collect();
+    assert_eq!(
+        opts[0],
+        &BTreeMap::from([("skin.threshold".to_string(), "0.01".to_string())])
+    );
+    assert_eq!(
+        opts[1].get("control.contact_force").map(String::as_str),
+        Some("0.7")
+    );
+    let df = dataset::read_parquet(&catalog).unwrap();
+    let col = df.column("control.contact_force").unwrap();
+    let values: Vec<String> = (0..2).map(|i| col.get(i).unwrap().to_string()).collect();
+    assert_eq!(values, ["\"0.5\"", "\"0.7\""]);
+    // Numeric comparison over the text column, quoted because of the dot.
+    let q = dataset::query(&catalog, Some("\"control.contact_force\" > 0.6")).unwrap();
+    let selected = dataset::from_dataframe(&q, &catalog).unwrap();
+    assert_eq!(selected.len(), 1);
+    assert!(selected[0].path.contains("control.contact_force=0.7"));
+    let q = dataset::query(&catalog, Some("\"skin.threshold\" = 0.01")).unwrap();
+    assert_eq!(q.height(), 2);
+    // Re-indexing reuses the rows with their options; a catalog without the option
+    // columns (written before they existed) reads with no options.
+    ok(&palpate(&["dataset", "index", r, "--out", c]));
+    assert_eq!(dataset::read_catalog(&catalog).unwrap(), rows);
+    let mut old = df
+        .drop("control.contact_force")
+        .unwrap()
+        .drop("skin.threshold")
+        .unwrap();
+    let old_path = tmp.path().join("old.parquet");
+    dataset::write_parquet_file(&mut old, &old_path).unwrap();
+    let back = dataset::read_catalog(&old_path).unwrap();
+    assert!(back.iter().all(|r| r.options.is_empty()));
+    assert_eq!(back[1].steps, rows[1].steps);
+}

@@ -8,10 +8,15 @@
 //!   figures of `palpate summary`, a BLAKE3 hash of the file's bytes, and a `valid` flag with
 //!   the `reason` when a log is damaged, was killed, stopped early, raised warnings or lacks
 //!   its step channel. A log that cannot be read is a row with `valid = false`, never an
-//!   error of the whole index. Re-indexing into an existing catalog reads only files whose
+//!   error of the whole index. Every option a run was configured with that differs from
+//!   its scenario's preset (`--set`, `--config`, an experiment's `--sweep`) is a column
+//!   named by its dotted key (`control.contact_force`), holding each row's value as text
+//!   (TOML, strings without quotes; the preset's value in rows that kept it, null in rows
+//!   whose options are not palpate's), so a sweep's axes are columns of its catalog. Re-indexing into an existing catalog reads only files whose
 //!   size or modification time changed (both are recorded in the catalog).
-//! - [`query`] runs `SELECT * FROM catalog WHERE <expr>` in SQLite; [`duplicates`]
-//!   groups rows by content hash.
+//! - [`query`] runs `SELECT * FROM catalog WHERE <expr>` in SQLite (the option columns
+//!   have numeric affinity there: `"control.contact_force" > 0.5` compares numbers; quote
+//!   the dotted names); [`duplicates`] groups rows by content hash.
 //! - [`export`] writes `scenario=…/controller=…/object=…/<run>.parquet` (the step table of
 //!   [`crate::metrics::StepTable`]) and the selected catalog rows as `catalog.parquet` and
 //!   `catalog.json` beside them.
@@ -122,6 +127,65 @@ pub struct CatalogRow {
     pub valid: bool,
     /// Why it is not (several reasons joined with `; `), empty when valid.
     pub reason: String,
+    /// The options that differ from the scenario's preset: dotted key → value (TOML text,
+    /// strings without quotes). One column per key of any row (see the module doc).
+    pub options: BTreeMap<String, String>,
+}
+
+/// Every option of `cfg` by dotted key, values as TOML text (strings without quotes).
+fn flat_options(cfg: &crate::scenario::RunConfig) -> BTreeMap<String, String> {
+    fn walk(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, x) in t {
+                    walk(&format!("{prefix}{k}."), x, out);
+                }
+            }
+            toml::Value::String(s) => {
+                out.insert(prefix.trim_end_matches('.').to_string(), s.clone());
+            }
+            other => {
+                out.insert(prefix.trim_end_matches('.').to_string(), other.to_string());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    if let Ok(v) = toml::Value::try_from(cfg) {
+        walk("", &v, &mut out);
+    }
+    out
+}
+
+/// The options of `cfg` that differ from the preset of `scenario`
+/// ([`crate::scenario::RunConfig::preset`]).
+pub fn option_changes(
+    scenario: &str,
+    cfg: &crate::scenario::RunConfig,
+) -> BTreeMap<String, String> {
+    let preset = flat_options(&crate::scenario::RunConfig::preset(scenario));
+    flat_options(cfg)
+        .into_iter()
+        .filter(|(k, v)| preset.get(k) != Some(v))
+        .collect()
+}
+
+/// The presets' options by scenario, computed once per scenario of a catalog.
+#[derive(Default)]
+struct Presets(BTreeMap<String, BTreeMap<String, String>>);
+
+impl Presets {
+    fn value(&mut self, scenario: &str, key: &str) -> Option<String> {
+        self.0
+            .entry(scenario.to_string())
+            .or_insert_with(|| flat_options(&crate::scenario::RunConfig::preset(scenario)))
+            .get(key)
+            .cloned()
+    }
+}
+
+/// Whether a catalog column holds an option (a dotted key): the fixed columns have no dot.
+fn is_option_column(name: &str) -> bool {
+    name.contains('.')
 }
 
 /// What [`index`] did.
@@ -231,6 +295,7 @@ pub fn index_file(path: &Path, rel: &str) -> DatasetResult<CatalogRow> {
         mtime_ns,
         valid: false,
         reason: String::new(),
+        options: BTreeMap::new(),
     };
     let mut reader = match LogReader::open(path) {
         Ok(r) => r,
@@ -291,6 +356,7 @@ pub fn index_file(path: &Path, rel: &str) -> DatasetResult<CatalogRow> {
                 .get(cfg.exp4.configuration)
                 .map_or(String::new(), |c| c.to_string());
         }
+        row.options = option_changes(&row.scenario, &cfg);
     }
     row.version = header.version;
     row.steps = summary.steps;
@@ -326,7 +392,8 @@ pub const COLUMNS: [&str; 19] = [
     "reason",
 ];
 
-/// Catalog rows as a DataFrame with [`COLUMNS`].
+/// Catalog rows as a DataFrame with [`COLUMNS`], then one column per option key of any
+/// row's [`CatalogRow::options`], sorted.
 pub fn to_dataframe(rows: &[CatalogRow]) -> DatasetResult<DataFrame> {
     fn s<T>(rows: &[CatalogRow], f: impl Fn(&CatalogRow) -> T) -> Vec<T> {
         rows.iter().map(f).collect()
@@ -386,6 +453,23 @@ pub fn to_dataframe(rows: &[CatalogRow]) -> DatasetResult<DataFrame> {
             Series::new("".into(), s(rows, |r| r.reason.clone())),
         ),
     ];
+    let mut cols = cols;
+    let keys: std::collections::BTreeSet<&String> =
+        rows.iter().flat_map(|r| r.options.keys()).collect();
+    let mut presets = Presets::default();
+    for key in keys {
+        // A row that kept the preset's value shows it; a row without palpate options
+        // (its sensor is unknown) has none.
+        let values: Vec<Option<String>> = rows
+            .iter()
+            .map(|r| match r.options.get(key) {
+                Some(v) => Some(v.clone()),
+                None if !r.sensor.is_empty() => presets.value(&r.scenario, key),
+                None => None,
+            })
+            .collect();
+        cols.push(c(key, Series::new("".into(), values)));
+    }
     DataFrame::new(rows.len(), cols).map_err(table("building the catalog"))
 }
 
@@ -456,6 +540,25 @@ pub fn from_dataframe(df: &DataFrame, label: &Path) -> DatasetResult<Vec<Catalog
     let mtime_ns = u64s("mtime_ns")?;
     let valid = bools("valid")?;
     let reason = strings("reason")?;
+    // Option columns (catalogs written before they existed have none): a row's options
+    // are the values that differ from its scenario's preset.
+    let mut options = vec![BTreeMap::new(); df.height()];
+    let mut presets = Presets::default();
+    for col in df.columns() {
+        let name = col.name().as_str();
+        if !is_option_column(name) {
+            continue;
+        }
+        let s = col.as_materialized_series();
+        let ca = s.str().map_err(|e| bad(format!("column `{name}`: {e}")))?;
+        for (i, opts) in options.iter_mut().enumerate() {
+            if let Some(v) = ca.get(i) {
+                if presets.value(&scenario[i], name).as_deref() != Some(v) {
+                    opts.insert(name.to_string(), v.to_string());
+                }
+            }
+        }
+    }
     Ok((0..df.height())
         .map(|i| CatalogRow {
             path: path[i].clone(),
@@ -477,6 +580,7 @@ pub fn from_dataframe(df: &DataFrame, label: &Path) -> DatasetResult<Vec<Catalog
             mtime_ns: mtime_ns[i],
             valid: valid[i],
             reason: reason[i].clone(),
+            options: std::mem::take(&mut options[i]),
         })
         .collect())
 }
@@ -587,7 +691,16 @@ fn sql_rows(df: &DataFrame, sql: &str) -> rusqlite::Result<Vec<IdxSize>> {
     let cols = df.columns();
     let quote = |n: &str| format!("\"{}\"", n.replace('"', "\"\""));
     let mut decl = vec![format!("{ROW} INTEGER")];
-    decl.extend(cols.iter().map(|c| quote(c.name().as_str())));
+    // Option columns hold TOML text; numeric affinity stores the numbers among them as
+    // numbers, so that `"control.contact_force" > 0.5` compares numerically.
+    decl.extend(cols.iter().map(|c| {
+        let name = c.name().as_str();
+        if is_option_column(name) {
+            format!("{} NUMERIC", quote(name))
+        } else {
+            quote(name)
+        }
+    }));
     db.execute_batch(&format!("CREATE TABLE catalog ({})", decl.join(", ")))?;
     let marks = vec!["?"; cols.len() + 1].join(", ");
     {
@@ -599,6 +712,7 @@ fn sql_rows(df: &DataFrame, sql: &str) -> rusqlite::Result<Vec<IdxSize>> {
             values.push(Value::Integer(i as i64));
             for c in cols {
                 values.push(match c.get(i) {
+                    Ok(AnyValue::Null) => Value::Null,
                     Ok(AnyValue::Boolean(b)) => Value::Integer(b as i64),
                     Ok(AnyValue::String(s)) => Value::Text(s.to_string()),
                     Ok(AnyValue::StringOwned(s)) => Value::Text(s.to_string()),
