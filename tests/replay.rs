@@ -398,3 +398,147 @@ fn replay_check_and_diff_on_the_command_line() {
         .unwrap();
     assert!(tau["steps_differing"].as_u64().unwrap() > 0);
 }
+
+fn rows(out: &Output) -> Vec<serde_json::Value> {
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{e}: {}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    v["logs"].as_array().unwrap().clone()
+}
+
+#[test]
+fn a_set_of_logs_replays_sharded_with_one_row_of_torque_differences_per_log() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("runs");
+    std::fs::create_dir_all(dir.join("exp2")).unwrap();
+    std::fs::copy(golden_path("exp1"), dir.join("exp1.mcap")).unwrap();
+    for g in ["exp2-active", "exp2-low-compliance"] {
+        std::fs::copy(golden_path(g), dir.join("exp2").join(format!("{g}.mcap"))).unwrap();
+    }
+    let d = dir.to_str().unwrap();
+    let set = [
+        "--set",
+        "control.contact_force=0.8",
+        "--json",
+        "--jobs",
+        "2",
+    ];
+    let all_args: Vec<&str> = ["replay", d].iter().chain(&set).copied().collect();
+    let out = palpate(tmp.path(), &all_args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let all = rows(&out);
+    let names: Vec<&str> = all.iter().map(|r| r["log"].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        [
+            "exp1.mcap",
+            "exp2/exp2-active.mcap",
+            "exp2/exp2-low-compliance.mcap"
+        ]
+    );
+    // Each row is that log's own replay.
+    let single = replay::replay_file(
+        &dir.join("exp1.mcap"),
+        None,
+        &["control.contact_force=0.8".to_string()],
+        &ReplayOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(all[0]["steps"], single.steps);
+    assert_eq!(all[0]["steps_differing"], single.torques.steps_differing);
+    assert_eq!(all[0]["max"].as_f64().unwrap(), single.torques.max);
+    assert_eq!(all[0]["changes"][0], "control.contact_force=0.8 (0.5)");
+    // The active controller's torques change in contact; the PD baseline ignores the
+    // contact force.
+    assert!(all[1]["steps_differing"].as_u64().unwrap() > 0);
+    assert!(all[1]["worst_joint"].as_str().unwrap() != "");
+    assert_eq!(all[2]["identical"], true);
+    assert_eq!(all[2]["worst_joint"], "");
+    // Two shards: every log in exactly one, with the same row.
+    let mut union = Vec::new();
+    for k in 0..2 {
+        let shard = format!("{k}/2");
+        let args: Vec<&str> = ["replay", d, "--shard", &shard]
+            .iter()
+            .chain(&set)
+            .copied()
+            .collect();
+        let out = palpate(tmp.path(), &args);
+        assert!(out.status.success());
+        for r in rows(&out) {
+            assert_eq!(r["shard"], k);
+            union.push(r);
+        }
+    }
+    union.sort_by_key(|r| r["log"].as_str().unwrap().to_string());
+    let mut unsharded = all.clone();
+    for r in &mut unsharded {
+        r["shard"] = serde_json::json!(0);
+    }
+    for r in &mut union {
+        r["shard"] = serde_json::json!(0);
+    }
+    assert_eq!(union, unsharded);
+    // A catalog query selects the logs; unchanged options replay bit for bit (--check).
+    let catalog = dir.join("catalog.parquet");
+    let out = palpate(
+        tmp.path(),
+        &["dataset", "index", d, "--out", catalog.to_str().unwrap()],
+    );
+    assert!(out.status.success());
+    let c = catalog.to_str().unwrap();
+    let out = palpate(
+        tmp.path(),
+        &[
+            "replay",
+            "--catalog",
+            c,
+            "--where",
+            "scenario = 'exp2'",
+            "--check",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("exp2/exp2-active.mcap") && !text.contains("exp1.mcap"),
+        "{text}"
+    );
+    assert!(text.contains("2 logs replayed: 2 bit-identical"), "{text}");
+    // A changed option fails --check; a file that is no log is an error naming it.
+    let out = palpate(
+        tmp.path(),
+        &[
+            "replay",
+            "--catalog",
+            c,
+            "--set",
+            "control.contact_force=0.8",
+            "--check",
+        ],
+    );
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("check failed: 2 of 3 logs"));
+    std::fs::write(dir.join("junk.mcap"), b"not a log").unwrap();
+    let out = palpate(tmp.path(), &["replay", d, "--shard", "0/1"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("1 of 4 logs could not be replayed: junk.mcap"),
+        "{err}"
+    );
+    let out = palpate(tmp.path(), &["replay", d, "--shard", "2/2"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("2/2"));
+}

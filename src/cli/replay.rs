@@ -3,22 +3,44 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use palpate::replay::{self, golden, DiffReport, ReplayOptions, ReplayReport};
+use palpate::replay::{
+    self, golden, BatchOptions, BatchReport, DiffReport, ReplayOptions, ReplayReport,
+};
 
 use super::{print_line, CliError};
 
 /// Arguments of `palpate replay`.
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
-    /// The MCAP log to replay (a palpate run, a hardware or an imported log).
-    log: PathBuf,
+    /// The MCAP log to replay (a palpate run, a hardware or an imported log), or a folder:
+    /// every `*.mcap` under it, one summary row each.
+    #[arg(required_unless_present = "catalog")]
+    log: Option<PathBuf>,
+    /// Replay the logs of a dataset catalog (`palpate dataset index`) instead, those the
+    /// --where query selects.
+    #[arg(long, conflicts_with = "log")]
+    catalog: Option<PathBuf>,
+    /// SQL expression over the catalog's columns selecting the logs (default: all).
+    #[arg(long = "where", value_name = "EXPR", requires = "catalog")]
+    where_: Option<String>,
+    /// Folder the catalog's paths are relative to (default: the catalog's folder).
+    #[arg(long, requires = "catalog")]
+    root: Option<PathBuf>,
+    /// Of a set of logs, replay only shard K of N: the logs whose relative path's FNV-1a
+    /// hash is K modulo N.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// Logs of a set replayed at once (default: the number of cores).
+    #[arg(long)]
+    jobs: Option<usize>,
     /// TOML file whose options replace the logged ones (same format as `run --config`).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Change one option, e.g. `--set control.contact_force=0.8` (repeatable; after --config).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
-    /// Write a log with the replayed steps and both torque streams (/palpate/replay).
+    /// Write a log with the replayed steps and both torque streams (/palpate/replay); for a
+    /// set of logs a folder, one log per replayed log at its relative path.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Exit non-zero when any torque differs from the logged one by more than --tolerance.
@@ -197,6 +219,117 @@ fn json<T: serde::Serialize>(v: &T) -> String {
     serde_json::to_string_pretty(v).expect("report serialises")
 }
 
+fn fmt_batch(r: &BatchReport) -> String {
+    let mut s = String::new();
+    let mut changes: Vec<&str> = r
+        .logs
+        .iter()
+        .flat_map(|l| l.changes.iter().map(String::as_str))
+        .collect();
+    changes.sort();
+    changes.dedup();
+    if changes.is_empty() {
+        s.push_str("options: as logged\n");
+    } else {
+        s.push_str(&format!("options: {}\n", changes.join(", ")));
+    }
+    let width = r.logs.iter().map(|l| l.log.len()).max().unwrap_or(3).max(3);
+    s.push_str(&format!(
+        "{:<width$} {:>9} {:>9} {:>12} {:>12}  worst joint\n",
+        "log", "steps", "differing", "max (N·m)", "RMS (N·m)"
+    ));
+    for l in &r.logs {
+        match &l.error {
+            Some(e) => s.push_str(&format!("{:<width$} error: {e}\n", l.log)),
+            None => s.push_str(&format!(
+                "{:<width$} {:>9} {:>9} {:>12.3e} {:>12.3e}  {}{}\n",
+                l.log,
+                l.steps,
+                l.steps_differing,
+                l.max,
+                l.rms,
+                if l.worst_joint.is_empty() {
+                    "-"
+                } else {
+                    &l.worst_joint
+                },
+                l.stopped
+                    .as_ref()
+                    .map_or(String::new(), |w| format!(" (stopped early: {w})"))
+            )),
+        }
+    }
+    let identical = r.logs.iter().filter(|l| l.identical).count();
+    let passed = r.logs.iter().filter(|l| l.passed).count();
+    s.push_str(&format!(
+        "{} logs replayed{}: {identical} bit-identical, {passed} within the tolerance, {} errors\n",
+        r.logs.len(),
+        r.shard.as_ref().map_or(String::new(), |k| format!(
+            " (shard {k} of a set of {})",
+            r.logs_in_set
+        )),
+        r.errors()
+    ));
+    s
+}
+
+/// `palpate replay` over a folder or a catalog's rows.
+fn replay_set(args: &ReplayArgs) -> Result<(), CliError> {
+    let shard = super::experiment::parse_shard(args.shard.as_deref())?;
+    if args.jobs == Some(0) {
+        return Err(CliError("--jobs must be at least 1".into()));
+    }
+    let err = |e: palpate::dataset::DatasetError| CliError::from_err(&e);
+    let set = match (&args.catalog, &args.log) {
+        (Some(c), _) => {
+            let root = args.root.clone().unwrap_or_else(|| {
+                c.parent()
+                    .filter(|p| !p.as_os_str().is_empty())
+                    .map(PathBuf::from)
+                    .unwrap_or_else(|| PathBuf::from("."))
+            });
+            replay::logs_in_catalog(c, args.where_.as_deref(), &root).map_err(err)?
+        }
+        (None, Some(dir)) => replay::logs_in_folder(dir).map_err(err)?,
+        (None, None) => return Err(CliError("give a log, a folder or --catalog".into())),
+    };
+    let opts = BatchOptions {
+        tolerance: args.tolerance,
+        out_dir: args.out.clone(),
+        jobs: args.jobs.unwrap_or_else(palpate::par::default_jobs),
+        shard,
+    };
+    let report = replay::replay_batch(&set, args.config.as_deref(), &args.set, &opts);
+    if args.json {
+        print_line(&json(&report))?;
+    } else {
+        print_line(fmt_batch(&report).trim_end())?;
+    }
+    let errors = report.errors();
+    if errors > 0 {
+        let names: Vec<&str> = report
+            .logs
+            .iter()
+            .filter(|l| l.error.is_some())
+            .map(|l| l.log.as_str())
+            .collect();
+        return Err(CliError(format!(
+            "{errors} of {} logs could not be replayed: {}",
+            report.logs.len(),
+            names.join(", ")
+        )));
+    }
+    if args.check && report.not_passed() > 0 {
+        return Err(CliError(format!(
+            "check failed: {} of {} logs differ from their log by more than {} N·m",
+            report.not_passed(),
+            report.logs.len(),
+            args.tolerance
+        )));
+    }
+    Ok(())
+}
+
 /// `palpate replay`.
 pub fn replay(args: ReplayArgs) -> Result<(), CliError> {
     if args.tolerance.is_nan() || args.tolerance < 0.0 || args.tolerance.is_infinite() {
@@ -205,12 +338,21 @@ pub fn replay(args: ReplayArgs) -> Result<(), CliError> {
             args.tolerance
         )));
     }
+    let log = match &args.log {
+        Some(l) if args.catalog.is_none() && !l.is_dir() => l.clone(),
+        _ => return replay_set(&args),
+    };
+    if args.shard.is_some() {
+        return Err(CliError(
+            "--shard splits a set of logs: give a folder or --catalog, not one log".into(),
+        ));
+    }
     let opts = ReplayOptions {
         tolerance: args.tolerance,
         out: args.out.clone(),
         progress: !args.quiet && !args.json,
     };
-    let report = replay::replay_file(&args.log, args.config.as_deref(), &args.set, &opts)
+    let report = replay::replay_file(&log, args.config.as_deref(), &args.set, &opts)
         .map_err(|e| CliError::from_err(&e))?;
     if args.json {
         print_line(&json(&report))?;

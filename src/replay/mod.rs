@@ -12,9 +12,12 @@
 //!   and simulated again, with changed options if asked.
 //! - [`diff_logs`]: two runs compared channel by channel and by their summary figures.
 //! - [`golden`]: the committed short logs of `data/golden/` and their checks.
+//! - [`replay_batch`]: the open-loop replay of a set of logs (a folder, a catalog query),
+//!   sharded like an experiment grid, one row of torque differences per log.
 //!
 //! The replay is a thin driver around the pure controller: MuJoCo is only used as a
 //! kinematics and dynamics model ([`crate::sim::Sim::set_state`]), never stepped.
+mod batch;
 mod context;
 mod diff;
 mod error;
@@ -23,6 +26,9 @@ mod open_loop;
 mod resim;
 mod torque_diff;
 
+pub use batch::{
+    logs_in_catalog, logs_in_folder, replay_batch, BatchLog, BatchOptions, BatchReport, BatchRow,
+};
 pub use context::{ReplayContext, LOG_VERSION_NOTE};
 pub use diff::{diff_logs, ChannelCount, DiffReport, FieldDiff, SummaryDelta};
 pub use error::ReplayError;
