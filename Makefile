@@ -1,5 +1,6 @@
 # The two entry points of the README. Both do the whole set-up first (MuJoCo runtime,
-# libclang for qhull's bindgen); the tests also set up the Python venv with rosbags.
+# libclang for qhull's bindgen); the tests also set up the Python venv with rosbags and
+# install SLURM (slurm-wlm, munge) for the one-node cluster of tests/slurm.rs.
 .PHONY: setup demo test bench
 
 setup:
@@ -15,6 +16,7 @@ demo: setup
 
 test: setup
 	./scripts/setup-python.sh
+	./scripts/setup-slurm.sh
 	cargo test --no-fail-fast
 
 bench: setup

@@ -16,7 +16,8 @@
 //! - [`experiment`] runs whole grids of an experiment and writes their tables;
 //! - [`replay`], [`recon`], [`bag`]: replays through the controller, tactile reconstruction,
 //!   ROS bags; [`par`] the order-preserving parallel map they share, [`shard`] the stable
-//!   split of grids and log sets into the parts of a cluster job.
+//!   split of grids and log sets into the parts of a cluster job;
+//! - [`slurm`] writes (and submits) the SLURM batch scripts of a sharded experiment.
 // `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -35,6 +36,7 @@ pub mod replay;
 pub mod scenario;
 pub mod shard;
 pub mod sim;
+pub mod slurm;
 
 /// Program version written into every log.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

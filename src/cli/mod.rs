@@ -11,6 +11,7 @@ mod object;
 mod recon;
 mod replay;
 mod run;
+mod slurm;
 mod summary;
 
 use std::path::PathBuf;
@@ -132,6 +133,10 @@ enum Command {
     /// or one shard of it (--shard), its plan (--plan), its tables from logs made elsewhere
     /// (--collect).
     Experiment(experiment::ExperimentArgs),
+    /// Cluster jobs: `palpate slurm experiment E ...` writes (and with --submit submits)
+    /// a SLURM job array of the grid's shards and a collect job.
+    #[command(subcommand)]
+    Slurm(slurm::SlurmCommand),
     /// Draw a figure from run logs: fig5 (Exp 1), fig9 (Exp 2), fig13 (Exp 3), fig18 (Exp 4a
     /// or 4b), timeline, coverage (over time), fig11 (tactile cloud, three views), fig4
     /// (growing cloud).
@@ -220,6 +225,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             replay,
         } => bench::bench(steps, sim_seconds, replay.as_deref()),
         Command::Experiment(args) => experiment::experiment(args),
+        Command::Slurm(cmd) => slurm::slurm(cmd),
         Command::Figure { figure, runs, out } => figure::figure(&figure, &runs, &out),
         Command::Replay(args) => replay::replay(args),
         Command::Resim(args) => replay::resim(args),
