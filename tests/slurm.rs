@@ -160,12 +160,14 @@ fn find(prog: &str) -> Option<PathBuf> {
     found
 }
 
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+/// Two distinct free ports on 127.0.0.1 (both held while picked, so they differ).
+fn free_ports() -> (u16, u16) {
+    let a = TcpListener::bind("127.0.0.1:0").unwrap();
+    let b = TcpListener::bind("127.0.0.1:0").unwrap();
+    (
+        a.local_addr().unwrap().port(),
+        b.local_addr().unwrap().port(),
+    )
 }
 
 /// The daemons of a one-node cluster, stopped (killed and reaped) when dropped.
@@ -290,7 +292,7 @@ impl Cluster {
         let p = |s: &str| d.join(s).display().to_string();
         let socket = p("run/munge.sock");
         let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let (ctld_port, d_port) = (free_port(), free_port());
+        let (ctld_port, d_port) = free_ports();
         let conf = d.join("slurm.conf");
         let text = format!(
             "ClusterName=palpatetest\n\
