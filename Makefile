@@ -1,5 +1,6 @@
 # The two entry points of the README. Both do the whole set-up first (MuJoCo runtime,
-# libclang for qhull's bindgen); the tests also set up the Python venv with rosbags.
+# libclang for qhull's bindgen); the tests also set up the Python venv with rosbags and
+# install SLURM (slurm-wlm, munge) for the one-node cluster of tests/slurm.rs.
 .PHONY: setup demo test bench
 
 setup:
@@ -17,6 +18,7 @@ demo: setup
 test:
 	@./scripts/phase.sh set-up ./scripts/setup.sh
 	@./scripts/phase.sh set-up-python ./scripts/setup-python.sh
+	@./scripts/phase.sh set-up-slurm ./scripts/setup-slurm.sh
 	@./scripts/phase.sh build cargo test --no-fail-fast --no-run
 	@./scripts/phase.sh tests cargo test --no-fail-fast
 
