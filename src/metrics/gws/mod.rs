@@ -33,15 +33,28 @@
 //!   commensurate and the metric independent of the object's size and of the unit
 //!   of length. (If every contact sits at `c`, the torques vanish and ρ = 1.)
 //! - **GWS.** The L1 form of Ferrari and Canny, as used by GraspIt! and Dex-Net:
-//!   the convex hull (computed with Qhull) of all `m × contacts` primitive wrenches,
-//!   i.e. the wrenches reachable when the sum of the contacts' normal forces is at
-//!   most 1.
-//! - **ε.** With the hull's facets written `a·w + b ≤ 0` (`|a| = 1`, outward `a`),
-//!   ε = min over facets of `−b`, the distance from the origin to the nearest facet
-//!   hyperplane, when the origin is strictly inside the hull (every `−b` above a
-//!   tolerance of 1e-10 × the largest wrench coordinate). Otherwise the grasp is not
-//!   in force closure: ε = 0 and `force_closure = false`; the volume is still
-//!   reported.
+//!   the convex hull `P` of all `m × contacts` primitive wrenches `w_i`, i.e. the
+//!   wrenches reachable when the sum of the contacts' normal forces is at most 1.
+//! - **ε.** The distance from the origin to the boundary of `P` when the origin is
+//!   strictly inside it: ε = min over unit `u` of the support `h(u) = max_i u·w_i`. The
+//!   reported ε is always `h(u*)` for an explicit unit facet normal `u*`
+//!   ([`GwsResult::epsilon_direction`]), i.e. the distance of a supporting hyperplane
+//!   of the wrenches, and it is within 1e-11 × the largest wrench coordinate of the
+//!   exact minimum. Otherwise (the origin on the boundary or outside, to within 1e-10 ×
+//!   that coordinate) the grasp is not in force closure: ε = 0 and
+//!   `force_closure = false`; the volume is still reported.
+//!
+//! # Method
+//!
+//! No Qhull: [`hull`] is a simplicial beneath–beyond hull in which every facet keeps the
+//! hyperplane through its own six wrenches (Qhull merges the many coplanar facets of
+//! grasp wrenches into facets whose averaged hyperplanes are not supporting hyperplanes
+//! of the wrenches, which put its ε up to 9 % low). ε comes from the expanding-polytope
+//! search of [`epsilon`], which builds only the part of the hull near its closest facet
+//! and stops with a certificate (a lower bound from the partial hull, an upper bound from
+//! the exact support); the volume, when asked ([`Quantities`]), from the complete hull.
+//! [`measure`] runs the rank check and retries on jogged input if a hull update fails its
+//! consistency checks.
 //!
 //! # Degenerate grasps
 //!
@@ -49,9 +62,7 @@
 //! contacts on a line, a frictionless grasp with too few contacts, coplanar
 //! frictionless contacts, …), give an `Ok` result with volume 0, ε 0, no force
 //! closure and a [`GwsResult::note`] saying why. The rank is checked with an SVD of
-//! the centred wrench matrix before Qhull is called; a precision failure of Qhull on
-//! nearly flat input is caught the same way. Qhull's own messages are captured,
-//! never printed.
+//! the centred wrench matrix before any hull is built.
 //!
 //! # Invariance
 //!
@@ -64,7 +75,8 @@
 //!
 //! # Contacts file
 //!
-//! [`GraspContacts`] is the JSON form, normals pointing into the object:
+//! [`GraspContacts`] is the JSON form of one grasp, normals pointing into the object
+//! (see [`contacts_file`] for files of many grasps):
 //!
 //! ```json
 //! {
@@ -80,10 +92,20 @@
 //! `torque_scale` is optional; when present it overrides
 //! [`GwsOptions::torque_scale`] (see [`GraspContacts::evaluate`]).
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
+pub mod contacts_file;
+mod epsilon;
+mod hull;
+mod measure;
+#[cfg(test)]
+mod qhull_reference;
+mod wrenches;
 
-use nalgebra::{DMatrix, Vector3};
 use serde::{Deserialize, Serialize};
+
+pub use contacts_file::{GraspContacts, GraspFile};
+pub use measure::Quantities;
+use measure::{measure, MeasureFailure};
+use wrenches::wrenches_with_tangents;
 
 /// Default friction coefficient μ of [`GwsOptions::mu`].
 pub const DEFAULT_MU: f64 = 0.5;
@@ -98,13 +120,6 @@ pub const MIN_EDGES: usize = 3;
 /// Largest accepted [`GwsOptions::edges`] (a guard against absurd allocations; the
 /// linearisation error at this count is far below any physical meaning of μ).
 pub const MAX_EDGES: usize = 1024;
-
-/// Dimension of the wrench space.
-const DIM: usize = 6;
-
-/// Singular values of the centred wrench matrix below this fraction of the largest
-/// one count as zero in the rank check.
-const RANK_RTOL: f64 = 1e-9;
 
 /// The origin is strictly inside the hull when its distance to every facet exceeds
 /// this fraction of the largest absolute wrench coordinate.
@@ -187,44 +202,6 @@ pub struct GraspContact {
     pub normal: [f64; 3],
 }
 
-/// A grasp as stored in a JSON contacts file (see the [module docs](self)).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GraspContacts {
-    /// The object's centre of mass, about which torques are taken.
-    pub center: [f64; 3],
-    /// Torque scale ρ; when given it overrides [`GwsOptions::torque_scale`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub torque_scale: Option<f64>,
-    /// The contacts, normals pointing into the object.
-    pub contacts: Vec<GraspContact>,
-}
-
-impl GraspContacts {
-    /// Parses a contacts file. Malformed JSON, a missing field or an unknown one
-    /// gives [`GwsError::Parse`], whose message carries serde's line and column.
-    /// The values themselves are checked later, by [`GraspContacts::evaluate`].
-    pub fn from_json_str(s: &str) -> Result<Self, GwsError> {
-        serde_json::from_str(s).map_err(GwsError::Parse)
-    }
-
-    /// The options actually used for this grasp: `opts` with its torque scale
-    /// replaced by the file's, when the file gives one.
-    pub fn effective_options(&self, opts: &GwsOptions) -> GwsOptions {
-        GwsOptions {
-            torque_scale: self.torque_scale.or(opts.torque_scale),
-            ..opts.clone()
-        }
-    }
-
-    /// Computes the GWS metrics of this grasp with [`grasp_wrench_space`], the
-    /// file's `torque_scale` (when present) taking precedence over
-    /// `opts.torque_scale`.
-    pub fn evaluate(&self, opts: &GwsOptions) -> Result<GwsResult, GwsError> {
-        grasp_wrench_space(&self.contacts, self.center, &self.effective_options(opts))
-    }
-}
-
 /// The GWS metrics of one grasp.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GwsResult {
@@ -246,6 +223,47 @@ pub struct GwsResult {
     /// Why the result is degenerate (too few contacts, hull not spanning 6-D), or
     /// `None` for a full-dimensional hull.
     pub note: Option<String>,
+    /// The unit facet normal `u*` whose exact support is ε (`epsilon = max_i u*·w_i`)
+    /// when the grasp is in force closure, else `None`.
+    #[serde(default)]
+    pub epsilon_direction: Option<[f64; 6]>,
+}
+
+/// The ε metric of one grasp without the volume ([`Quantities::EpsilonOnly`]): the
+/// fields of [`GwsResult`] less `volume`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GwsEpsilon {
+    /// See [`GwsResult::epsilon`].
+    pub epsilon: f64,
+    /// See [`GwsResult::force_closure`].
+    pub force_closure: bool,
+    /// Number of contacts.
+    pub contacts: usize,
+    /// Number of primitive wrenches (contacts × edges).
+    pub wrenches: usize,
+    /// Torque scale ρ that was used.
+    pub torque_scale: f64,
+    /// See [`GwsResult::note`].
+    pub note: Option<String>,
+    /// See [`GwsResult::epsilon_direction`].
+    #[serde(default)]
+    pub epsilon_direction: Option<[f64; 6]>,
+}
+
+impl GwsEpsilon {
+    /// The full result with `volume` added.
+    pub fn with_volume(self, volume: f64) -> GwsResult {
+        GwsResult {
+            volume,
+            epsilon: self.epsilon,
+            force_closure: self.force_closure,
+            contacts: self.contacts,
+            wrenches: self.wrenches,
+            torque_scale: self.torque_scale,
+            note: self.note,
+            epsilon_direction: self.epsilon_direction,
+        }
+    }
 }
 
 /// What is wrong with a contact (see [`GwsError::InvalidContact`]).
@@ -293,10 +311,10 @@ pub enum GwsError {
     /// includes the line and column.
     #[error("malformed contacts file: {0}")]
     Parse(#[source] serde_json::Error),
-    /// Qhull failed for a reason other than degenerate geometry (memory, internal
-    /// error).
-    #[error("qhull failed: {0}")]
-    Qhull(String),
+    /// The hull of full-rank wrenches could not be built, even on jogged input (a
+    /// failure of the hull's consistency checks; never seen on grasps so far).
+    #[error("GWS hull failed: {0}")]
+    Hull(String),
 }
 
 /// The primitive wrenches of a grasp: for contact `i` (in input order) and edge `k`,
@@ -312,7 +330,8 @@ pub fn primitive_wrenches(
     center: [f64; 3],
     opts: &GwsOptions,
 ) -> Result<Vec<[f64; 6]>, GwsError> {
-    wrenches_with_tangents(contacts, center, opts, |_, n| tangent_basis(n)).map(|(w, _)| w)
+    wrenches_with_tangents(contacts, center, opts, |_, n| wrenches::tangent_basis(n))
+        .map(|(w, _)| w)
 }
 
 /// The GWS volume, ε and force closure of a grasp (see the [module docs](self) for
@@ -323,343 +342,104 @@ pub fn grasp_wrench_space(
     center: [f64; 3],
     opts: &GwsOptions,
 ) -> Result<GwsResult, GwsError> {
-    let (wrenches, rho) = wrenches_with_tangents(contacts, center, opts, |_, n| tangent_basis(n))?;
-    result_from_wrenches(&wrenches, contacts.len(), rho)
+    let (wrenches, rho) =
+        wrenches_with_tangents(contacts, center, opts, |_, n| wrenches::tangent_basis(n))?;
+    let (eps, volume) = result_from_wrenches(&wrenches, contacts.len(), rho, Quantities::All)?;
+    Ok(eps.with_volume(volume.unwrap_or(0.0)))
 }
 
-/// Turns the primitive wrenches of `contacts` contacts into a [`GwsResult`].
+/// The ε metric and force closure of a grasp, without the volume: the same ε as
+/// [`grasp_wrench_space`] at a fraction of the cost (only the part of the hull near its
+/// closest facet is built).
+pub fn grasp_epsilon(
+    contacts: &[GraspContact],
+    center: [f64; 3],
+    opts: &GwsOptions,
+) -> Result<GwsEpsilon, GwsError> {
+    let (wrenches, rho) =
+        wrenches_with_tangents(contacts, center, opts, |_, n| wrenches::tangent_basis(n))?;
+    result_from_wrenches(&wrenches, contacts.len(), rho, Quantities::EpsilonOnly).map(|r| r.0)
+}
+
+/// The figures of the primitive wrenches of `contacts` contacts: the ε result, and the
+/// volume when `quantities` asks for it (`Some(0.0)` for a degenerate grasp).
 fn result_from_wrenches(
     wrenches: &[[f64; 6]],
     contacts: usize,
     torque_scale: f64,
-) -> Result<GwsResult, GwsError> {
-    let mut result = GwsResult {
-        volume: 0.0,
+    quantities: Quantities,
+) -> Result<(GwsEpsilon, Option<f64>), GwsError> {
+    let mut result = GwsEpsilon {
         epsilon: 0.0,
         force_closure: false,
         contacts,
         wrenches: wrenches.len(),
         torque_scale,
         note: None,
+        epsilon_direction: None,
+    };
+    let no_volume = match quantities {
+        Quantities::All => Some(0.0),
+        Quantities::EpsilonOnly => None,
     };
     if contacts < 2 {
         result.note = Some(format!(
             "{contacts} contact(s): a grasp needs at least two contacts"
         ));
-        return Ok(result);
+        return Ok((result, no_volume));
     }
-    match hull_metrics(wrenches) {
-        Ok(hull) => {
-            result.volume = hull.volume;
-            if hull.epsilon > CLOSURE_RTOL * hull.scale {
-                result.epsilon = hull.epsilon;
+    match measure(wrenches, quantities) {
+        Ok(m) => {
+            if m.closest.lower > CLOSURE_RTOL * m.scale {
+                result.epsilon = m.closest.support;
                 result.force_closure = true;
+                result.epsilon_direction = Some(m.closest.direction);
             }
-            Ok(result)
+            Ok((result, m.volume))
         }
-        Err(HullFailure::Degenerate(why)) => {
+        Err(MeasureFailure::Degenerate(why)) => {
             result.note = Some(why);
-            Ok(result)
+            Ok((result, no_volume))
         }
-        Err(HullFailure::Qhull(why)) => Err(GwsError::Qhull(why)),
-    }
-}
-
-/// An orthonormal tangent basis `(t1, t2)` of the unit vector `n`, with
-/// `t1 × t2 = n`: `t1` is `n` crossed with the coordinate axis least aligned with
-/// `n` (the first such axis on ties), normalised, and `t2 = n × t1`. For an
-/// axis-aligned normal both tangents are axis-aligned.
-fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let a = n.abs();
-    let axis = if a.x <= a.y && a.x <= a.z {
-        Vector3::x()
-    } else if a.y <= a.z {
-        Vector3::y()
-    } else {
-        Vector3::z()
-    };
-    // |n × axis| ≥ √(2/3) since the chosen axis makes an angle ≥ 54.7° with n.
-    let t1 = n.cross(&axis).normalize();
-    let t2 = n.cross(&t1);
-    (t1, t2)
-}
-
-/// `v` scaled to unit length, or `None` for the zero vector. Scales by the largest
-/// component first so that huge or tiny (but finite) vectors normalise accurately.
-fn unit_vector(v: [f64; 3]) -> Option<Vector3<f64>> {
-    let v = Vector3::from(v);
-    let amax = v.amax();
-    if amax == 0.0 {
-        return None;
-    }
-    let v = v / amax;
-    Some(v / v.norm())
-}
-
-/// The primitive wrenches and the torque scale used, with the tangent basis of
-/// contact `i` (given its unit normal) chosen by `tangents` (the tests use this to
-/// rotate the friction pyramids with the grasp).
-fn wrenches_with_tangents<F>(
-    contacts: &[GraspContact],
-    center: [f64; 3],
-    opts: &GwsOptions,
-    tangents: F,
-) -> Result<(Vec<[f64; 6]>, f64), GwsError>
-where
-    F: Fn(usize, &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>),
-{
-    opts.validate()?;
-    if !center.iter().all(|x| x.is_finite()) {
-        return Err(GwsError::InvalidCenter(center));
-    }
-    let c = Vector3::from(center);
-    let invalid = |index, problem| GwsError::InvalidContact { index, problem };
-
-    // Lever arms and unit normals, checked.
-    let mut arms = Vec::with_capacity(contacts.len());
-    let mut largest_arm = 0.0_f64;
-    for (index, contact) in contacts.iter().enumerate() {
-        if !contact.position.iter().all(|x| x.is_finite()) {
-            return Err(invalid(index, ContactProblem::NonFinitePosition));
-        }
-        if !contact.normal.iter().all(|x| x.is_finite()) {
-            return Err(invalid(index, ContactProblem::NonFiniteNormal));
-        }
-        let n = unit_vector(contact.normal).ok_or(invalid(index, ContactProblem::ZeroNormal))?;
-        let r = Vector3::from(contact.position) - c;
-        let length = r.norm();
-        if !length.is_finite() {
-            return Err(invalid(index, ContactProblem::TorqueOverflow));
-        }
-        largest_arm = largest_arm.max(length);
-        arms.push((r, n));
-    }
-    let rho = match opts.torque_scale {
-        Some(rho) => rho,
-        None if largest_arm > 0.0 => largest_arm,
-        // Every contact at the centre (or no contact): torques vanish whatever ρ.
-        None => 1.0,
-    };
-
-    let m = opts.edges;
-    let directions: Vec<(f64, f64)> = (0..m)
-        .map(|k| {
-            let theta = std::f64::consts::TAU * k as f64 / m as f64;
-            (theta.cos(), theta.sin())
-        })
-        .collect();
-    let mut wrenches = Vec::with_capacity(contacts.len() * m);
-    for (index, (r, n)) in arms.iter().enumerate() {
-        let (t1, t2) = tangents(index, n);
-        for &(cos, sin) in &directions {
-            let f = n + (t1 * cos + t2 * sin) * opts.mu;
-            let tau = r.cross(&f) / rho;
-            let w = [f.x, f.y, f.z, tau.x, tau.y, tau.z];
-            if !w.iter().all(|x| x.is_finite()) {
-                return Err(invalid(index, ContactProblem::TorqueOverflow));
-            }
-            wrenches.push(w);
-        }
-    }
-    Ok((wrenches, rho))
-}
-
-/// Volume and ε of the convex hull of a 6-D point set.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct HullMetrics {
-    /// 6-D volume of the hull.
-    pub volume: f64,
-    /// Smallest signed distance from the origin to a facet hyperplane, positive on
-    /// the inner side: the ε metric when positive; ≤ 0 when the origin is on the
-    /// boundary or outside.
-    pub epsilon: f64,
-    /// Number of facets of the hull (Qhull's merged facets, not triangulated).
-    pub facets: usize,
-    /// Largest absolute coordinate of the points (the scale for tolerances).
-    pub scale: f64,
-}
-
-/// Why [`hull_metrics`] gave no hull.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) enum HullFailure {
-    /// The points do not span 6-D (rank check, or a Qhull precision/singularity
-    /// failure); the message says why.
-    Degenerate(String),
-    /// Qhull failed for another reason.
-    Qhull(String),
-}
-
-/// A hull facet `{x : normal·x + offset = 0}` with outward unit normal: the hull is
-/// on the side `normal·x + offset ≤ 0`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Facet {
-    pub normal: [f64; 6],
-    pub offset: f64,
-}
-
-/// The hull's facets and volume.
-#[derive(Debug, Clone)]
-pub(crate) struct Hull {
-    pub facets: Vec<Facet>,
-    pub volume: f64,
-}
-
-/// Volume and ε (signed, see [`HullMetrics::epsilon`]) of the convex hull of
-/// `points`, with the rank check of the module docs before Qhull.
-pub(crate) fn hull_metrics(points: &[[f64; 6]]) -> Result<HullMetrics, HullFailure> {
-    let hull = convex_hull(points)?;
-    let epsilon = hull
-        .facets
-        .iter()
-        .map(|f| -f.offset)
-        .fold(f64::INFINITY, f64::min);
-    let scale = points
-        .iter()
-        .flatten()
-        .fold(0.0_f64, |acc, x| acc.max(x.abs()));
-    Ok(HullMetrics {
-        volume: hull.volume,
-        epsilon,
-        facets: hull.facets.len(),
-        scale,
-    })
-}
-
-/// Checks that `points` are finite and span 6-D, then computes their hull.
-pub(crate) fn convex_hull(points: &[[f64; 6]]) -> Result<Hull, HullFailure> {
-    if !points.iter().flatten().all(|x| x.is_finite()) {
-        return Err(HullFailure::Qhull("non-finite point coordinates".into()));
-    }
-    let rank = affine_rank(points);
-    if rank < DIM {
-        return Err(HullFailure::Degenerate(format!(
-            "the {} wrenches span only {rank} of 6 dimensions: the hull is flat",
-            points.len()
-        )));
-    }
-    run_qhull(points)
-}
-
-/// Numerical rank (singular values above [`RANK_RTOL`] × the largest) of the
-/// points' coordinates after subtracting their mean: the dimension of their affine
-/// hull.
-fn affine_rank(points: &[[f64; 6]]) -> usize {
-    if points.len() < 2 {
-        return 0;
-    }
-    let n = points.len() as f64;
-    let mut mean = [0.0; DIM];
-    for p in points {
-        for (m, x) in mean.iter_mut().zip(p) {
-            *m += x / n;
-        }
-    }
-    let centred = DMatrix::from_fn(points.len(), DIM, |i, j| points[i][j] - mean[j]);
-    // A failed SVD (no convergence) is reported as rank 0, i.e. degenerate.
-    let Some(svd) = nalgebra::linalg::SVD::try_new(centred, false, false, f64::EPSILON, 1000)
-    else {
-        return 0;
-    };
-    let largest = svd.singular_values.max();
-    if largest <= 0.0 {
-        return 0;
-    }
-    svd.singular_values
-        .iter()
-        .filter(|&&s| s > RANK_RTOL * largest)
-        .count()
-}
-
-/// Runs Qhull (default options, output captured) on full-rank points.
-///
-/// The facets' hyperplanes and the volume come from Qhull: the volume is what option
-/// `FA` reports (`qh_getarea`: the facets' areas from an interior point, each
-/// non-simplicial facet triangulated from its centrum). Not triangulating the output
-/// (`Qt`) keeps the merged facets, about a quarter faster for a 12-contact grasp with the
-/// same volume.
-fn run_qhull(points: &[[f64; 6]]) -> Result<Hull, HullFailure> {
-    let coords: Vec<f64> = points.iter().flatten().copied().collect();
-
-    // The qhull crate may panic (for example if it cannot create the temporary
-    // files that capture Qhull's output): never let that escape.
-    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Hull, HullFailure> {
-        // `compute(false)`: run the stages ourselves so that a failure is read while
-        // the Qhull instance is alive. (The builder's own compute path converts errors
-        // with `QhError::into_static`, which prints to stderr when it discards the
-        // facet an error refers to.)
-        let mut qh = qhull::Qh::builder()
-            .compute(false)
-            .capture_stdout(true)
-            .capture_stderr(true)
-            .triangulate(false)
-            .build_managed(DIM, coords)
-            .map_err(|e| classify_qhull_error(&e))?;
-        qh.compute().map_err(|e| classify_qhull_error(&e))?;
-        qh.prepare_output().map_err(|e| classify_qhull_error(&e))?;
-
-        let mut facets = Vec::with_capacity(qh.num_facets());
-        for facet in qh.facets() {
-            let Some(normal) = facet.normal() else {
-                return Err(HullFailure::Qhull("facet without hyperplane".into()));
-            };
-            let norm = normal.iter().map(|a| a * a).sum::<f64>().sqrt();
-            if normal.len() != DIM || !norm.is_finite() || norm <= 0.0 {
-                return Err(HullFailure::Qhull("facet with an invalid normal".into()));
-            }
-            let mut unit = [0.0; DIM];
-            for (u, a) in unit.iter_mut().zip(normal) {
-                *u = a / norm;
-            }
-            facets.push(Facet {
-                normal: unit,
-                offset: facet.offset() / norm,
-            });
-        }
-        // SAFETY: `qh` is alive and its hull computed; qh_getarea only reads the facet
-        // list and writes the facets' areas and the totals.
-        let volume = unsafe {
-            let raw = qhull::Qh::raw_ptr(&qh);
-            qh_getarea(raw, (*raw).facet_list);
-            (*raw).totvol
-        };
-        Ok(Hull { facets, volume })
-    }));
-    outcome.unwrap_or_else(|_| Err(HullFailure::Qhull("the qhull crate panicked".into())))
-}
-
-extern "C" {
-    /// Qhull's `qh_getarea` (geom2_r.c): areas of the facets and the hull's total area
-    /// and volume (`qh->totarea`, `qh->totvol`), as for option `FA`.
-    fn qh_getarea(qh: *mut qhull::sys::qhT, facetlist: *mut qhull::sys::facetT);
-}
-
-/// Sorts a Qhull error into degenerate geometry (input, singular, precision,
-/// topology and wide-facet errors: with fixed options these come from the data) and
-/// other failures.
-fn classify_qhull_error(e: &qhull::QhError<'_>) -> HullFailure {
-    let code = e.kind.error_code();
-    let first_line = e
-        .error_message
-        .as_deref()
-        .and_then(|m| m.lines().map(str::trim).find(|l| !l.is_empty()))
-        .unwrap_or("no message");
-    let message = format!("qhull error {code}: {first_line}");
-    match code {
-        1 | 2 | 3 | 7 | 8 => {
-            HullFailure::Degenerate(format!("the wrenches do not span 6-D robustly ({message})"))
-        }
-        _ => HullFailure::Qhull(message),
+        Err(MeasureFailure::Hull(why)) => Err(GwsError::Hull(why)),
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::hull::{Hull, Tolerances};
+    use super::measure::Measured;
+    use super::qhull_reference::{run_qhull, HullFailure};
+    use super::wrenches::{tangent_basis, unit_vector};
     use super::*;
-    use nalgebra::{Matrix6, Rotation3, Vector6};
+    use nalgebra::{Matrix6, Rotation3, Vector3, Vector6};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
     // ---------------------------------------------------------------- helpers
+
+    /// Volume and signed ε of the hull of a point set: ε is the exact support of the
+    /// closest facet when the origin is inside, else that facet's (≤ 0) offset.
+    #[derive(Debug)]
+    struct HullMetrics {
+        volume: f64,
+        epsilon: f64,
+        facets: usize,
+    }
+
+    fn hull_metrics(points: &[[f64; 6]]) -> Result<HullMetrics, MeasureFailure> {
+        let m: Measured = measure(points, Quantities::All)?;
+        let epsilon = if m.closest.lower > 0.0 {
+            m.closest.support
+        } else {
+            m.closest.lower
+        };
+        Ok(HullMetrics {
+            volume: m.volume.expect("asked for"),
+            epsilon,
+            facets: m.facets,
+        })
+    }
 
     fn contact(position: [f64; 3], normal: [f64; 3]) -> GraspContact {
         GraspContact { position, normal }
@@ -1157,7 +937,9 @@ mod tests {
                 (rot * t1, rot * t2)
             })
             .expect("ok");
-            let rotated = result_from_wrenches(&wrenches, moved.len(), rho).expect("ok");
+            let (rotated, volume) =
+                result_from_wrenches(&wrenches, moved.len(), rho, Quantities::All).expect("ok");
+            let rotated = rotated.with_volume(volume.expect("asked for"));
             assert!(
                 close(rotated.volume, base.volume, 1e-9),
                 "{rotated:?} vs {base:?}"
@@ -1229,6 +1011,149 @@ mod tests {
         assert!(
             closures >= 3 && non_closures >= 1,
             "{closures} {non_closures}"
+        );
+    }
+
+    /// Grasps of four kinds for the property tests, by `kind % 4`: [`random_grasp`];
+    /// the same squashed to within 1e-7 of the plane z = 0 (normals nearly in it);
+    /// contacts on the faces of a cube with axis-aligned normals (exactly coplanar
+    /// wrenches); pairs of contacts `gap` apart with nearly equal normals (nearly
+    /// repeated wrenches). These are where merged facets go wrong.
+    fn property_grasp(rng: &mut ChaCha8Rng, kind: usize, k: usize, gap: f64) -> Vec<GraspContact> {
+        match kind % 4 {
+            0 => random_grasp(rng, k, [0.0; 3]),
+            1 => (0..k)
+                .map(|_| {
+                    let mut d = random_unit(rng);
+                    let mut t = random_unit(rng);
+                    d.z *= 1e-7;
+                    t.z *= 1e-7;
+                    let d = d.normalize();
+                    contact((d * 0.05).into(), (-d + t * 0.4).into())
+                })
+                .collect(),
+            2 => (0..k)
+                .map(|_| {
+                    let axis = rng.gen_range(0..3);
+                    let sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+                    let mut p = [0.0; 3].map(|_| rng.gen_range(-0.015..0.015));
+                    p[axis] = 0.02 * sign;
+                    let mut n = [0.0; 3];
+                    n[axis] = -sign;
+                    contact(p, n)
+                })
+                .collect(),
+            _ => {
+                let mut out: Vec<GraspContact> = Vec::new();
+                for c in 0..k {
+                    if c % 2 == 1 {
+                        let prev = out[c - 1];
+                        let p = Vector3::from(prev.position) + random_unit(rng) * gap;
+                        let n = Vector3::from(prev.normal) + random_unit(rng) * 1e-6;
+                        out.push(contact(p.into(), n.into()));
+                    } else {
+                        out.extend(random_grasp(rng, 1, [0.0; 3]));
+                    }
+                }
+                out
+            }
+        }
+    }
+
+    /// (a) ε ≤ h(u) (to within the coplanarity tolerance τ = 1e-11 × the largest wrench
+    /// coordinate, by which ε may exceed the exact minimum) for 1000 random unit u, and
+    /// (b) ε = h(u*) exactly for the reported facet normal u*, on grasps of all four
+    /// [`property_grasp`] kinds, 4–12 contacts, 8 and 16 edges; ε-only agrees.
+    #[test]
+    fn epsilon_is_the_support_of_its_facet_and_below_every_other() {
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        let mut closures = [0; 4];
+        for trial in 0..32 {
+            let kind = trial % 4;
+            let opts = GwsOptions {
+                edges: if trial % 8 < 4 { 8 } else { 16 },
+                ..GwsOptions::default()
+            };
+            let k = rng.gen_range(4..=12);
+            let contacts = property_grasp(&mut rng, kind, k, 5e-9);
+            let w = primitive_wrenches(&contacts, [0.0; 3], &opts).expect("ok");
+            let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+            let e = grasp_epsilon(&contacts, [0.0; 3], &opts).expect("ok");
+            assert_eq!((e.epsilon, e.force_closure), (r.epsilon, r.force_closure));
+            assert_eq!(e.epsilon_direction, r.epsilon_direction);
+            let Some(u) = r.epsilon_direction else {
+                assert!(!r.force_closure && r.epsilon == 0.0, "{r:?}");
+                continue;
+            };
+            assert!(r.force_closure);
+            closures[kind] += 1;
+            assert!((dot6(&u, &u) - 1.0).abs() < 1e-12);
+            assert_eq!(support(&w, &u), r.epsilon, "trial {trial}");
+            let tau = 1e-11 * w.iter().flatten().fold(0.0_f64, |m, x| m.max(x.abs()));
+            for _ in 0..1000 {
+                let v = random_unit6(&mut rng);
+                let h = support(&w, &v);
+                assert!(
+                    h >= r.epsilon - tau,
+                    "trial {trial}: h = {h} < ε = {}",
+                    r.epsilon
+                );
+            }
+        }
+        assert!(closures.iter().all(|&c| c >= 2), "{closures:?}");
+    }
+
+    /// (c) ε and force closure against the brute-force minimum over all facets (every
+    /// 6-subset of the wrenches whose hyperplane supports them all) on small grasps
+    /// (4 or 5 contacts × 4 edges) of all four [`property_grasp`] kinds. The clustered
+    /// contacts are 5 µm apart here: at 5 nm the facets that matter are spanned by
+    /// wrenches 1e-7 apart, below the brute force's own tolerances (1e-12 pivots,
+    /// 1e-9 support), which then misses them (it reported ε = 3.4e-4 for a grasp whose
+    /// exact support along the reported normal is 7.9e-9).
+    #[test]
+    fn brute_force_agreement_near_degenerate_grasps() {
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        let opts = GwsOptions {
+            mu: 0.8,
+            edges: 4,
+            ..GwsOptions::default()
+        };
+        let mut closures = [0; 4];
+        for trial in 0..48 {
+            let kind = trial % 4;
+            let contacts = property_grasp(&mut rng, kind, 4 + trial % 2, 5e-6);
+            let w = primitive_wrenches(&contacts, [0.0; 3], &opts).expect("ok");
+            let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+            if r.note.is_some() {
+                continue;
+            }
+            let (inner, outside) = brute_force_facets(&w);
+            let brute_closure = !outside && !inner.is_empty();
+            if !r.force_closure {
+                // The certificate: a unit u whose exact support is ≤ 0 (to rounding),
+                // i.e. a supporting hyperplane with the origin on or outside it.
+                let m = measure(&w, Quantities::EpsilonOnly).expect("full rank");
+                let h = support(&w, &m.closest.direction);
+                assert!(h <= 1e-9, "trial {trial}: h(u*) = {h}");
+                // The brute force writes facets as a·x = 1 and so cannot see one through
+                // the origin (ε = 0 exactly, as on box grasps); it then claims closure.
+                assert!(!brute_closure || h.abs() <= 1e-9, "trial {trial}: {r:?}");
+                continue;
+            }
+            assert!(brute_closure, "trial {trial}: {r:?}");
+            {
+                closures[kind] += 1;
+                let brute = brute_force_epsilon(&inner);
+                assert!(
+                    close(r.epsilon, brute, 1e-8),
+                    "trial {trial}: {} vs {brute}",
+                    r.epsilon
+                );
+            }
+        }
+        assert!(
+            closures.iter().filter(|&&c| c >= 1).count() >= 3,
+            "{closures:?}"
         );
     }
 
@@ -1305,10 +1230,12 @@ mod tests {
         assert_eq!(w.len(), 96);
         let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
         assert!(r.force_closure, "{r:?}");
-        let hull = convex_hull(&w).expect("hull");
-        for f in &hull.facets {
+        let mut hull = Hull::new(w.clone(), Tolerances::default(), true).expect("hull");
+        hull.complete().expect("complete");
+        for id in hull.live_facets() {
+            let f = hull.facet(id);
             assert!((dot6(&f.normal, &f.normal) - 1.0).abs() < 1e-12);
-            assert!((support(&w, &f.normal) + f.offset).abs() < 1e-9, "{f:?}");
+            assert!((support(&w, &f.normal) - f.offset).abs() < 1e-9, "{f:?}");
         }
         let found = sampled_min_support(&w, &mut rng, 3000, r.epsilon);
         assert!(close(found, r.epsilon, 1e-9), "{found} vs {}", r.epsilon);
@@ -1375,7 +1302,7 @@ mod tests {
         }
         match hull_metrics(&points) {
             Ok(h) => assert!(h.volume >= 0.0 && h.volume < 1e-6),
-            Err(HullFailure::Degenerate(_)) => {}
+            Err(MeasureFailure::Degenerate(_)) => {}
             Err(e) => panic!("unexpected {e:?}"),
         }
         let at_centre = [
@@ -1386,6 +1313,35 @@ mod tests {
         let r = grasp_wrench_space(&at_centre, [0.0; 3], &GwsOptions::default()).expect("ok");
         assert!(!r.force_closure && r.note.is_some());
         assert_eq!(r.torque_scale, 1.0);
+    }
+
+    /// Against Qhull's merged facets on random 12-contact grasps: the volumes agree,
+    /// and ε is never above the exact support of any merged facet's normal (each is a
+    /// unit direction, so h(u) ≥ ε); Qhull's own offsets, which the GWS used to report,
+    /// are not supporting distances and may fall below ε.
+    #[test]
+    fn qhull_merged_facets_bound_epsilon_from_above() {
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        let opts = GwsOptions::default();
+        for _ in 0..6 {
+            let contacts = random_grasp(&mut rng, 12, [0.0; 3]);
+            let w = primitive_wrenches(&contacts, [0.0; 3], &opts).expect("ok");
+            let r = grasp_wrench_space(&contacts, [0.0; 3], &opts).expect("ok");
+            assert!(r.force_closure, "{r:?}");
+            let qhull = run_qhull(&w).expect("qhull");
+            assert!(
+                close(r.volume, qhull.volume, 1e-9),
+                "{} vs {}",
+                r.volume,
+                qhull.volume
+            );
+            let best = qhull
+                .facets
+                .iter()
+                .map(|f| support(&w, &f.normal))
+                .fold(f64::INFINITY, f64::min);
+            assert!(r.epsilon <= best + 1e-12, "{} vs {best}", r.epsilon);
+        }
     }
 
     /// Qhull's own failures (called without the rank guard) come back as
@@ -1411,11 +1367,11 @@ mod tests {
         }
         // With the guard, the flat set never reaches Qhull.
         match hull_metrics(&flat) {
-            Err(HullFailure::Degenerate(why)) => assert!(why.contains("span only 5"), "{why}"),
+            Err(MeasureFailure::Degenerate(why)) => assert!(why.contains("span only 5"), "{why}"),
             other => panic!("unexpected {other:?}"),
         }
         let nan = [[f64::NAN; 6]; 8];
-        assert!(matches!(hull_metrics(&nan), Err(HullFailure::Qhull(_))));
+        assert!(matches!(hull_metrics(&nan), Err(MeasureFailure::Hull(_))));
     }
 
     #[test]
