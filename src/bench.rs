@@ -1,5 +1,6 @@
-//! Benchmarks that print their figures (`palpate bench`, `cargo bench`): the controller step
-//! for the 23-DOF robot with 11 contacts, and the real-time factor of Exp 1 with logging.
+//! Benchmarks that print their figures (`palpate bench`, `cargo bench`): the GWS of a
+//! 12-contact grasp (alone and in a batch of 1000), the controller step for the 23-DOF robot
+//! with 11 contacts, and the real-time factor of Exp 1 with logging.
 use std::time::Instant;
 
 use nalgebra::Vector3;
@@ -112,19 +113,23 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
     })
 }
 
-/// Timing of the Grasp Wrench Space of one grasp.
+/// Timing of the Grasp Wrench Space of one grasp, with the volume and with ε only.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GwsTiming {
     /// Contacts of the grasp.
     pub contacts: usize,
     /// Primitive wrenches (contacts × edges).
     pub wrenches: usize,
-    /// Evaluations timed.
+    /// Evaluations timed (each way).
     pub iterations: usize,
-    /// Mean time per evaluation (ms).
+    /// Volume and ε ([`crate::metrics::gws::grasp_wrench_space`]): mean time (ms).
     pub mean_ms: f64,
     /// Median (ms).
     pub median_ms: f64,
+    /// ε only ([`crate::metrics::gws::grasp_epsilon`]): mean time (ms).
+    pub epsilon_mean_ms: f64,
+    /// Median (ms).
+    pub epsilon_median_ms: f64,
     /// The grasp's volume and ε (to show what was computed).
     pub volume: f64,
     /// See `volume`.
@@ -149,29 +154,128 @@ pub fn cylinder_grasp(contacts: usize) -> Vec<crate::metrics::gws::GraspContact>
         .collect()
 }
 
-/// Times [`crate::metrics::gws::grasp_wrench_space`] on [`cylinder_grasp`].
+/// `count` random grasps of `contacts` contacts each (seeded): contacts uniform on a
+/// sphere of radius 5 cm about the origin, normals towards the centre tilted by a random
+/// vector of length 0.4. The batch of the GWS benchmark.
+pub fn random_grasps(
+    count: usize,
+    contacts: usize,
+    seed: u64,
+) -> Vec<crate::metrics::gws::GraspContacts> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut unit = move || -> Vector3<f64> {
+        loop {
+            let v = Vector3::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+            );
+            let n = v.norm();
+            if n > 0.1 && n <= 1.0 {
+                return v / n;
+            }
+        }
+    };
+    (0..count)
+        .map(|_| crate::metrics::gws::GraspContacts {
+            center: [0.0; 3],
+            torque_scale: None,
+            contacts: (0..contacts)
+                .map(|_| {
+                    let d = unit();
+                    let n = -d + unit() * 0.4;
+                    crate::metrics::gws::GraspContact {
+                        position: (d * 0.05).into(),
+                        normal: n.into(),
+                    }
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// Mean and median of `times`.
+fn mean_median(mut times: Vec<f64>) -> (f64, f64) {
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    times.sort_by(f64::total_cmp);
+    (mean, times[times.len() / 2])
+}
+
+/// Times [`crate::metrics::gws::grasp_wrench_space`] and
+/// [`crate::metrics::gws::grasp_epsilon`] on [`cylinder_grasp`].
 pub fn gws_timing(contacts: usize, iterations: usize) -> Result<GwsTiming, String> {
-    use crate::metrics::gws::{grasp_wrench_space, GwsOptions};
+    use crate::metrics::gws::{grasp_epsilon, grasp_wrench_space, GwsOptions};
     let grasp = cylinder_grasp(contacts);
     let opts = GwsOptions::default();
-    let mut times = Vec::with_capacity(iterations.max(1));
+    let (mut all, mut eps) = (Vec::new(), Vec::new());
     let mut last = None;
     for _ in 0..iterations.max(1) {
         let t0 = Instant::now();
         let r = grasp_wrench_space(&grasp, [0.0; 3], &opts).map_err(|e| e.to_string())?;
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        all.push(t0.elapsed().as_secs_f64() * 1e3);
+        let t0 = Instant::now();
+        let e = grasp_epsilon(&grasp, [0.0; 3], &opts).map_err(|e| e.to_string())?;
+        eps.push(t0.elapsed().as_secs_f64() * 1e3);
+        if e.epsilon != r.epsilon {
+            return Err(format!(
+                "epsilon differs with and without the volume: {} vs {}",
+                r.epsilon, e.epsilon
+            ));
+        }
         last = Some(r);
     }
     let r = last.expect("at least one evaluation");
-    let mean_ms = times.iter().sum::<f64>() / times.len() as f64;
-    times.sort_by(f64::total_cmp);
+    let (mean_ms, median_ms) = mean_median(all);
+    let (epsilon_mean_ms, epsilon_median_ms) = mean_median(eps);
     Ok(GwsTiming {
         contacts,
         wrenches: r.wrenches,
-        iterations: times.len(),
+        iterations: iterations.max(1),
         mean_ms,
-        median_ms: times[times.len() / 2],
+        median_ms,
+        epsilon_mean_ms,
+        epsilon_median_ms,
         volume: r.volume,
         epsilon: r.epsilon,
+    })
+}
+
+/// Time per grasp of a batch of [`random_grasps`], with the volume and with ε only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GwsBatchTiming {
+    /// Grasps in the batch.
+    pub grasps: usize,
+    /// Contacts per grasp.
+    pub contacts: usize,
+    /// Volume and ε: mean time per grasp (ms).
+    pub all_ms: f64,
+    /// ε only: mean time per grasp (ms).
+    pub epsilon_ms: f64,
+    /// Grasps in force closure.
+    pub closures: usize,
+}
+
+/// Times the whole batch `random_grasps(grasps, contacts, 17)` both ways (one thread).
+pub fn gws_batch_timing(grasps: usize, contacts: usize) -> Result<GwsBatchTiming, String> {
+    use crate::metrics::gws::GwsOptions;
+    let batch = random_grasps(grasps, contacts, 17);
+    let opts = GwsOptions::default();
+    let t0 = Instant::now();
+    let mut closures = 0;
+    for g in &batch {
+        closures += usize::from(g.evaluate(&opts).map_err(|e| e.to_string())?.force_closure);
+    }
+    let all = t0.elapsed().as_secs_f64() * 1e3;
+    let t0 = Instant::now();
+    for g in &batch {
+        std::hint::black_box(g.evaluate_epsilon(&opts).map_err(|e| e.to_string())?);
+    }
+    let eps = t0.elapsed().as_secs_f64() * 1e3;
+    Ok(GwsBatchTiming {
+        grasps: batch.len(),
+        contacts,
+        all_ms: all / batch.len().max(1) as f64,
+        epsilon_ms: eps / batch.len().max(1) as f64,
+        closures,
     })
 }

@@ -1,5 +1,6 @@
-//! `palpate bench`: prints the GWS time of a 12-contact grasp, the controller step time,
-//! Exp 1's real-time factor and the open-loop replay speed.
+//! `palpate bench`: prints the GWS time of a 12-contact grasp (alone and per grasp in a
+//! batch of 1000), the controller step time, Exp 1's real-time factor and the open-loop
+//! replay speed.
 use palpate::model::HandKind;
 use palpate::scenario::{run, RunConfig, RunRequest, Scenario};
 
@@ -41,19 +42,65 @@ fn replay_speed(log: &std::path::Path, memory: bool) -> Result<(), CliError> {
     super::print_line(&line)
 }
 
+/// Grasps of the GWS batch benchmark.
+const GWS_BATCH: usize = 1000;
+
+/// Contacts per grasp of the GWS benchmarks.
+const GWS_CONTACTS: usize = 12;
+
+/// Writes the GWS benchmark's grasps (see `--write-gws-grasps`).
+fn write_gws_grasps(dir: &std::path::Path) -> Result<(), CliError> {
+    use palpate::metrics::gws::{primitive_wrenches, GraspContacts, GwsOptions};
+    let io = |e: std::io::Error| CliError(format!("cannot write to {}: {e}", dir.display()));
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let single = GraspContacts {
+        center: [0.0; 3],
+        torque_scale: None,
+        contacts: palpate::bench::cylinder_grasp(GWS_CONTACTS),
+    };
+    let batch = palpate::bench::random_grasps(GWS_BATCH, GWS_CONTACTS, 17);
+    let to_json = |g: &GraspContacts| serde_json::to_string(g).expect("grasp serialises");
+    std::fs::write(dir.join("cylinder.json"), to_json(&single)).map_err(io)?;
+    let lines: Vec<String> = batch.iter().map(to_json).collect();
+    std::fs::write(dir.join("batch.jsonl"), lines.join("\n") + "\n").map_err(io)?;
+    let opts = GwsOptions::default();
+    let mut wrenches = Vec::new();
+    for g in std::iter::once(&single).chain(&batch) {
+        wrenches.push(
+            primitive_wrenches(&g.contacts, g.center, &g.effective_options(&opts))
+                .map_err(|e| CliError::from_err(&e))?,
+        );
+    }
+    let text = serde_json::to_string(&wrenches).expect("wrenches serialise");
+    std::fs::write(dir.join("wrenches.json"), text).map_err(io)
+}
+
 pub fn bench(
     steps: usize,
     sim_seconds: f64,
     replay: Option<&std::path::Path>,
+    gws_only: bool,
+    gws_grasps: Option<&std::path::Path>,
 ) -> Result<(), CliError> {
     if let Some(log) = replay {
         return replay_speed(log, true);
     }
-    let g = palpate::bench::gws_timing(12, 50).map_err(CliError)?;
+    if let Some(dir) = gws_grasps {
+        write_gws_grasps(dir)?;
+    }
+    let g = palpate::bench::gws_timing(GWS_CONTACTS, 50).map_err(CliError)?;
     super::print_line(&format!(
-        "GWS of a {}-contact grasp ({} wrenches, {} runs): mean {:.2} ms, median {:.2} ms (volume {:.4e}, epsilon {:.4})",
-        g.contacts, g.wrenches, g.iterations, g.mean_ms, g.median_ms, g.volume, g.epsilon
+        "GWS of a {}-contact grasp ({} wrenches, {} runs): volume and epsilon mean {:.2} ms, median {:.2} ms; epsilon only mean {:.3} ms, median {:.3} ms (volume {:.4e}, epsilon {:.4})",
+        g.contacts, g.wrenches, g.iterations, g.mean_ms, g.median_ms, g.epsilon_mean_ms, g.epsilon_median_ms, g.volume, g.epsilon
     ))?;
+    let b = palpate::bench::gws_batch_timing(GWS_BATCH, GWS_CONTACTS).map_err(CliError)?;
+    super::print_line(&format!(
+        "GWS of a batch of {} random {}-contact grasps (one thread, {} in force closure): volume and epsilon {:.2} ms per grasp, epsilon only {:.3} ms per grasp",
+        b.grasps, b.contacts, b.closures, b.all_ms, b.epsilon_ms
+    ))?;
+    if gws_only {
+        return Ok(());
+    }
     let t = palpate::bench::controller_step(steps).map_err(CliError)?;
     super::print_line(&format!(
         "controller step ({} dof, {} contacts, {} free desired points, {} steps): mean {:.2} µs, median {:.2} µs, p99 {:.2} µs ({:.0} Hz)",

@@ -1,10 +1,13 @@
 //! `palpate metrics gws`: Grasp Wrench Space volume and epsilon of a grasp, from a log at a
-//! given time or from a file of contacts.
+//! given time or from a file of contacts (one grasp, or many: a JSON array or JSON lines,
+//! one result per grasp).
 use std::path::PathBuf;
 
-use clap::{Args, Subcommand};
+use clap::{Args, Subcommand, ValueEnum};
 use palpate::metrics::grasp::{grasp_measurements, gws_at};
-use palpate::metrics::gws::{GraspContacts, GwsOptions};
+use palpate::metrics::gws::{
+    GraspContacts, GraspFile, GwsEpsilon, GwsError, GwsOptions, GwsResult,
+};
 
 use super::{print_line, CliError};
 
@@ -29,9 +32,15 @@ pub struct GwsArgs {
     #[arg(long)]
     phases: bool,
     /// JSON file with `center` [x,y,z], optional `torque_scale`, and `contacts`: a list of
-    /// `{"position": [x,y,z], "normal": [x,y,z]}`, normals pointing into the object.
+    /// `{"position": [x,y,z], "normal": [x,y,z]}`, normals pointing into the object. One
+    /// such object prints one pretty JSON result; a JSON array of them, or several (JSON
+    /// lines), prints one compact JSON result per line, in file order.
     #[arg(long, conflicts_with_all = ["log", "at", "phases"])]
     contacts: Option<PathBuf>,
+    /// Compute only this figure (with --contacts): `epsilon` skips the volume (and the
+    /// complete hull it needs), printing the result without its `volume` key.
+    #[arg(long, value_enum, requires = "contacts")]
+    only: Option<Only>,
     /// Friction coefficient μ.
     #[arg(long, default_value_t = palpate::metrics::gws::DEFAULT_MU)]
     mu: f64,
@@ -43,6 +52,13 @@ pub struct GwsArgs {
     /// largest centre-to-contact distance). Given here, it wins over the file's.
     #[arg(long)]
     torque_scale: Option<f64>,
+}
+
+/// What `--only` restricts the output to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Only {
+    /// ε, force closure and ε's facet normal, without the volume.
+    Epsilon,
 }
 
 fn json<T: serde::Serialize>(v: &T) -> String {
@@ -59,30 +75,7 @@ pub fn metrics(cmd: MetricsCommand) -> Result<(), CliError> {
                 torque_scale: a.torque_scale,
             };
             if let Some(file) = a.contacts {
-                let text = std::fs::read_to_string(&file)
-                    .map_err(|e| CliError(format!("cannot read {}: {e}", file.display())))?;
-                let mut grasp = GraspContacts::from_json_str(&text).map_err(|e| {
-                    CliError(format!(
-                        "{}: {}",
-                        file.display(),
-                        palpate::scenario::error_chain(&e)
-                    ))
-                })?;
-                if a.torque_scale.is_some() {
-                    // The command line wins over the file.
-                    grasp.torque_scale = a.torque_scale;
-                }
-                let result = grasp.evaluate(&opts).map_err(|e| {
-                    CliError(format!(
-                        "{}: {}",
-                        file.display(),
-                        palpate::scenario::error_chain(&e)
-                    ))
-                })?;
-                if let Some(note) = &result.note {
-                    eprintln!("note: {note}");
-                }
-                return print_line(&json(&result));
+                return contacts_file(&file, &opts, a.torque_scale, a.only);
             }
             let Some(log) = a.log else {
                 return Err(CliError(
@@ -117,4 +110,82 @@ pub fn metrics(cmd: MetricsCommand) -> Result<(), CliError> {
             print_line(&json(&r))
         }
     }
+}
+
+/// `palpate metrics gws --contacts FILE`: one pretty result for a one-grasp file (the
+/// original format), one compact JSON line per grasp otherwise.
+fn contacts_file(
+    file: &std::path::Path,
+    opts: &GwsOptions,
+    torque_scale: Option<f64>,
+    only: Option<Only>,
+) -> Result<(), CliError> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| CliError(format!("cannot read {}: {e}", file.display())))?;
+    let mut grasps = GraspFile::parse(&text).map_err(|e| {
+        CliError(format!(
+            "{}: {}",
+            file.display(),
+            palpate::scenario::error_chain(&e)
+        ))
+    })?;
+    if torque_scale.is_some() {
+        // The command line wins over the file.
+        for grasp in grasps.grasps_mut() {
+            grasp.torque_scale = torque_scale;
+        }
+    }
+    let single = matches!(grasps, GraspFile::Single(_));
+    let mut out = String::new();
+    for (index, grasp) in grasps.grasps().iter().enumerate() {
+        let which = if single {
+            String::new()
+        } else {
+            format!("grasp {index}: ")
+        };
+        let value = evaluate(grasp, opts, only).map_err(|e| {
+            CliError(format!(
+                "{}: {which}{}",
+                file.display(),
+                palpate::scenario::error_chain(&e)
+            ))
+        })?;
+        if let Some(note) = value.note() {
+            eprintln!("note: {which}{note}");
+        }
+        if single {
+            return print_line(&json(&value));
+        }
+        out.push_str(&serde_json::to_string(&value).expect("result serialises"));
+        out.push('\n');
+    }
+    print_line(out.trim_end_matches('\n'))
+}
+
+/// The result of one grasp: everything, or ε only.
+#[derive(serde::Serialize)]
+#[serde(untagged)]
+enum GraspOutput {
+    All(GwsResult),
+    Epsilon(GwsEpsilon),
+}
+
+impl GraspOutput {
+    fn note(&self) -> Option<&str> {
+        match self {
+            GraspOutput::All(r) => r.note.as_deref(),
+            GraspOutput::Epsilon(r) => r.note.as_deref(),
+        }
+    }
+}
+
+fn evaluate(
+    grasp: &GraspContacts,
+    opts: &GwsOptions,
+    only: Option<Only>,
+) -> Result<GraspOutput, GwsError> {
+    Ok(match only {
+        None => GraspOutput::All(grasp.evaluate(opts)?),
+        Some(Only::Epsilon) => GraspOutput::Epsilon(grasp.evaluate_epsilon(opts)?),
+    })
 }

@@ -127,6 +127,15 @@ enum Command {
         /// Only time the open-loop replay of this log, and report the peak memory.
         #[arg(long, value_name = "LOG")]
         replay: Option<PathBuf>,
+        /// Only the GWS figures (single grasp and batch).
+        #[arg(long)]
+        gws_only: bool,
+        /// Also write the GWS benchmark's grasps to this folder (created): `cylinder.json`
+        /// (the single grasp), `batch.jsonl` (the batch, one grasp per line) and
+        /// `wrenches.json` (their primitive wrenches), for `palpate metrics gws --contacts`
+        /// and for scripts/bench-gws-scipy.py.
+        #[arg(long, value_name = "DIR")]
+        write_gws_grasps: Option<PathBuf>,
     },
     /// Run a whole experiment grid in parallel (resumable), then write its results table.
     Experiment {
@@ -243,7 +252,15 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             steps,
             sim_seconds,
             replay,
-        } => bench::bench(steps, sim_seconds, replay.as_deref()),
+            gws_only,
+            write_gws_grasps,
+        } => bench::bench(
+            steps,
+            sim_seconds,
+            replay.as_deref(),
+            gws_only,
+            write_gws_grasps.as_deref(),
+        ),
         Command::Experiment {
             experiment,
             out_dir,
