@@ -128,3 +128,120 @@ fn malformed_contacts_and_bad_numbers_are_clear_errors() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("edges"));
 }
+
+/// One grasp per line, compact (JSON lines).
+fn compact(text: &str) -> String {
+    serde_json::to_string(&serde_json::from_str::<serde_json::Value>(text).unwrap()).unwrap()
+}
+
+#[test]
+fn a_file_of_many_grasps_prints_one_result_per_grasp() {
+    let dir = tempfile::tempdir().unwrap();
+    let tilted = CUBE.replace("\"normal\": [-1, 0, 0]", "\"normal\": [-1, 0.2, 0]");
+    let lines = format!(
+        "{}\n{}\n{}\n",
+        compact(CUBE),
+        compact(&tilted),
+        compact(CUBE)
+    );
+    std::fs::write(dir.path().join("grasps.jsonl"), &lines).unwrap();
+    std::fs::write(
+        dir.path().join("grasps.json"),
+        format!("[{CUBE}, {tilted}, {CUBE}]"),
+    )
+    .unwrap();
+    let single = palpate(dir.path(), &["metrics", "gws", "--contacts", "cube.json"]);
+    assert!(!single.status.success(), "no cube.json yet");
+    std::fs::write(dir.path().join("cube.json"), CUBE).unwrap();
+    let single = palpate(dir.path(), &["metrics", "gws", "--contacts", "cube.json"]);
+    let single: serde_json::Value = serde_json::from_slice(&single.stdout).unwrap();
+    for file in ["grasps.jsonl", "grasps.json"] {
+        let out = palpate(dir.path(), &["metrics", "gws", "--contacts", file]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8(out.stdout).unwrap();
+        let results: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(results.len(), 3, "{file}: {text}");
+        // The same grasp gives the same result as alone; the tilted one differs.
+        assert_eq!(results[0], single, "{file}");
+        assert_eq!(results[2], single, "{file}");
+        assert_ne!(results[1]["epsilon"], single["epsilon"], "{file}");
+        assert!(results[1]["volume"].as_f64().unwrap() > 0.0);
+    }
+
+    // --only epsilon: the same ε, no volume, and the facet normal whose support it is.
+    let out = palpate(
+        dir.path(),
+        &[
+            "metrics",
+            "gws",
+            "--contacts",
+            "cube.json",
+            "--only",
+            "epsilon",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let eps: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(eps.get("volume").is_none(), "{eps}");
+    assert_eq!(eps["epsilon"], single["epsilon"]);
+    assert_eq!(eps["epsilon_direction"], single["epsilon_direction"]);
+    assert_eq!(eps["epsilon_direction"].as_array().unwrap().len(), 6);
+    let out = palpate(
+        dir.path(),
+        &[
+            "metrics",
+            "gws",
+            "--contacts",
+            "grasps.jsonl",
+            "--only",
+            "epsilon",
+        ],
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().count(), 3, "{text}");
+    assert!(text.lines().all(|l| !l.contains("volume")), "{text}");
+
+    // A bad grasp in a batch is an error naming it.
+    let bad = CUBE.replace("\"normal\": [0, 0, 1]", "\"normal\": [0, 0, 0]");
+    std::fs::write(
+        dir.path().join("bad.jsonl"),
+        format!("{}\n{}\n", compact(CUBE), compact(&bad)),
+    )
+    .unwrap();
+    let out = palpate(dir.path(), &["metrics", "gws", "--contacts", "bad.jsonl"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.jsonl") && err.contains("grasp 1: contact 5"),
+        "{err}"
+    );
+    // A malformed second line names its line.
+    std::fs::write(
+        dir.path().join("broken.jsonl"),
+        format!(
+            "{}\n{{\"center\": [0, 0, 0], \"contacts\": [}}\n",
+            compact(CUBE)
+        ),
+    )
+    .unwrap();
+    let out = palpate(
+        dir.path(),
+        &["metrics", "gws", "--contacts", "broken.jsonl"],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("line 2"), "{err}");
+    // --only needs --contacts.
+    let out = palpate(dir.path(), &["metrics", "gws", "--only", "epsilon"]);
+    assert!(!out.status.success());
+}

@@ -159,6 +159,10 @@ fn contacts_file(
         out.push_str(&serde_json::to_string(&value).expect("result serialises"));
         out.push('\n');
     }
+    if out.is_empty() {
+        // An empty array: no grasp, no line.
+        return Ok(());
+    }
     print_line(out.trim_end_matches('\n'))
 }
 

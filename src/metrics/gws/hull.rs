@@ -643,8 +643,8 @@ impl Hull {
     ) -> Option<(Point, f64)> {
         let (a, b) = (old.dist, -kept.dist);
         let mut u = [0.0; DIM];
-        for j in 0..DIM {
-            u[j] = a * kept.normal[j] + b * old.normal[j];
+        for ((x, k), o) in u.iter_mut().zip(&kept.normal).zip(&old.normal) {
+            *x = a * k + b * o;
         }
         let norm = dot(&u, &u).sqrt();
         if !(norm > 0.0) {
