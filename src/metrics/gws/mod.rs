@@ -40,7 +40,8 @@
 //!   reported ε is always `h(u*)` for an explicit unit facet normal `u*`
 //!   ([`GwsResult::epsilon_direction`]), i.e. the distance of a supporting hyperplane
 //!   of the wrenches, and it is within 1e-11 × the largest wrench coordinate of the
-//!   exact minimum. Otherwise (the origin on the boundary or outside, to within 1e-10 ×
+//!   exact minimum (within about the joggle on the rare input that needs one, see
+//!   [`measure`]). Otherwise (the origin on the boundary or outside, to within 1e-10 ×
 //!   that coordinate) the grasp is not in force closure: ε = 0 and
 //!   `force_closure = false`; the volume is still reported.
 //!
