@@ -337,7 +337,13 @@ fn a_live_replay_streams_both_torque_streams() {
     let url = lines.next().unwrap().unwrap();
     let url = url.strip_prefix("live: ").expect("a live line").to_string();
     let rest = std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<_>>());
-    let c = client(&url, &recv, &["/palpate/replay", "/palpate/step"], "read", 120.0);
+    let c = client(
+        &url,
+        &recv,
+        &["/palpate/replay", "/palpate/step"],
+        "read",
+        120.0,
+    );
     let status = child.wait().unwrap();
     let report = rest.join().unwrap().join("\n");
     assert!(status.success(), "{report}");
