@@ -1,15 +1,16 @@
 # The two entry points of the README. Both do the whole set-up first (MuJoCo runtime,
-# libclang for qhull's bindgen); the tests also set up the Python venv with rosbags and
-# install SLURM (slurm-wlm, munge) for the one-node cluster of tests/slurm.rs.
+# libclang for qhull's bindgen); the tests also set up the Python venv
+# (scripts/requirements-test.txt) and install SLURM (slurm-wlm, munge) for the one-node
+# cluster of tests/slurm.rs.
 .PHONY: setup demo test bench
 
 setup:
 	./scripts/setup.sh
 
 # Exp 1 of the paper, 50 s simulated, logged to out/exp1.mcap (open it in Foxglove).
-# The dev profile optimises every dependency (opt-level 3) and shares its build with
-# `make test`; the simulation runs at about 14x real time in it. A cold release build
-# (polars) takes about an hour on two cores for little gain here.
+# The dev profile optimises palpate and every dependency (opt-level 3, no debug info) and
+# is the build `make test` makes, so one of the two targets compiles nothing new after the
+# other; Exp 1 runs at about 18x real time in it.
 demo: setup
 	mkdir -p out
 	cargo run -- run exp1 --seed 0 --duration 50 --out out/exp1.mcap
