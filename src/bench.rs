@@ -154,6 +154,22 @@ pub fn cylinder_grasp(contacts: usize) -> Vec<crate::metrics::gws::GraspContact>
         .collect()
 }
 
+/// A random unit vector, uniform on the sphere (rejection sampling in the unit ball, away
+/// from its centre): the grasp generator of the GWS benchmark and tests.
+pub fn random_unit(rng: &mut impl Rng) -> Vector3<f64> {
+    loop {
+        let v = Vector3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        );
+        let n = v.norm();
+        if n > 0.1 && n <= 1.0 {
+            return v / n;
+        }
+    }
+}
+
 /// `count` random grasps of `contacts` contacts each (seeded): contacts uniform on a
 /// sphere of radius 5 cm about the origin, normals towards the centre tilted by a random
 /// vector of length 0.4. The batch of the GWS benchmark.
@@ -163,19 +179,7 @@ pub fn random_grasps(
     seed: u64,
 ) -> Vec<crate::metrics::gws::GraspContacts> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut unit = move || -> Vector3<f64> {
-        loop {
-            let v = Vector3::new(
-                rng.gen_range(-1.0..1.0),
-                rng.gen_range(-1.0..1.0),
-                rng.gen_range(-1.0..1.0),
-            );
-            let n = v.norm();
-            if n > 0.1 && n <= 1.0 {
-                return v / n;
-            }
-        }
-    };
+    let mut unit = move || random_unit(&mut rng);
     (0..count)
         .map(|_| crate::metrics::gws::GraspContacts {
             center: [0.0; 3],

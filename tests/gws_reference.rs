@@ -17,21 +17,9 @@ use palpate::metrics::gws::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use palpate::bench::random_unit as unit;
 
-fn unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
-        );
-        let n = v.norm();
-        if n > 0.1 && n <= 1.0 {
-            return v / n;
-        }
-    }
-}
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 /// The four kinds of test grasp, by `kind % 4`: random contacts on a 5 cm sphere with
 /// tilted normals; the same squashed to within 1e-7 of the equator plane (normals nearly

@@ -450,19 +450,7 @@ mod tests {
         (a - b).abs() <= rtol * a.abs().max(b.abs()).max(1e-300)
     }
 
-    fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-        loop {
-            let v = Vector3::new(
-                rng.gen_range(-1.0..1.0),
-                rng.gen_range(-1.0..1.0),
-                rng.gen_range(-1.0..1.0),
-            );
-            let n = v.norm();
-            if n > 0.1 && n <= 1.0 {
-                return v / n;
-            }
-        }
-    }
+    use crate::bench::random_unit;
 
     /// A uniform random unit vector of R^6: six standard normals (Box–Muller),
     /// normalised.
