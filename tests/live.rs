@@ -7,6 +7,7 @@ use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
+use std::thread::JoinHandle;
 
 use serde_json::Value as Json;
 
@@ -22,8 +23,9 @@ fn python() -> PathBuf {
     python
 }
 
-/// `palpate run ...` with stdout piped; returns the child and the URL of its `live:` line.
-fn start_live_run(args: &[&str]) -> (Child, String) {
+/// `palpate ARGS` with stdout piped; returns the child, the URL of its `live:` line and
+/// the rest of its standard output once it ends.
+fn start_live(args: &[&str]) -> (Child, String, JoinHandle<String>) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_palpate"))
         .args(args)
         .stdout(Stdio::piped())
@@ -37,8 +39,15 @@ fn start_live_run(args: &[&str]) -> (Child, String) {
         .strip_prefix("live: ")
         .unwrap_or_else(|| panic!("expected a `live:` line, got {first:?}"))
         .to_string();
-    // Drain the rest so the child never blocks on a full pipe.
-    std::thread::spawn(move || for _ in lines {});
+    // Drained as it comes, so the child never blocks on a full pipe.
+    let rest =
+        std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<_>>().join("\n"));
+    (child, url, rest)
+}
+
+/// [`start_live`] when only the URL matters.
+fn start_live_run(args: &[&str]) -> (Child, String) {
+    let (child, url, _rest) = start_live(args);
     (child, url)
 }
 
@@ -320,28 +329,19 @@ fn a_live_replay_streams_both_torque_streams() {
     let dir = tempfile::tempdir().unwrap();
     let recv = dir.path().join("replay.bin");
     let golden = Path::new(ROOT).join("data/golden/exp1.mcap");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_palpate"))
-        .args([
-            "replay",
-            golden.to_str().unwrap(),
-            "--quiet",
-            "--check",
-            "--live",
-            "--live-port",
-            "0",
-            "--live-wait",
-            "60",
-            "--pace",
-            "4",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    let url = lines.next().unwrap().unwrap();
-    let url = url.strip_prefix("live: ").expect("a live line").to_string();
-    let rest = std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<_>>());
+    let (mut child, url, rest) = start_live(&[
+        "replay",
+        golden.to_str().unwrap(),
+        "--quiet",
+        "--check",
+        "--live",
+        "--live-port",
+        "0",
+        "--live-wait",
+        "60",
+        "--pace",
+        "4",
+    ]);
     let c = client(
         &url,
         &recv,
@@ -350,7 +350,7 @@ fn a_live_replay_streams_both_torque_streams() {
         120.0,
     );
     let status = child.wait().unwrap();
-    let report = rest.join().unwrap().join("\n");
+    let report = rest.join().unwrap();
     assert!(status.success(), "{report}");
     assert!(report.contains("bit-identical"), "{report}");
     finished(c, "the live client");

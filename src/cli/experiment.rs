@@ -233,13 +233,8 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
     results(&opts, &report, wall)
 }
 
-/// A shard writes its logs only: the tables are the collect step's, over every shard.
-fn shard_summary(
-    opts: &ExperimentOptions,
-    shard: &Shard,
-    report: &ExperimentReport,
-    wall: f64,
-) -> Result<(), CliError> {
+/// Runs that ran, runs whose log was up to date, and the failed ones (`label: reason`).
+fn tally(report: &ExperimentReport) -> (usize, usize, Vec<String>) {
     let (mut ran, mut skipped, mut failed) = (0, 0, Vec::new());
     for (r, o) in &report.runs {
         match o {
@@ -248,6 +243,17 @@ fn shard_summary(
             RunOutcome::Failed(msg) => failed.push(format!("{}: {msg}", r.label())),
         }
     }
+    (ran, skipped, failed)
+}
+
+/// A shard writes its logs only: the tables are the collect step's, over every shard.
+fn shard_summary(
+    opts: &ExperimentOptions,
+    shard: &Shard,
+    report: &ExperimentReport,
+    wall: f64,
+) -> Result<(), CliError> {
+    let (ran, skipped, failed) = tally(report);
     super::print_line(&format!(
         "{} shard {shard}: {} runs: {ran} ran, {skipped} up to date, {} failed; {wall:.1} s wall with {} jobs; logs in {}",
         opts.scenario.name(),
@@ -274,14 +280,7 @@ fn shard_summary(
 /// The tables, results files and figure of a whole grid.
 fn results(opts: &ExperimentOptions, report: &ExperimentReport, wall: f64) -> Result<(), CliError> {
     let scenario = opts.scenario;
-    let (mut ran, mut skipped, mut failed) = (0, 0, Vec::new());
-    for (r, o) in &report.runs {
-        match o {
-            RunOutcome::Ran(_) => ran += 1,
-            RunOutcome::Skipped(_) => skipped += 1,
-            RunOutcome::Failed(msg) => failed.push(format!("{}: {msg}", r.label())),
-        }
-    }
+    let (ran, skipped, mut failed) = tally(report);
     let dir = &opts.out_dir;
     let grasping = matches!(scenario, Scenario::Exp4a | Scenario::Exp4b);
     let (csv, md, groups) = if grasping {

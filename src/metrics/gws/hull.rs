@@ -118,6 +118,23 @@ pub(crate) struct Facet {
     dist: f64,
 }
 
+impl Facet {
+    /// A live facet in a fresh slot, not yet tested for visibility.
+    fn new(verts: [u32; DIM], nb: [u32; DIM], normal: Point, offset: f64) -> Self {
+        Facet {
+            verts,
+            nb,
+            normal,
+            offset,
+            alive: true,
+            generation: 0,
+            visit: 0,
+            visible: false,
+            dist: 0.0,
+        }
+    }
+}
+
 /// A facet of [`Hull::add_point`] checked but not stored yet.
 #[derive(Debug, Clone, Copy)]
 struct NewFacet {
@@ -232,17 +249,7 @@ impl Hull {
             let (normal, offset) = hull
                 .hyperplane(&verts)
                 .ok_or(HullError::Inconsistent("flat initial simplex"))?;
-            hull.facets.push(Facet {
-                verts,
-                nb,
-                normal,
-                offset,
-                alive: true,
-                generation: 0,
-                visit: 0,
-                visible: false,
-                dist: 0.0,
-            });
+            hull.facets.push(Facet::new(verts, nb, normal, offset));
         }
         if track_outside {
             hull.outside.resize(DIM + 1, Vec::new());
@@ -610,17 +617,7 @@ impl Hull {
             }
             id
         } else {
-            self.facets.push(Facet {
-                verts,
-                nb,
-                normal,
-                offset,
-                alive: true,
-                generation: 0,
-                visit: 0,
-                visible: false,
-                dist: 0.0,
-            });
+            self.facets.push(Facet::new(verts, nb, normal, offset));
             if self.track_outside {
                 self.outside.push(Vec::new());
             }
