@@ -34,6 +34,8 @@ pub mod par;
 pub mod plot;
 pub mod recon;
 pub mod replay;
+pub mod robot;
+pub mod safety;
 pub mod scenario;
 pub mod shard;
 pub mod sim;

@@ -8,8 +8,8 @@ use std::time::Instant;
 use palpate::log::foxglove::{POINT_CLOUD_SCHEMA, SCENE_UPDATE_SCHEMA};
 use palpate::log::{
     read_all, read_all_steps, topic, BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame,
-    LogError, LogReader, LogRecord, LogWriter, ReaderOptions, RunFooter, RunHeader, SceneBody,
-    ScenePrimitive, StepFrame, WriterOptions,
+    GuardRecord, LogError, LogReader, LogRecord, LogWriter, ReaderOptions, RunFooter, RunHeader,
+    SceneBody, ScenePrimitive, StepFrame, WriterOptions,
 };
 
 /// splitmix64: a fixed-seed generator, enough for test data.
@@ -154,6 +154,14 @@ fn step(rng: &mut Rng, i: u64, contacts: usize) -> StepFrame {
         phase: "explore".into(),
         object_pos: rng.arr(),
         object_quat: rng.arr(),
+        // Every seventh step records a guard intervention (round-trips like the rest).
+        guard: (i % 7 == 0).then(|| GuardRecord {
+            state: "holding".into(),
+            interventions: vec!["stale_sensor".into()],
+            sensor_age: rng.arr::<1>()[0],
+            deadline_missed: i % 2 == 0,
+            tau_controller: rng.vec(JOINTS),
+        }),
     }
 }
 

@@ -31,15 +31,11 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+pub use super::tactile::{LinkPatch, TactileMap, DEFAULT_CENTER, DEFAULT_PITCH};
 use super::{Bag, BagError, Value};
 use crate::log::{ContactRecord, LogWriter, RunFooter, RunHeader, StepFrame, WriterOptions};
 use crate::model::{robot_spec, HandKind, LinkPart, RobotSpec, World};
 use crate::sim::{Sim, SkinOptions};
-
-/// Default taxel pitch (m).
-pub const DEFAULT_PITCH: f64 = 0.004;
-/// Default patch centre in the link frame (m): on the palmar side, 2 cm along the link.
-pub const DEFAULT_CENTER: [f64; 3] = [0.0098, 0.0, 0.02];
 
 /// Joint-state source of an [`ImportMap`].
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -49,45 +45,6 @@ pub struct JointStateMap {
     pub topic: String,
     /// Bag joint name → model joint name.
     pub joints: BTreeMap<String, String>,
-}
-
-/// One link's patch of a tactile array.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LinkPatch {
-    /// Model link (body) name.
-    pub link: String,
-    /// Index in `data` of the patch's first reading.
-    pub offset: usize,
-    /// Taxel rows (along the link).
-    pub rows: usize,
-    /// Taxel columns (across the link).
-    pub cols: usize,
-    /// Taxel pitch (m).
-    #[serde(default = "default_pitch")]
-    pub pitch: f64,
-    /// Patch centre in the link frame (m).
-    #[serde(default = "default_center")]
-    pub center: [f64; 3],
-}
-
-fn default_pitch() -> f64 {
-    DEFAULT_PITCH
-}
-fn default_center() -> [f64; 3] {
-    DEFAULT_CENTER
-}
-
-/// One tactile topic of an [`ImportMap`].
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TactileMap {
-    /// Topic with a numeric `data` array.
-    pub topic: String,
-    /// A link is in contact when its readings sum above this.
-    pub threshold: f64,
-    /// The links' patches.
-    pub links: Vec<LinkPatch>,
 }
 
 /// Object pose source of an [`ImportMap`].
@@ -560,11 +517,9 @@ pub fn import(bag: &Bag, map: &ImportMap, out: &Path) -> Result<ImportReport, Im
         for (k, tm) in map.tactile.iter().enumerate() {
             let Some(data) = &tactile[k] else { continue };
             for p in &tm.links {
-                let readings = &data[p.offset..p.offset + p.rows * p.cols];
-                let sum: f64 = readings.iter().map(|x| x.max(0.0)).sum();
-                if !(sum > tm.threshold) {
+                let Some((local, sum)) = p.decode(data, tm.threshold) else {
                     continue;
-                }
+                };
                 let Some(&bi) = link_body.get(&p.link) else {
                     return Err(ImportError::Names(format!(
                         "link {} has no body in the model",
@@ -572,17 +527,6 @@ pub fn import(bag: &Bag, map: &ImportMap, out: &Path) -> Result<ImportReport, Im
                     )));
                 };
                 let pose = &poses[bi];
-                let mut local = [0.0; 3];
-                for r in 0..p.rows {
-                    for c in 0..p.cols {
-                        let w = readings[r * p.cols + c].max(0.0) / sum;
-                        let dz = (r as f64 - (p.rows as f64 - 1.0) / 2.0) * p.pitch;
-                        let dy = (c as f64 - (p.cols as f64 - 1.0) / 2.0) * p.pitch;
-                        local[0] += w * p.center[0];
-                        local[1] += w * (p.center[1] + dy);
-                        local[2] += w * (p.center[2] + dz);
-                    }
-                }
                 let off = rotate(pose.quat, local);
                 let link = robot.link_index(&p.link).unwrap_or(0);
                 contacts.push(ContactRecord {

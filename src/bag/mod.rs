@@ -44,6 +44,7 @@ pub mod ros1ser;
 pub mod ros2;
 pub mod ros2_mcap;
 pub mod ros2_sqlite;
+pub mod tactile;
 pub mod types;
 pub mod value;
 mod wire;

@@ -11,6 +11,7 @@ mod metrics;
 mod object;
 mod recon;
 mod replay;
+mod robot;
 mod run;
 mod slurm;
 mod summary;
@@ -110,7 +111,13 @@ enum Command {
         set: Vec<String>,
         #[command(flatten)]
         live: live::LiveArgs,
+        #[command(flatten)]
+        robot: robot::RobotArgs,
     },
+    /// A simulated robot on ROS 2: a MuJoCo world that publishes joint states and tactile
+    /// readings and applies torque commands exactly as the robot of a robot file would, for
+    /// `palpate run --robot` to drive (fault injection, lockstep, robot-side watchdog).
+    Simhw(robot::SimHwArgs),
     /// Per-run figures computed from a log alone.
     Summary {
         /// The MCAP log.
@@ -217,6 +224,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             quiet,
             set,
             live,
+            robot,
         } => run::run(run::RunArgs {
             scenario,
             object,
@@ -231,7 +239,9 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             quiet,
             set,
             live,
+            robot,
         }),
+        Command::Simhw(a) => robot::simhw_cmd(a),
         Command::Summary { file, json } => summary::summary(&file, json),
         Command::Bench {
             steps,

@@ -22,6 +22,7 @@ pub struct RunArgs {
     pub object: Option<String>,
     pub controller: String,
     pub live: super::live::LiveArgs,
+    pub robot: super::robot::RobotArgs,
 }
 
 pub fn run(a: RunArgs) -> Result<(), CliError> {
@@ -32,6 +33,36 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         config.log.log_dynamics = true;
     }
     let method: Method = a.controller.parse().map_err(|e| CliError::from_err(&e))?;
+    if let Some(spec) = &a.robot.robot {
+        if method != Method::Active || a.hand != "allegro" {
+            return Err(CliError(
+                "--robot runs the active controller on the robot file's hand (drop --controller \
+                 and --hand)"
+                    .into(),
+            ));
+        }
+        let (server, watch) = a.live.start()?;
+        let r = super::robot::run_on_robot(
+            &a.robot,
+            spec,
+            scenario,
+            a.object.clone(),
+            a.seed,
+            a.duration,
+            config,
+            a.out.clone(),
+            a.json,
+            a.quiet,
+            &watch,
+        );
+        drop(server);
+        return r;
+    }
+    if a.robot.lockstep || a.robot.loopback || a.robot.domain_id.is_some() {
+        return Err(CliError(
+            "--lockstep, --loopback and --domain-id need --robot".into(),
+        ));
+    }
     let req = RunRequest {
         scenario,
         object: a.object.clone(),

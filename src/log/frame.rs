@@ -186,6 +186,28 @@ pub struct StepFrame {
     /// Object orientation (w, x, y, z).
     #[serde(deserialize_with = "lenient")]
     pub object_quat: [f64; 4],
+    /// What the safety guard did this step; absent when it passed the controller's torque
+    /// unchanged from fresh data (always present in a robot run, whose guard inputs a replay
+    /// needs). `tau` is the command that was sent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guard: Option<GuardRecord>,
+}
+
+/// The safety guard's part of a step (see [`crate::safety`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct GuardRecord {
+    /// State after the step: `starting`, `running`, `holding` or `faulted`.
+    pub state: String,
+    /// What the guard did, and why (`torque_clamp`, `stale_sensor`, ...).
+    pub interventions: Vec<String>,
+    /// Age of the oldest sensor data the step used (s).
+    #[serde(deserialize_with = "lenient")]
+    pub sensor_age: f64,
+    /// Whether the previous cycle missed its deadline.
+    pub deadline_missed: bool,
+    /// The controller's torque before the guard (N·m); empty when equal to `tau`.
+    #[serde(default, deserialize_with = "lenient")]
+    pub tau_controller: Vec<f64>,
 }
 
 /// One step of a replay through a (possibly changed) controller, on
@@ -268,6 +290,9 @@ pub struct StepInputs {
     /// End-effector orientation (w, x, y, z).
     #[serde(default = "identity_quat", deserialize_with = "lenient")]
     pub ee_quat: [f64; 4],
+    /// The safety guard's inputs and actions, when the step records them.
+    #[serde(default)]
+    pub guard: Option<GuardRecord>,
 }
 
 fn identity_quat() -> [f64; 4] {

@@ -38,8 +38,8 @@ pub mod writer;
 pub use cloud::TactileCloud;
 pub use error::{LogError, LogResult};
 pub use frame::{
-    BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, ReplayFrame, RunFooter, RunHeader,
-    SceneBody, ScenePrimitive, StepContacts, StepFrame, StepInputs,
+    BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, GuardRecord, ReplayFrame,
+    RunFooter, RunHeader, SceneBody, ScenePrimitive, StepContacts, StepFrame, StepInputs,
 };
 pub use reader::{read_all, read_all_steps, LogContents, LogReader, LogRecord, ReaderOptions};
-pub use writer::{Discard, LogSink, LogStats, LogWriter, WriterOptions};
+pub use writer::{Discard, ExtraChannel, LogSink, LogStats, LogWriter, WriterOptions};

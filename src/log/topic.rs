@@ -16,6 +16,11 @@ pub const REPLAY: &str = "/palpate/replay";
 pub const STATS: &str = "/palpate/stats";
 /// `foxglove.Log`: phase changes, simulator warnings and errors of a run, as they happen.
 pub const LOG: &str = "/log";
+/// Label of the caller's own channels in errors ([`super::ExtraChannel`]); a robot run's raw
+/// sensor messages are on `/robot` followed by their ROS topic (`/robot/lbr/joint_states`).
+pub const EXTRA: &str = "/robot/*";
+/// Prefix of the channels of a robot run's raw sensor messages.
+pub const ROBOT_RAW_PREFIX: &str = "/robot";
 /// `foxglove.FrameTransforms` from `world` to every body.
 pub const TF: &str = "/tf";
 /// `foxglove.SceneUpdate` with the shapes of every body, once, at t = 0.

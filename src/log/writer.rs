@@ -66,6 +66,20 @@ pub struct WriterOptions {
     /// channel is advertised there too, and every message written to the file is published
     /// with the same bytes, on the writer's thread. Default: none.
     pub live: Option<LiveTap>,
+    /// Channels of the caller's own, JSON-encoded (the robot bridge's raw sensor messages),
+    /// written with [`LogWriter::write_extra`] by their index here. Default: none.
+    pub extra_channels: Vec<ExtraChannel>,
+}
+
+/// A JSON channel of the caller's own (see [`WriterOptions::extra_channels`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtraChannel {
+    /// Topic.
+    pub topic: String,
+    /// Schema name (`sensor_msgs/JointState`, ...).
+    pub schema_name: String,
+    /// JSON schema of the messages.
+    pub schema: serde_json::Value,
 }
 
 impl Default for WriterOptions {
@@ -81,6 +95,7 @@ impl Default for WriterOptions {
             buffer_size: 1 << 16,
             queue_len: 256,
             live: None,
+            extra_channels: Vec::new(),
         }
     }
 }
@@ -493,6 +508,8 @@ pub struct LogWriter<W: Write + Seek + Send + 'static = BufWriter<File>> {
     path: PathBuf,
     backend: Backend<W>,
     ch: Channels,
+    /// The channels of [`WriterOptions::extra_channels`].
+    extra: Vec<Chan>,
     /// Reused base64 buffer for the point cloud.
     text: String,
     cloud: TactileCloud,
@@ -554,6 +571,11 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
             live: opts.live.as_ref().map(LiveTap::publisher),
         };
         let ch = register_channels(&mut sink)?;
+        let extra = opts
+            .extra_channels
+            .iter()
+            .map(|c| add_channel(&mut sink, topic::EXTRA, &c.topic, &c.schema_name, &c.schema))
+            .collect::<LogResult<Vec<Chan>>>()?;
         let stats = LogStats {
             path: path.clone(),
             steps: 0,
@@ -572,6 +594,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
             backend: Backend::start(sink, &opts)?,
             path,
             ch,
+            extra,
             text: String::new(),
             cloud: TactileCloud::new(opts.cloud_voxel_m, opts.cloud_max_points),
             next_cloud_t: f64::NEG_INFINITY,
@@ -721,6 +744,25 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
         Ok(())
     }
 
+    /// Writes `value` as JSON at time `t` (s) on the `index`th of
+    /// [`WriterOptions::extra_channels`].
+    pub fn write_extra<T: Serialize + ?Sized>(
+        &mut self,
+        index: usize,
+        t: f64,
+        value: &T,
+    ) -> LogResult<()> {
+        self.check_open("a message")?;
+        let Some(&chan) = self.extra.get(index) else {
+            return Err(LogError::Io {
+                path: self.path.clone(),
+                source: io::Error::other(format!("no extra channel {index}")),
+            });
+        };
+        self.extra[index] = self.put(topic::EXTRA, chan, nanos(t), value)?;
+        Ok(())
+    }
+
     /// Writes one [`DynamicsFrame`] on [`topic::DYNAMICS`].
     pub fn write_dynamics(&mut self, frame: &DynamicsFrame) -> LogResult<()> {
         self.check_open("a dynamics frame")?;
@@ -833,36 +875,48 @@ fn header_strings(header: &RunHeader) -> LogResult<BTreeMap<String, String>> {
         .collect())
 }
 
+/// Registers a JSON channel (`label` names it in encoding errors).
+fn add_channel<W: Write + Seek>(
+    sink: &mut Sink<W>,
+    label: &'static str,
+    channel: &str,
+    schema_name: &str,
+    schema: &serde_json::Value,
+) -> LogResult<Chan> {
+    let data = serde_json::to_vec_pretty(schema).map_err(|source| LogError::Encode {
+        channel: label,
+        source,
+    })?;
+    let schema_id = sink
+        .mcap
+        .add_schema(schema_name, topic::SCHEMA_ENCODING, &data)
+        .map_err(|e| mcap_error(&sink.path, e))?;
+    let id = sink
+        .mcap
+        .add_channel(
+            schema_id,
+            channel,
+            topic::MESSAGE_ENCODING,
+            &BTreeMap::new(),
+        )
+        .map_err(|e| mcap_error(&sink.path, e))?;
+    if let Some(live) = &mut sink.live {
+        live.add_channel(
+            id,
+            channel,
+            topic::MESSAGE_ENCODING,
+            schema_name,
+            topic::SCHEMA_ENCODING,
+            &data,
+        )?;
+    }
+    Ok(Chan { id, seq: 0 })
+}
+
 fn register_channels<W: Write + Seek>(sink: &mut Sink<W>) -> LogResult<Channels> {
-    let mut add =
-        |channel: &'static str, schema_name: &str, schema: serde_json::Value| -> LogResult<Chan> {
-            let data = serde_json::to_vec_pretty(&schema)
-                .map_err(|source| LogError::Encode { channel, source })?;
-            let schema_id = sink
-                .mcap
-                .add_schema(schema_name, topic::SCHEMA_ENCODING, &data)
-                .map_err(|e| mcap_error(&sink.path, e))?;
-            let id = sink
-                .mcap
-                .add_channel(
-                    schema_id,
-                    channel,
-                    topic::MESSAGE_ENCODING,
-                    &BTreeMap::new(),
-                )
-                .map_err(|e| mcap_error(&sink.path, e))?;
-            if let Some(live) = &mut sink.live {
-                live.add_channel(
-                    id,
-                    channel,
-                    topic::MESSAGE_ENCODING,
-                    schema_name,
-                    topic::SCHEMA_ENCODING,
-                    &data,
-                )?;
-            }
-            Ok(Chan { id, seq: 0 })
-        };
+    let mut add = |channel: &'static str, schema_name: &str, schema: serde_json::Value| {
+        add_channel(sink, channel, channel, schema_name, &schema)
+    };
     Ok(Channels {
         header: add(topic::HEADER, topic::HEADER_SCHEMA, schema::run_header())?,
         step: add(topic::STEP, topic::STEP_SCHEMA, schema::step_frame())?,

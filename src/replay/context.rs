@@ -65,7 +65,7 @@ impl ReplayContext {
                 crate::VERSION
             ));
         }
-        let logged_config = RunConfig::from_toml(&header.options_toml)?;
+        let logged_config = RunConfig::from_log_toml(&header.options_toml)?;
         let config = config.unwrap_or_else(|| logged_config.clone());
         let robot: RobotSpec = serde_json::from_str(&header.robot_json)
             .map_err(|e| header_err(format!("robot_json: {e}")))?;
@@ -198,6 +198,11 @@ impl ReplayContext {
             &mut self.sim,
             &first.q,
         )?)
+    }
+
+    /// The limits the run's safety guard enforced: the logged robot's.
+    pub fn limits(&self) -> crate::safety::JointLimits {
+        crate::safety::JointLimits::of_robot(&self.robot)
     }
 
     /// The keys whose values the replay changed, with the logged and the new value.

@@ -179,8 +179,8 @@ pub fn diff_logs(a: &Path, b: &Path) -> Result<DiffReport, ReplayError> {
         check("task_json", ha.task_json != hb.task_json);
     }
     let options = match (
-        RunConfig::from_toml(&ha.options_toml),
-        RunConfig::from_toml(&hb.options_toml),
+        RunConfig::from_log_toml(&ha.options_toml),
+        RunConfig::from_log_toml(&hb.options_toml),
     ) {
         (Ok(ca), Ok(cb)) => ca
             .differences(&cb)

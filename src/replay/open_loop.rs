@@ -10,10 +10,13 @@ use serde::Serialize;
 use super::{ReplayContext, ReplayError, TorqueDiff};
 use crate::live::Pacer;
 use crate::log::{
-    Discard, LogError, LogReader, LogSink, LogWriter, ReplayFrame, RunFooter, StepInputs,
-    WriterOptions,
+    Discard, LogError, LogReader, LogSink, LogWriter, ReplayFrame, RunFooter, StepFrame,
+    StepInputs, WriterOptions,
 };
-use crate::scenario::{step_frame, RunConfig, Watch};
+use crate::safety::Guard;
+use crate::scenario::{
+    guard_record, guarded_cycle, step_frame, CycleError, Measured, RunConfig, Watch,
+};
 use crate::sim::{SkinContact, Snapshot};
 
 /// Options of [`replay`].
@@ -136,6 +139,7 @@ pub fn replay<R: Read>(
     };
     check_frame(&first, n_joints, n_links)?;
     let mut policy = ctx.policy(&first)?;
+    let mut guard = Guard::new(ctx.config.safety.clone(), ctx.limits());
 
     let mut header = ctx.header.clone();
     header.options_toml = ctx.config.to_toml();
@@ -208,25 +212,45 @@ pub fn replay<R: Read>(
             }
         }
         prev_step = Some(frame.step);
-        ctx.sim
-            .set_state(frame.t, &frame.q, &frame.qd)
-            .map_err(|source| ReplayError::Sim {
+        let skin = skin_of(&frame);
+        // The guard is fed the sensor facts the log recorded (fresh data when it recorded
+        // none: a simulated step it did not intervene in).
+        let (sensor_age, deadline_missed) = frame
+            .guard
+            .as_ref()
+            .map_or((0.0, false), |g| (g.sensor_age, g.deadline_missed));
+        let measured = Measured {
+            t: frame.t,
+            q: &frame.q,
+            qd: &frame.qd,
+            skin: &skin,
+            sensor_age,
+            deadline_missed,
+        };
+        let cycle = guarded_cycle(
+            &mut ctx.sim,
+            &mut policy,
+            &mut guard,
+            &ctx.setup.desired,
+            &measured,
+        )
+        .map_err(|e| match e {
+            CycleError::Kinematics { source, .. } => ReplayError::Sim {
                 step: frame.step,
                 source,
-            })?;
-        let skin = skin_of(&frame);
-        let input = ctx.sim.control_input(&skin, &ctx.setup.desired);
-        let (out, phase) = policy.step(&input).map_err(|source| ReplayError::Control {
-            step: frame.step,
-            t: frame.t,
-            source,
+            },
+            CycleError::Control { t, source } => ReplayError::Control {
+                step: frame.step,
+                t,
+                source,
+            },
         })?;
         torques.push(
             frame.step,
             frame.t,
             &frame.phase,
             &frame.tau,
-            out.tau.as_slice(),
+            guard.command(),
         );
         if let Some(w) = writer.as_mut() {
             let snap = Snapshot {
@@ -238,9 +262,35 @@ pub fn replay<R: Read>(
                 ee_pos: frame.ee_pos,
                 ee_quat: frame.ee_quat,
             };
-            let mut replayed = step_frame(frame.step, &ctx.robot, &input, &out, &snap);
-            replayed.phase = phase;
-            let tau_replayed: Vec<f64> = out.tau.iter().copied().collect();
+            let mut replayed = match &cycle.control {
+                Some((input, out, phase)) => {
+                    let mut f = step_frame(frame.step, &ctx.robot, input, out, &snap);
+                    f.phase.clone_from(phase);
+                    f
+                }
+                None => StepFrame {
+                    step: frame.step,
+                    t: frame.t,
+                    q: frame.q.clone(),
+                    qd: frame.qd.clone(),
+                    tau: frame.tau.clone(),
+                    object_pos: frame.object_pos,
+                    object_quat: frame.object_quat,
+                    ee_pos: frame.ee_pos,
+                    ee_quat: frame.ee_quat,
+                    ..StepFrame::default()
+                },
+            };
+            replayed.tau.copy_from_slice(guard.command());
+            replayed.guard = guard_record(
+                &cycle.guard,
+                &cycle.tau_controller,
+                sensor_age,
+                deadline_missed,
+                guard.command(),
+                frame.guard.is_some(),
+            );
+            let tau_replayed: Vec<f64> = guard.command().to_vec();
             w.write_replay(&ReplayFrame {
                 step: frame.step,
                 t: frame.t,
@@ -318,7 +368,7 @@ pub fn replay_file(
 ) -> Result<ReplayReport, ReplayError> {
     let mut reader = LogReader::open(path)?;
     let config = if config_file.is_some() || !set.is_empty() {
-        let logged = RunConfig::from_toml(&reader.header().options_toml)?;
+        let logged = RunConfig::from_log_toml(&reader.header().options_toml)?;
         Some(logged.with_overrides(config_file, set)?)
     } else {
         None

@@ -46,7 +46,7 @@ pub fn request_of(
         .map_err(|e| ReplayError::Header(format!("controller: {e}")))?;
     let config = match config {
         Some(c) => c,
-        None => RunConfig::from_toml(&header.options_toml)?,
+        None => RunConfig::from_log_toml(&header.options_toml)?,
     };
     Ok(RunRequest {
         scenario,
@@ -78,7 +78,7 @@ pub fn resim(
     }
     let header = LogReader::open(log)?.header().clone();
     let config = if config_file.is_some() || !set.is_empty() {
-        Some(RunConfig::from_toml(&header.options_toml)?.with_overrides(config_file, set)?)
+        Some(RunConfig::from_log_toml(&header.options_toml)?.with_overrides(config_file, set)?)
     } else {
         None
     };

@@ -284,6 +284,9 @@ pub struct RunConfig {
     pub exp3: Exp3Options,
     /// Exp 4 (`[exp4]`).
     pub exp4: super::Exp4Options,
+    /// The safety guard between the controller and the robot, simulated or real
+    /// (`[safety]`).
+    pub safety: crate::safety::GuardOptions,
 }
 
 /// Recursively overlays `over` onto `base` (tables merge, other values replace).
@@ -384,6 +387,19 @@ impl RunConfig {
         Self::from_toml_over(&RunConfig::default(), text)
     }
 
+    /// Parses a log header's `options_toml`. A log written before the safety guard existed
+    /// has no `[safety]` table: it ran without the guard, so it replays without it.
+    pub fn from_log_toml(text: &str) -> Result<Self, ConfigError> {
+        let mut cfg = Self::from_toml(text)?;
+        let has_safety = toml::from_str::<toml::Table>(text)
+            .map(|t| t.contains_key("safety"))
+            .unwrap_or(false);
+        if !has_safety {
+            cfg.safety = crate::safety::GuardOptions::absent();
+        }
+        Ok(cfg)
+    }
+
     /// Parses TOML text over `base`.
     pub fn from_toml_over(base: &RunConfig, text: &str) -> Result<Self, ConfigError> {
         // One-line messages: the TOML parser's may span lines.
@@ -426,6 +442,7 @@ impl RunConfig {
         cfg.exp2.validate().map_err(ConfigError::Invalid)?;
         cfg.exp3.validate().map_err(ConfigError::Invalid)?;
         cfg.exp4.validate().map_err(ConfigError::Invalid)?;
+        cfg.safety.validate().map_err(ConfigError::Invalid)?;
         Ok(cfg)
     }
 

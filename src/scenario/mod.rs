@@ -1,5 +1,6 @@
 //! The experiments and the run loop that drives the simulation, the controller and the log.
 mod config;
+pub mod cycle;
 pub mod exp1;
 pub mod exp2;
 pub mod exp3;
@@ -10,11 +11,13 @@ mod record;
 mod run;
 
 pub use config::{ConfigError, Exp1Options, Exp2Options, Exp3Options, LogOptions, RunConfig};
+pub use cycle::{guarded_cycle, Cycle, CycleError, Measured};
 pub use exp4::Exp4Options;
 pub use method::{Method, UnknownMethod};
 pub use policy::{CupPolicy, GraspHand, GraspPolicy, HandPolicy, Policy};
-pub use record::{dynamics_frame, step_frame};
+pub use record::{dynamics_frame, guard_record, step_frame};
+pub(crate) use run::RunEvents;
 pub use run::{
-    build_policy, error_chain, run, run_watched, setup, Plan, RunError, RunRequest, RunResult,
-    Scenario, Setup, TaskRecord, Watch,
+    build_policy, error_chain, run, run_watched, setup, start_sim, Plan, RunError, RunRequest,
+    RunResult, Scenario, Setup, TaskRecord, Watch,
 };

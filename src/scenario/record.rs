@@ -74,6 +74,7 @@ pub fn step_frame(
         phase: out.phase.name().to_string(),
         object_pos: snap.object_pos,
         object_quat: snap.object_quat,
+        guard: None,
     }
 }
 
@@ -93,4 +94,39 @@ pub fn dynamics_frame(step: u64, input: &ControlInput, out: &ControlOutput) -> D
         tau0: vec(&out.tau0),
         n_tau0: vec(&out.tau_null),
     }
+}
+
+/// The guard's record of one step: `None` when it passed the controller's torque unchanged
+/// from fresh data and `always` is false (a simulated run records only interventions; a robot
+/// run records every step, since a replay needs its sensor ages).
+pub fn guard_record(
+    step: &crate::safety::GuardStep,
+    tau_controller: &[f64],
+    sensor_age: f64,
+    deadline_missed: bool,
+    command: &[f64],
+    always: bool,
+) -> Option<crate::log::GuardRecord> {
+    let quiet = step.interventions.is_empty()
+        && step.state == crate::safety::GuardState::Running
+        && sensor_age == 0.0
+        && !deadline_missed;
+    if quiet && !always {
+        return None;
+    }
+    let same = tau_controller
+        .iter()
+        .zip(command)
+        .all(|(a, b)| a.to_bits() == b.to_bits());
+    Some(crate::log::GuardRecord {
+        state: step.state.name().to_string(),
+        interventions: step.interventions.names(),
+        sensor_age,
+        deadline_missed,
+        tau_controller: if same {
+            Vec::new()
+        } else {
+            tau_controller.to_vec()
+        },
+    })
 }

@@ -21,6 +21,7 @@ use crate::log::foxglove::LogLevel;
 use crate::log::{LogError, LogWriter, RunFooter, RunHeader, WriterOptions};
 use crate::metrics::{Summary, SummaryBuilder};
 use crate::model::{HandKind, LinkPart, ModelError, World};
+use crate::safety::{Guard, GuardInput, GuardState, GuardStep, Intervention, JointLimits};
 use crate::sim::{spring_wrench, Sim, SimError, WARNING_NAMES};
 
 /// Deepest overlap of robot and object allowed when a grasp starts (m).
@@ -278,29 +279,83 @@ pub fn error_chain(e: &dyn std::error::Error) -> String {
 /// A phase is reported once it has lasted [`PHASE_HOLD_S`]: Exp 1 flickers between
 /// `explore` and `recover` for a step or two at a time, which the step channel records and
 /// a person reading the log does not need.
-struct RunEvents {
+pub(crate) struct RunEvents {
     /// The phase last reported, and one that has not lasted long enough yet (since when).
     phase: Option<String>,
     pending: Option<(String, f64)>,
     /// Warnings per kind, and their total (checked every step without allocating).
     warnings: Vec<u64>,
     total: u64,
+    /// The guard's state last reported, and the interventions reported so far.
+    guard_state: GuardState,
+    guard_seen: Intervention,
 }
 
 /// How long a new phase must last before it is reported on the log channel (s).
 const PHASE_HOLD_S: f64 = 0.05;
 
 impl RunEvents {
-    fn new(sim: &Sim) -> Self {
+    pub(crate) fn new(sim: &Sim) -> Self {
         RunEvents {
             phase: None,
             pending: None,
             warnings: sim.warning_counts(),
             total: sim.warnings(),
+            guard_state: GuardState::Starting,
+            guard_seen: Intervention::empty(),
         }
     }
 
-    fn phase(&mut self, writer: &mut LogWriter, t: f64, phase: &str) -> Result<(), LogError> {
+    /// Reports a change of the guard's state with its reasons, and each kind of
+    /// intervention the first time it happens (every one is in the step's guard record).
+    pub(crate) fn guard(
+        &mut self,
+        writer: &mut LogWriter,
+        t: f64,
+        step: &GuardStep,
+    ) -> Result<(), LogError> {
+        if step.state != self.guard_state {
+            let level = match step.state {
+                GuardState::Faulted => LogLevel::Error,
+                GuardState::Holding => LogLevel::Warning,
+                _ => LogLevel::Info,
+            };
+            let why = step.interventions.names().join(", ");
+            let message = if why.is_empty() {
+                format!(
+                    "guard: {} -> {}",
+                    self.guard_state.name(),
+                    step.state.name()
+                )
+            } else {
+                format!(
+                    "guard: {} -> {} ({why})",
+                    self.guard_state.name(),
+                    step.state.name()
+                )
+            };
+            self.guard_state = step.state;
+            writer.write_log(t, level, "palpate.safety", message)?;
+        }
+        let new = step.interventions - self.guard_seen - Intervention::START_GATING;
+        if !new.is_empty() {
+            self.guard_seen |= new;
+            writer.write_log(
+                t,
+                LogLevel::Warning,
+                "palpate.safety",
+                format!("guard intervened: {}", new.names().join(", ")),
+            )?;
+        }
+        Ok(())
+    }
+
+    pub(crate) fn phase(
+        &mut self,
+        writer: &mut LogWriter,
+        t: f64,
+        phase: &str,
+    ) -> Result<(), LogError> {
         let Some(old) = &self.phase else {
             self.phase = Some(phase.to_string());
             let message = if phase.is_empty() {
@@ -328,7 +383,12 @@ impl RunEvents {
         Ok(())
     }
 
-    fn warnings(&mut self, writer: &mut LogWriter, t: f64, sim: &Sim) -> Result<(), LogError> {
+    pub(crate) fn warnings(
+        &mut self,
+        writer: &mut LogWriter,
+        t: f64,
+        sim: &Sim,
+    ) -> Result<(), LogError> {
         if sim.warnings() == self.total {
             return Ok(());
         }
@@ -529,6 +589,29 @@ pub fn build_policy(
     Ok(policy)
 }
 
+/// The simulation of a scenario's world at its start: the skin seeded with `seed`, the hand
+/// at its rest posture and the arm where inverse kinematics puts the end-effector at the
+/// setup's start pose. Returns the start posture too.
+pub fn start_sim(
+    setup: &Setup,
+    config: &RunConfig,
+    seed: u64,
+) -> Result<(Sim, Vec<f64>), RunError> {
+    let robot = setup.world.robot.clone();
+    let model = setup.world.load()?;
+    let mut sim = Sim::new(model, robot.clone(), config.skin.clone())?;
+    sim.seed_skin(seed);
+    let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
+    let ik = sim.solve_ik(&q0, &setup.start_pos, &setup.start_rot, 300)?;
+    if !(ik.pos_error <= 0.01) {
+        return Err(RunError::Invalid(format!(
+            "start pose unreachable (IK error {:.1} mm)",
+            ik.pos_error * 1e3
+        )));
+    }
+    Ok((sim, ik.q))
+}
+
 /// How a run is watched while it happens: a live server its log is streamed to, and a pace.
 /// Neither changes what is logged.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -558,20 +641,8 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
     }
     let (setup, plan) = setup(req)?;
     let robot = setup.world.robot.clone();
-    let model = setup.world.load()?;
-    let dt = model.opt().timestep;
-    let mut sim = Sim::new(model, robot.clone(), req.config.skin.clone())?;
-    sim.seed_skin(req.seed);
-
-    // Start posture: rest posture for the hand, IK for the arm.
-    let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
-    let ik = sim.solve_ik(&q0, &setup.start_pos, &setup.start_rot, 300)?;
-    if !(ik.pos_error <= 0.01) {
-        return Err(RunError::Invalid(format!(
-            "start pose unreachable (IK error {:.1} mm)",
-            ik.pos_error * 1e3
-        )));
-    }
+    let (mut sim, start_q) = start_sim(&setup, &req.config, req.seed)?;
+    let dt = sim.model().opt().timestep;
     // A grasp starts from an open hand around the object: an object that already overlaps
     // the preshape would be thrown out by the contact solver with kilonewtons.
     if plan.as_ref().and_then(Plan::grasp).is_some() {
@@ -596,7 +667,7 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
         &setup,
         plan.as_ref(),
         &mut sim,
-        &ik.q,
+        &start_q,
     )?;
     let grasp = plan.as_ref().and_then(Plan::grasp);
     let gravity = sim.gravity();
@@ -657,6 +728,7 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
     let mut done = 0u64;
     let mut outcome: Result<(), RunError> = Ok(());
     let mut events = RunEvents::new(&sim);
+    let mut guard = Guard::new(req.config.safety.clone(), JointLimits::of_robot(&robot));
     for step in 0..steps {
         let skin = sim.read_skin();
         sim.step1();
@@ -668,7 +740,19 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
                 break;
             }
         };
-        if let Err(e) = sim.apply(out.tau.as_slice()) {
+        let guard_in = GuardInput {
+            t: input.t,
+            q: input.q.as_slice(),
+            qd: input.qd.as_slice(),
+            bias: input.bias.as_slice(),
+            tau: out.tau.as_slice(),
+            sensor_age: 0.0,
+            deadline_missed: false,
+        };
+        let guarded = guard.step(&guard_in);
+        let guard_rec =
+            super::record::guard_record(&guarded, guard_in.tau, 0.0, false, guard.command(), false);
+        if let Err(e) = sim.apply(guard.command()) {
             outcome = Err(e.into());
             break;
         }
@@ -686,8 +770,11 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
         let snap = sim.snapshot();
         let mut frame = step_frame(step, &robot, &input, &out, &snap);
         frame.phase = phase;
+        frame.tau.copy_from_slice(guard.command());
+        frame.guard = guard_rec;
         summary.push(&frame);
         events.phase(&mut writer, input.t, &frame.phase)?;
+        events.guard(&mut writer, input.t, &guarded)?;
         writer.write_step_owned(frame)?;
         if req.config.log.log_dynamics {
             writer.write_dynamics(&policy.dynamics(step, &input, &out))?;

@@ -422,6 +422,37 @@ impl Sim {
         }
     }
 
+    /// Position and orientation (world frame) of robot link `link`'s body at the current
+    /// kinematics.
+    pub fn link_pose(&self, link: usize) -> (Vector3<f64>, Matrix3<f64>) {
+        let b = self.link_body[link];
+        let p = self.data.xpos()[b];
+        (Vector3::new(p[0], p[1], p[2]), mat3(&self.data.xmat()[b]))
+    }
+
+    /// The torque that holds the robot against gravity at the current positions (N·m, one
+    /// per robot joint): `−Σ_b m_b J_bᵀ g` over every body's centre of mass, the gravity part
+    /// of [`ControlInput::bias`] (which adds the Coriolis and centrifugal torques of the
+    /// current velocities). Call after the kinematics are current (`step1`, `set_state`).
+    pub fn gravity_torques(&self) -> Vec<f64> {
+        let model = self.data.model();
+        let g = model.opt().gravity;
+        let nbody = model.ffi().nbody as usize;
+        let mut tau = vec![0.0; self.dof_adr.len()];
+        for b in 1..nbody {
+            let m = model.body_mass()[b];
+            if m == 0.0 {
+                continue;
+            }
+            let c = self.data.xipos()[b];
+            let (jp, _) = self.jacobians(&Vector3::new(c[0], c[1], c[2]), b, false);
+            for (k, t) in tau.iter_mut().enumerate() {
+                *t -= m * (jp[(0, k)] * g[0] + jp[(1, k)] * g[1] + jp[(2, k)] * g[2]);
+            }
+        }
+        tau
+    }
+
     /// Sets the actuator commands (N·m), one per robot joint.
     pub fn apply(&mut self, tau: &[f64]) -> Result<(), SimError> {
         if tau.len() != self.actuator.len() {
