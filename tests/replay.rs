@@ -84,12 +84,18 @@ fn a_changed_contact_force_changes_the_torques_in_contact_only() {
     assert!(!report.identical && !report.passed);
     let first = report.torques.first_difference.clone().unwrap();
     // The contact force only enters through τ_c: the torques agree bit for bit up to the
-    // first step with a desired contact.
+    // first step with a desired contact that the safety guard lets through (it sends zero
+    // torque while it gates the start).
     let contents = read_all(&path).unwrap();
+    let passed = |s: &palpate::log::StepFrame| {
+        s.guard
+            .as_ref()
+            .is_none_or(|g| !g.interventions.iter().any(|i| i == "start_gating"))
+    };
     let first_contact = contents
         .steps
         .iter()
-        .find(|s| !s.c_and_d.is_empty())
+        .find(|s| !s.c_and_d.is_empty() && passed(s))
         .unwrap()
         .step;
     assert_eq!(first.step, first_contact, "{first:?}");

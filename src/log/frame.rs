@@ -250,6 +250,9 @@ pub struct StepContacts {
     /// Object orientation (w, x, y, z).
     #[serde(default = "identity_quat", deserialize_with = "lenient")]
     pub object_quat: [f64; 4],
+    /// The safety guard's record, when the step has one.
+    #[serde(default)]
+    pub guard: Option<GuardRecord>,
 }
 
 /// The part of a [`StepFrame`] that a replay reads: the controller's measured inputs and

@@ -26,5 +26,5 @@ pub use export::{export_log, write_csv, ExportError, ExportFormat};
 pub use stats::{Running, Stats};
 pub use steps::{RunSteps, StepColumn, StepRow, StepTable};
 pub use summary::{
-    summarize_log, AvgForceStats, ContactStats, MaxForceStats, Summary, SummaryBuilder,
+    summarize_log, AvgForceStats, ContactStats, GuardStats, MaxForceStats, Summary, SummaryBuilder,
 };

@@ -38,6 +38,16 @@ pub struct AvgForceStats {
     pub std: f64,
 }
 
+/// What the safety guard did over a run (steps it recorded: every step of a robot run, the
+/// interventions of a simulated one).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct GuardStats {
+    /// Steps in which the guard held the robot (stale or non-finite data, a fault).
+    pub held_steps: u64,
+    /// Steps per kind of intervention (`start_gating`, `torque_rate`, ...), by name.
+    pub interventions: std::collections::BTreeMap<String, u64>,
+}
+
 /// The summary of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -73,6 +83,9 @@ pub struct Summary {
     pub version: String,
     /// Whether the log ended early (truncated or killed run).
     pub truncated: bool,
+    /// What the safety guard did.
+    #[serde(default)]
+    pub guard: GuardStats,
 }
 
 /// Accumulates a summary step by step.
@@ -83,6 +96,7 @@ pub struct SummaryBuilder {
     desired: Running,
     max_force: Running,
     avg_force: Running,
+    guard: GuardStats,
 }
 
 impl SummaryBuilder {
@@ -94,6 +108,17 @@ impl SummaryBuilder {
     /// Adds one step.
     pub fn push(&mut self, f: &StepFrame) {
         self.push_parts(&f.contacts, f.c_and_d.len());
+        self.push_guard(f.guard.as_ref());
+    }
+
+    fn push_guard(&mut self, g: Option<&crate::log::GuardRecord>) {
+        let Some(g) = g else { return };
+        if g.state == "holding" || g.state == "faulted" {
+            self.guard.held_steps += 1;
+        }
+        for name in &g.interventions {
+            *self.guard.interventions.entry(name.clone()).or_insert(0) += 1;
+        }
     }
 
     /// Adds one step decoded without its joint-space vectors; its desired contacts are the
@@ -101,6 +126,7 @@ impl SummaryBuilder {
     pub fn push_contacts(&mut self, f: &StepContacts) {
         let desired = f.contacts.iter().filter(|c| c.desired).count();
         self.push_parts(&f.contacts, desired);
+        self.push_guard(f.guard.as_ref());
     }
 
     fn push_parts(&mut self, contacts: &[ContactRecord], desired: usize) {
@@ -158,6 +184,7 @@ impl SummaryBuilder {
             steps_in_contact: self.max_force.count(),
             version: header.version.clone(),
             truncated,
+            guard: self.guard.clone(),
         }
     }
 }
@@ -165,6 +192,24 @@ impl SummaryBuilder {
 impl Summary {
     /// A human-readable multi-line rendering.
     pub fn to_text(&self) -> String {
+        let mut text = self.contact_text();
+        if self.guard.held_steps > 0 || !self.guard.interventions.is_empty() {
+            let kinds: Vec<String> = self
+                .guard
+                .interventions
+                .iter()
+                .map(|(k, n)| format!("{k} {n}"))
+                .collect();
+            text.push_str(&format!(
+                "\nsafety guard          {} steps held; steps with: {}",
+                self.guard.held_steps,
+                kinds.join(", ")
+            ));
+        }
+        text
+    }
+
+    fn contact_text(&self) -> String {
         let wall = match (self.wall_time_s, self.real_time_factor) {
             (Some(w), Some(r)) => format!("{w:.2} s wall, {r:.1}x real time"),
             _ => "wall time not recorded".to_string(),

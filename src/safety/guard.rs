@@ -496,7 +496,10 @@ mod tests {
 
     #[test]
     fn clamps_and_rate_limits() {
-        let (mut g, t) = started(GuardOptions::default());
+        let (mut g, t) = started(GuardOptions {
+            torque_rate: 200.0,
+            ..GuardOptions::default()
+        });
         // The first running cycle ramped from zero: 200 · 2 N·m/s · 1 ms = 0.4 N·m.
         assert!(g.command().iter().all(|&x| (x - 0.4).abs() < 1e-9));
         let mut c = Cycle::new(2, t);

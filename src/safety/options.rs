@@ -1,10 +1,11 @@
 //! [`GuardOptions`]: every threshold of the safety guard, with its default (the `[safety]`
-//! table of a run's configuration and of a robot file).
+//! table of a run's configuration, `--set safety.KEY=VALUE`).
 use serde::{Deserialize, Serialize};
 
-/// Options of the safety guard. Defaults are chosen so that a nominal simulated run of every
-/// scenario sees no intervention other than the start gating (measured in the book's "Running
-/// on a robot" chapter), while a fault is caught within a few control cycles.
+/// Options of the safety guard. Defaults are chosen so that the nominal simulated runs change
+/// only by the start gating (and the torque clamp the simulated actuators apply anyway; the
+/// book's "Running on a robot" chapter gives the counts), while a fault is caught within a
+/// few control cycles.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GuardOptions {
@@ -13,8 +14,9 @@ pub struct GuardOptions {
     pub enabled: bool,
     /// Torque clamp, as a fraction of each joint's effort limit (1: the actuator's limit).
     pub torque_scale: f64,
-    /// Largest torque change per second, as a multiple of the joint's effort limit (200: the
-    /// whole range in 5 ms). 0 turns the rate limit off.
+    /// Largest torque change per second, as a multiple of the joint's effort limit (500: the
+    /// whole range in 2 ms; 200 would already smooth 8 % of Exp 1's steps, where contacts
+    /// switch the force task on and off). 0 turns the rate limit off.
     pub torque_rate: f64,
     /// A joint this far past a position limit (rad) gets no torque that pushes it further.
     pub limit_margin: f64,
@@ -40,7 +42,7 @@ impl Default for GuardOptions {
         GuardOptions {
             enabled: true,
             torque_scale: 1.0,
-            torque_rate: 200.0,
+            torque_rate: 500.0,
             limit_margin: 0.02,
             max_velocity: 12.0,
             stale_after: 0.01,
