@@ -155,11 +155,11 @@ fn step(rng: &mut Rng, i: u64, contacts: usize) -> StepFrame {
         object_pos: rng.arr(),
         object_quat: rng.arr(),
         // Every seventh step records a guard intervention (round-trips like the rest).
-        guard: (i % 7 == 0).then(|| GuardRecord {
+        guard: i.is_multiple_of(7).then(|| GuardRecord {
             state: "holding".into(),
             interventions: vec!["stale_sensor".into()],
             sensor_age: rng.arr::<1>()[0],
-            deadline_missed: i % 2 == 0,
+            deadline_missed: i.is_multiple_of(2),
             tau_controller: rng.vec(JOINTS),
         }),
     }

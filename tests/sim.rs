@@ -604,3 +604,52 @@ fn the_null_space_property_holds_offline_for_undesired_contacts() {
         "only {undesired_rows} undesired contact rows"
     );
 }
+
+#[test]
+fn gravity_torques_are_the_bias_at_rest_and_hold_the_robot() {
+    // τ_g = −Σ m_b J_bᵀ g equals MuJoCo's bias torque b(q, 0) at zero velocity, at any
+    // posture; and applying it keeps a robot at rest (the hold of a gravity-compensated
+    // device).
+    let world = World::with_object(
+        HandKind::Allegro,
+        "sphere",
+        [2.0, 0.0, 0.3],
+        [1.0, 0.0, 0.0, 0.0],
+    )
+    .unwrap();
+    let robot = world.robot.clone();
+    let mut sim = Sim::new(world.load().unwrap(), robot.clone(), SkinOptions::default()).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..5 {
+        let q: Vec<f64> = robot
+            .joints
+            .iter()
+            .map(|j| j.lower + (j.upper - j.lower) * rand::Rng::gen::<f64>(&mut rng))
+            .collect();
+        sim.set_state(0.0, &q, &vec![0.0; q.len()]).unwrap();
+        let g = sim.gravity_torques();
+        let bias = sim.control_input(&[], &[]).bias;
+        for (k, (a, b)) in g.iter().zip(bias.iter()).enumerate() {
+            assert!(
+                (a - b).abs() < 1e-9 * (1.0 + b.abs()),
+                "joint {k}: {a} vs {b}"
+            );
+        }
+    }
+    let q = pressing_posture(&robot);
+    sim.set_state(0.0, &q, &vec![0.0; q.len()]).unwrap();
+    for _ in 0..200 {
+        sim.step1();
+        let g = sim.gravity_torques();
+        sim.apply(&g).unwrap();
+        sim.step2().unwrap();
+    }
+    let snap = sim.snapshot();
+    let drift = snap
+        .q
+        .iter()
+        .zip(&q)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(drift < 1e-3, "held robot drifted {drift} rad");
+}

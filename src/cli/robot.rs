@@ -92,6 +92,7 @@ pub fn run_on_robot(
                 "held_cycles": result.held,
                 "fault": result.fault,
                 "deadline_misses": result.deadline_misses,
+                "dropped_commands": result.dropped_commands,
                 "wall_time_s": result.wall_time,
             }
         });
@@ -99,10 +100,11 @@ pub fn run_on_robot(
     } else {
         super::print_line(&result.summary.to_text())?;
         super::print_line(&format!(
-            "robot: {} cycles, {} held, {} deadline misses, fault: {}",
+            "robot: {} cycles, {} held, {} deadline misses, {} commands dropped, fault: {}",
             result.steps,
             result.held,
             result.deadline_misses,
+            result.dropped_commands,
             if result.fault.is_empty() {
                 "none".to_string()
             } else {
@@ -208,11 +210,13 @@ pub fn simhw_cmd(a: SimHwArgs) -> Result<(), CliError> {
             .map(|(d, n)| format!("{d} {n}"))
             .collect();
         super::print_line(&format!(
-            "simhw: {} steps, commands received: {}, watchdog trips: {}, non-finite values: {} ({})",
+            "simhw: {} steps, commands received: {}, watchdog trips: {}, non-finite values: {}, \
+             messages dropped: {} ({})",
             report.steps,
             commands.join(", "),
             report.watchdog_trips,
             report.non_finite_values,
+            report.dropped_messages,
             report.ended
         ))?;
         if let Some(l) = report.latency {

@@ -19,7 +19,7 @@ use super::msgs::{
     float32_array_type, float64_array_type, joint_state_type, Float32MultiArray, Float64MultiArray,
     Header, JointState, MultiArrayLayout, Time,
 };
-use super::node::{NodeOptionsPalpate, RosNode};
+use super::node::{publish, NodeOptionsPalpate, RosNode};
 use super::{Robot, RobotError};
 use crate::log::{topic, ExtraChannel};
 
@@ -108,6 +108,7 @@ pub struct Ros2Robot {
     missed: bool,
     raw: Vec<RawMessage>,
     t_frame: f64,
+    dropped: u64,
 }
 
 fn raw_channel(ros_topic: &str, schema_name: &str) -> ExtraChannel {
@@ -195,6 +196,7 @@ impl Ros2Robot {
             missed: false,
             raw: Vec::new(),
             t_frame: 0.0,
+            dropped: 0,
         })
     }
 
@@ -528,15 +530,19 @@ impl Hardware for Ros2Robot {
                     }
                 })
                 .collect();
-            let result = match &self.devices[k].command {
-                CommandPub::Array(p) => p
-                    .publish(Float64MultiArray {
+            let topic = &d.spec.command_topic;
+            let sent = match &self.devices[k].command {
+                CommandPub::Array(p) => publish(
+                    p,
+                    Float64MultiArray {
                         layout: MultiArrayLayout::vector(&d.spec.name, values.len()),
                         data: values,
-                    })
-                    .map_err(|e| format!("{e:?}")),
-                CommandPub::Effort(p) => p
-                    .publish(JointState {
+                    },
+                    topic,
+                )?,
+                CommandPub::Effort(p) => publish(
+                    p,
+                    JointState {
                         header: Header {
                             stamp,
                             frame_id: String::new(),
@@ -545,13 +551,11 @@ impl Hardware for Ros2Robot {
                         position: Vec::new(),
                         velocity: Vec::new(),
                         effort: values,
-                    })
-                    .map_err(|e| format!("{e:?}")),
+                    },
+                    topic,
+                )?,
             };
-            result.map_err(|message| RobotError::Dds {
-                what: format!("publishing on {}", d.spec.command_topic),
-                message,
-            })?;
+            self.dropped += u64::from(!sent);
         }
         if let Some(received) = self.cycle_received {
             self.missed = received.elapsed() > self.period;
@@ -561,5 +565,9 @@ impl Hardware for Ros2Robot {
 
     fn period(&self) -> f64 {
         self.period.as_secs_f64()
+    }
+
+    fn dropped_commands(&self) -> u64 {
+        self.dropped
     }
 }

@@ -72,10 +72,10 @@ pub enum RobotError {
 }
 
 impl RobotError {
-    pub(crate) fn dds(what: impl Into<String>, e: impl std::fmt::Debug) -> Self {
+    pub(crate) fn dds(what: impl Into<String>, e: impl std::fmt::Display) -> Self {
         RobotError::Dds {
             what: what.into(),
-            message: format!("{e:?}"),
+            message: e.to_string(),
         }
     }
 }

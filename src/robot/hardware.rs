@@ -67,4 +67,9 @@ pub trait Hardware {
 
     /// The backend's control period (s).
     fn period(&self) -> f64;
+
+    /// Commands that could not be sent (a robot that does not keep up); 0 by default.
+    fn dropped_commands(&self) -> u64 {
+        0
+    }
 }

@@ -29,6 +29,17 @@ fn qos() -> QosProfile {
         .history(History::KeepLast { depth: 10 })
 }
 
+/// Publishes `msg`: `Ok(true)` when sent, `Ok(false)` when the reliable send window stayed
+/// full for the writer's blocking time (a slow reader; the message is dropped, as a robot's
+/// driver would drop it), an error otherwise.
+pub fn publish<M: Serialize>(p: &Publisher<M>, msg: M, topic: &str) -> Result<bool, RobotError> {
+    match p.publish(msg) {
+        Ok(()) => Ok(true),
+        Err(ros2_client::ros2::WriteError::WouldBlock { .. }) => Ok(false),
+        Err(e) => Err(RobotError::dds(format!("publishing on {topic}"), e)),
+    }
+}
+
 /// A node and its context.
 pub struct RosNode {
     node: Node,

@@ -57,6 +57,8 @@ pub struct RobotRunResult {
     pub fault: Vec<String>,
     /// Cycles that missed their deadline.
     pub deadline_misses: u64,
+    /// Commands the backend could not send (the robot did not keep up).
+    pub dropped_commands: u64,
     /// The log's summary.
     pub summary: Summary,
 }
@@ -411,6 +413,7 @@ pub fn run_robot(
         held,
         fault: guard.fault().names(),
         deadline_misses: misses,
+        dropped_commands: hw.dropped_commands(),
         summary: summary.finish(&header, Some(wall_time), false),
     })
 }

@@ -23,7 +23,7 @@ use super::msgs::{
     float32_array_type, float64_array_type, joint_state_type, Float32MultiArray, Float64MultiArray,
     Header, JointState, MultiArrayLayout, Time,
 };
-use super::node::{NodeOptionsPalpate, RosNode};
+use super::node::{publish, NodeOptionsPalpate, RosNode};
 use super::tactile::taxels_from_contacts;
 use super::{Robot, RobotError};
 use crate::scenario::{setup, start_sim, Method, RunConfig, RunRequest, Scenario};
@@ -185,6 +185,9 @@ pub struct SimHwReport {
     pub non_finite_values: u64,
     /// Times a device's watchdog dropped it to zero torque.
     pub watchdog_trips: u64,
+    /// State and tactile messages dropped because the bridge did not keep up (the reliable
+    /// send window stayed full).
+    pub dropped_messages: u64,
     /// Why the run ended.
     pub ended: String,
     /// Latency, when a device takes stamped `JointState` commands.
@@ -364,6 +367,7 @@ pub fn simhw(req: &SimHwRequest) -> Result<SimHwReport, RobotError> {
     let mut latencies: Vec<f64> = Vec::new();
     let mut non_finite = 0u64;
     let mut trips = 0u64;
+    let mut dropped = 0u64;
     let wall0 = Instant::now();
     let max_steps = opts.duration.map(|d| (d / dt).round() as u64);
     let mut step = 0u64;
@@ -383,7 +387,8 @@ pub fn simhw(req: &SimHwRequest) -> Result<SimHwReport, RobotError> {
         // Publish.
         if fault != Some(FaultKind::Delay) && !delayed.is_empty() {
             for (k, msg) in delayed.drain(..) {
-                let _ = devices[k].state.publish(msg);
+                let topic = &robot.devices[k].spec.state_topic;
+                dropped += u64::from(!publish(&devices[k].state, msg, topic)?);
             }
         }
         let now = Instant::now();
@@ -391,7 +396,7 @@ pub fn simhw(req: &SimHwRequest) -> Result<SimHwReport, RobotError> {
             if fault != Some(FaultKind::Freeze) {
                 frozen[k] = None;
             }
-            if step % devices[k].every != 0 {
+            if !step.is_multiple_of(devices[k].every) {
                 continue;
             }
             let nan = fault == Some(FaultKind::Nan);
@@ -428,19 +433,18 @@ pub fn simhw(req: &SimHwRequest) -> Result<SimHwReport, RobotError> {
                     published_at.pop_front();
                 }
             }
-            devices[k]
-                .state
-                .publish(msg)
-                .map_err(|e| RobotError::dds(format!("publishing {}", d.spec.state_topic), e))?;
+            dropped += u64::from(!publish(&devices[k].state, msg, &d.spec.state_topic)?);
         }
-        if step % tactile_every == 0 && !matches!(fault, Some(FaultKind::Drop | FaultKind::Delay)) {
+        if step.is_multiple_of(tactile_every)
+            && !matches!(fault, Some(FaultKind::Drop | FaultKind::Delay))
+        {
             let readings = taxels_from_contacts(&robot.file.tactile, &skin, &robot.spec, &sim);
-            for (p, data) in tactile.iter().zip(readings) {
-                p.publish(Float32MultiArray {
+            for ((p, data), map) in tactile.iter().zip(readings).zip(&robot.file.tactile) {
+                let msg = Float32MultiArray {
                     layout: MultiArrayLayout::vector("taxels", data.len()),
                     data: data.iter().map(|&x| x as f32).collect(),
-                })
-                .map_err(|e| RobotError::dds("publishing tactile readings", e))?;
+                };
+                dropped += u64::from(!publish(p, msg, &map.topic)?);
             }
         }
         // Commands.
@@ -513,7 +517,7 @@ pub fn simhw(req: &SimHwRequest) -> Result<SimHwReport, RobotError> {
             let newest = if opts.lockstep {
                 side.queue.pop_front()
             } else {
-                side.queue.drain(..).last()
+                side.queue.drain(..).next_back()
             };
             if let Some(v) = newest {
                 side.last = Some((v, now));
@@ -601,6 +605,7 @@ pub fn simhw(req: &SimHwRequest) -> Result<SimHwReport, RobotError> {
             .collect(),
         non_finite_values: non_finite,
         watchdog_trips: trips,
+        dropped_messages: dropped,
         ended,
         latency,
     })
