@@ -359,10 +359,10 @@ fn a_live_replay_streams_both_torque_streams() {
         .iter()
         .filter(|m| m.0 == "/palpate/step")
         .count();
-    let replay: Vec<Json> = got
+    let replay: Vec<palpate::log::ReplayFrame> = got
         .iter()
         .filter(|m| m.0 == "/palpate/replay")
-        .map(|m| serde_json::from_slice(&m.2).unwrap())
+        .map(|m| palpate::log::proto::decode_replay(&m.2).unwrap())
         .collect();
     // Paced: every replayed step is streamed (a few may be lost on a loaded machine).
     assert!(
@@ -371,9 +371,7 @@ fn a_live_replay_streams_both_torque_streams() {
         replay.len()
     );
     // The golden replays bit for bit: every difference is zero.
-    assert!(replay
-        .iter()
-        .all(|r| r["tau_diff"].as_array().unwrap().iter().all(|d| d == 0.0)));
+    assert!(replay.iter().all(|r| r.tau_diff.iter().all(|&d| d == 0.0)));
     let steps = got.iter().filter(|m| m.0 == "/palpate/step").count();
     assert!(steps * 10 >= logged_steps * 9, "{steps} of {logged_steps}");
 }

@@ -5,12 +5,14 @@ use std::io::Cursor;
 use std::path::Path;
 use std::time::Instant;
 
+use foxglove::messages::{FrameTransforms, Log, PointCloud, SceneUpdate};
 use palpate::log::foxglove::{POINT_CLOUD_SCHEMA, SCENE_UPDATE_SCHEMA};
 use palpate::log::{
     read_all, read_all_steps, topic, BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame,
     LogError, LogReader, LogRecord, LogWriter, ReaderOptions, RunFooter, RunHeader, SceneBody,
     ScenePrimitive, StepFrame, WriterOptions,
 };
+use prost::Message;
 
 /// splitmix64: a fixed-seed generator, enough for test data.
 struct Rng(u64);
@@ -267,7 +269,7 @@ fn header_steps_and_dynamics_round_trip_bit_exactly() {
 }
 
 #[test]
-fn extreme_floats_round_trip_and_non_finite_ones_come_back_as_nan() {
+fn extreme_and_non_finite_floats_round_trip() {
     let mut rng = Rng(1);
     let mut s = step(&mut rng, 0, 1);
     let extremes = [
@@ -305,7 +307,11 @@ fn extreme_floats_round_trip_and_non_finite_ones_come_back_as_nan() {
     for (a, b) in extremes.iter().zip(&back.q) {
         assert_eq!(a.to_bits(), b.to_bits(), "{a:e} came back as {b:e}");
     }
-    assert!(back.tau[0].is_nan() && back.tau[1].is_nan() && back.ee_pos[2].is_nan());
+    // Protobuf doubles carry the non-finite values themselves (JSON logs wrote `null`,
+    // read back as NaN).
+    assert!(back.tau[0].is_nan());
+    assert_eq!(back.tau[1], f64::INFINITY);
+    assert_eq!(back.ee_pos[2], f64::NEG_INFINITY);
     assert!(r.next_step().is_none());
 }
 
@@ -331,9 +337,18 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
         let m = m.unwrap();
         let ch = &m.channel;
         *counts.entry(ch.topic.clone()).or_insert(0) += 1;
-        assert_eq!(ch.message_encoding, "json");
+        let json = matches!(
+            ch.topic.as_str(),
+            "/palpate/header" | "/palpate/stats" | "/palpate/footer"
+        );
         let schema = ch.schema.as_ref().expect("every channel has a schema");
-        assert_eq!(schema.encoding, "jsonschema");
+        if json {
+            assert_eq!(ch.message_encoding, "json");
+            assert_eq!(schema.encoding, "jsonschema");
+        } else {
+            assert_eq!(ch.message_encoding, "protobuf");
+            assert_eq!(schema.encoding, "protobuf");
+        }
         let expected_name = match ch.topic.as_str() {
             "/palpate/header" => "palpate.RunHeader",
             "/palpate/step" => "palpate.StepFrame",
@@ -347,14 +362,37 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
             other => panic!("unexpected channel {other}"),
         };
         assert_eq!(schema.name, expected_name);
-        let schema_json: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
-        assert_eq!(schema_json["title"], expected_name);
+        if json {
+            let schema_json: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
+            assert_eq!(schema_json["title"], expected_name);
+        } else {
+            // A FileDescriptorSet that defines the message the schema names.
+            let set = prost_types::FileDescriptorSet::decode(&schema.data[..]).unwrap();
+            let defined = set.file.iter().any(|f| {
+                f.message_type
+                    .iter()
+                    .any(|d| format!("{}.{}", f.package(), d.name()) == expected_name)
+            });
+            assert!(defined, "{expected_name} in the schema of {}", ch.topic);
+        }
         assert_eq!(m.log_time, m.publish_time);
-        let msg: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        let msg: serde_json::Value = if json {
+            serde_json::from_slice(&m.data).unwrap()
+        } else {
+            serde_json::Value::Null
+        };
         match ch.topic.as_str() {
             "/palpate/step" => {
-                let t = msg["t"].as_f64().unwrap();
+                let t = palpate::log::proto::decode_step(&m.data).unwrap().t;
                 assert_eq!(m.log_time, (t * 1e9).round() as u64);
+            }
+            "/palpate/dynamics" => {
+                let t = palpate::log::proto::decode_dynamics(&m.data).unwrap().t;
+                assert_eq!(m.log_time, (t * 1e9).round() as u64);
+            }
+            "/log" => {
+                let log = Log::decode(&m.data[..]).unwrap();
+                assert_eq!(log.timestamp.unwrap().total_nanos(), m.log_time);
             }
             "/palpate/stats" => {
                 // The step's own contact count and forces, at the step's time.
@@ -370,27 +408,33 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
                 assert_eq!(msg["completed"], true);
             }
             "/tf" => {
-                let tf = &msg["transforms"];
-                assert_eq!(tf.as_array().unwrap().len(), 3);
-                assert_eq!(tf[0]["parent_frame_id"], "world");
-                assert_eq!(tf[1]["child_frame_id"], "index_link_1");
-                assert_eq!(tf[0]["rotation"]["w"], 1.0);
+                let tf = FrameTransforms::decode(&m.data[..]).unwrap().transforms;
+                assert_eq!(tf.len(), 3);
+                assert_eq!(tf[0].parent_frame_id, "world");
+                assert_eq!(tf[1].child_frame_id, "index_link_1");
+                assert_eq!(tf[0].rotation.unwrap().w, 1.0);
+                assert_eq!(tf[0].timestamp.unwrap().total_nanos(), m.log_time);
             }
             "/scene" => {
-                let e = msg["entities"].as_array().unwrap();
+                let e = SceneUpdate::decode(&m.data[..]).unwrap().entities;
                 assert_eq!(e.len(), 3);
-                assert_eq!(e[1]["frame_id"], "index_link_1");
-                assert_eq!(e[1]["frame_locked"], true);
-                assert_eq!(e[0]["cubes"].as_array().unwrap().len(), 1);
+                assert_eq!(e[1].frame_id, "index_link_1");
+                assert!(e[1].frame_locked);
+                assert_eq!(e[0].cubes.len(), 1);
                 // capsule = cylinder + two spheres
-                assert_eq!(e[1]["cylinders"].as_array().unwrap().len(), 1);
-                assert_eq!(e[1]["spheres"].as_array().unwrap().len(), 2);
-                assert_eq!(e[2]["triangles"][0]["points"].as_array().unwrap().len(), 3);
+                assert_eq!(e[1].cylinders.len(), 1);
+                assert_eq!(e[1].spheres.len(), 2);
+                assert_eq!(e[2].triangles[0].points.len(), 3);
             }
             "/tactile/contacts" => {
-                let arrows = msg["entities"][0]["arrows"].as_array().unwrap();
-                assert_eq!(arrows.len(), 8);
-                assert_eq!(msg["entities"][0]["frame_id"], "world");
+                let e = SceneUpdate::decode(&m.data[..]).unwrap().entities;
+                assert_eq!(e[0].arrows.len(), 8);
+                assert_eq!(e[0].frame_id, "world");
+            }
+            "/tactile/cloud" => {
+                let cloud = PointCloud::decode(&m.data[..]).unwrap();
+                assert_eq!(cloud.frame_id, "world");
+                assert_eq!(cloud.data.len() % 12, 0);
             }
             _ => {}
         }
@@ -436,7 +480,8 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
             assert_eq!(m.metadata["dt"], "0.001");
             assert_eq!(m.metadata["object_pos"], "[0.5,-0.1,0.02]");
             assert_eq!(m.metadata["model_xml"], "<mujoco model=\"t\"/>");
-            assert_eq!(m.metadata.len(), 15);
+            assert_eq!(m.metadata["log_format"], "2");
+            assert_eq!(m.metadata.len(), 16);
         }
         other => panic!("not a metadata record: {other:?}"),
     }
@@ -877,17 +922,16 @@ fn the_point_cloud_stays_bounded_when_contacts_repeat() {
     assert_eq!(stats.contact_messages, 50);
 
     let bytes = cursor.into_inner();
-    let clouds: Vec<serde_json::Value> = mcap::MessageStream::new(&bytes)
+    let clouds: Vec<PointCloud> = mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(|m| m.unwrap())
         .filter(|m| m.channel.topic == topic::TACTILE_CLOUD)
-        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .map(|m| PointCloud::decode(&m.data[..]).unwrap())
         .collect();
     assert_eq!(clouds.len(), 1);
-    let data = clouds[0]["data"].as_str().unwrap();
-    assert_eq!(data.len(), 8 * 12 / 3 * 4, "8 points of 12 bytes, base64");
-    assert_eq!(clouds[0]["point_stride"], 12);
-    assert_eq!(clouds[0]["frame_id"], "world");
+    assert_eq!(clouds[0].data.len(), 8 * 12, "8 points of 12 bytes");
+    assert_eq!(clouds[0].point_stride, 12);
+    assert_eq!(clouds[0].frame_id, "world");
     assert_eq!(message_counts(&bytes)["/palpate/step"], 5000);
 }
 
@@ -941,4 +985,137 @@ fn write_step_cost() {
         );
         assert!(us < 500.0, "{us} us per step");
     }
+}
+
+/// The official Python reader (`mcap` with `mcap-protobuf-support`, from the test venv that
+/// scripts/setup-python.sh makes) decodes every message of a log from the schemas in the
+/// file, and finds the values palpate wrote, bit for bit.
+#[test]
+fn the_official_python_reader_decodes_every_message() {
+    let python = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+    assert!(
+        python.exists(),
+        "{} is missing: run scripts/setup-python.sh first (`make test` does)",
+        python.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let mut rng = Rng(11);
+    let mut w = LogWriter::create(&path, &header(), &scene(), small_chunks()).unwrap();
+    let mut steps = Vec::new();
+    let mut dyns = Vec::new();
+    w.write_log(0.0, palpate::log::foxglove::LogLevel::Info, "test", "start")
+        .unwrap();
+    for i in 0..300 {
+        let mut s = step(&mut rng, i, 3);
+        s.k = vec![1, 4];
+        s.phase = "explore".into();
+        w.write_step(&s).unwrap();
+        if i % 10 == 0 {
+            let d = dynamics(&mut rng, i);
+            w.write_dynamics(&d).unwrap();
+            dyns.push(d);
+        }
+        if i % 20 == 0 {
+            w.write_poses(i as f64 * 0.001, &poses(i as f64)).unwrap();
+        }
+        w.write_replay(&palpate::log::ReplayFrame {
+            step: i,
+            t: s.t,
+            tau_logged: s.tau.clone(),
+            tau_replayed: s.tau.clone(),
+            tau_diff: vec![0.0; s.tau.len()],
+        })
+        .unwrap();
+        steps.push(s);
+    }
+    w.write_footer(&footer(300)).unwrap();
+    let stats = w.finish().unwrap();
+
+    let out = dir.path().join("python.json");
+    let status = std::process::Command::new(&python)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/read_log.py"))
+        .arg(&path)
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success(), "read_log.py failed: {status}");
+    let py: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+
+    let total: u64 = py["counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(total, stats.messages, "every message decoded");
+    assert_eq!(py["header"]["log_format"], topic::LOG_FORMAT);
+    assert_eq!(py["footer"], 300);
+    assert_eq!(
+        py["encodings"]["/palpate/step"],
+        serde_json::json!(["protobuf", "protobuf", "palpate.StepFrame"])
+    );
+    assert_eq!(
+        py["encodings"]["/tf"],
+        serde_json::json!(["protobuf", "protobuf", "foxglove.FrameTransforms"])
+    );
+    let hex = |x: f64| serde_json::Value::from(hexf(x));
+    let hexes = |v: &[f64]| serde_json::Value::from(v.iter().map(|&x| hexf(x)).collect::<Vec<_>>());
+    let py_steps = py["steps"].as_array().unwrap();
+    assert_eq!(py_steps.len(), steps.len());
+    for (p, s) in py_steps.iter().zip(&steps) {
+        assert_eq!(p["step"], s.step);
+        assert_eq!(p["t"], hex(s.t));
+        assert_eq!(p["q"], hexes(&s.q));
+        assert_eq!(p["tau"], hexes(&s.tau));
+        assert_eq!(p["ee_quat"], hexes(&s.ee_quat));
+        assert_eq!(p["k"], serde_json::json!(s.k));
+        assert_eq!(p["phase"], "explore");
+        let contacts = p["contacts"].as_array().unwrap();
+        assert_eq!(contacts.len(), s.contacts.len());
+        for (pc, c) in contacts.iter().zip(&s.contacts) {
+            assert_eq!(
+                pc,
+                &serde_json::json!([c.link, c.link_name, hexes(&c.pos), hex(c.force), c.desired])
+            );
+        }
+    }
+    let py_dyn = py["dynamics"].as_array().unwrap();
+    assert_eq!(py_dyn.len(), dyns.len());
+    for (p, d) in py_dyn.iter().zip(&dyns) {
+        assert_eq!(p["mass"], hexes(&d.mass));
+        assert_eq!(p["rows"], d.j_c_and_d.len());
+    }
+    assert_eq!(py["replay"].as_array().unwrap().len(), 300);
+    assert_eq!(
+        py["tf_children"],
+        serde_json::json!(["index_link_1", "mug", "palm"])
+    );
+    assert!(py["cloud_bytes"].as_u64().unwrap() > 0);
+    assert_eq!(py["arrows"], 3 * stats.contact_messages);
+    assert_eq!(py["logs"], serde_json::json!([[2, "start"]]));
+}
+
+/// Python's `float.hex()` of `x` (finite values; `inf`, `-inf`, `nan` as Python writes them).
+fn hexf(x: f64) -> String {
+    if x.is_nan() {
+        return "nan".into();
+    }
+    if x.is_infinite() {
+        return if x > 0.0 { "inf" } else { "-inf" }.into();
+    }
+    let sign = if x.is_sign_negative() { "-" } else { "" };
+    if x == 0.0 {
+        return format!("{sign}0x0.0p+0");
+    }
+    let bits = x.to_bits();
+    let exp = ((bits >> 52) & 0x7ff) as i64;
+    let mant = bits & ((1u64 << 52) - 1);
+    let (lead, e) = if exp == 0 {
+        (0, -1022)
+    } else {
+        (1, exp - 1023)
+    };
+    format!("{sign}0x{lead}.{mant:013x}p{e:+}")
 }

@@ -126,22 +126,22 @@ fn recon_cli_reports_and_writes_files_that_load_back() {
     let mut topics = std::collections::BTreeMap::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
-        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-        topics.insert(m.channel.topic.clone(), v);
+        assert_eq!(m.channel.message_encoding, "protobuf");
+        topics.insert(m.channel.topic.clone(), m.data.to_vec());
     }
     let names: Vec<&str> = topics.keys().map(String::as_str).collect();
     assert_eq!(names, ["/recon/cloud", "/recon/mesh", "/tf"]);
-    let tri = &topics["/recon/mesh"]["entities"][0]["triangles"][0];
-    assert_eq!(
-        tri["indices"].as_array().unwrap().len() as u64,
-        3 * j["faces"].as_u64().unwrap()
-    );
-    assert_eq!(
-        tri["points"].as_array().unwrap().len() as u64,
-        j["vertices"].as_u64().unwrap()
-    );
-    assert_eq!(topics["/recon/cloud"]["frame_id"], "object");
-    assert_eq!(topics["/tf"]["transforms"][0]["child_frame_id"], "object");
+    use foxglove::messages::{FrameTransforms, PointCloud, SceneUpdate};
+    use prost::Message;
+    let mesh = SceneUpdate::decode(topics["/recon/mesh"].as_slice()).unwrap();
+    let tri = &mesh.entities[0].triangles[0];
+    assert_eq!(tri.indices.len() as u64, 3 * j["faces"].as_u64().unwrap());
+    assert_eq!(tri.points.len() as u64, j["vertices"].as_u64().unwrap());
+    let cloud = PointCloud::decode(topics["/recon/cloud"].as_slice()).unwrap();
+    assert_eq!(cloud.frame_id, "object");
+    assert_eq!(cloud.data.len() as u64, 12 * j["points"].as_u64().unwrap());
+    let tf = FrameTransforms::decode(topics["/tf"].as_slice()).unwrap();
+    assert_eq!(tf.transforms[0].child_frame_id, "object");
     for key in [
         "points",
         "vertices",

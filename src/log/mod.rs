@@ -1,10 +1,10 @@
 //! MCAP logs: writing a run as it happens and reading it back.
 //!
-//! A log is one MCAP file (chunked, zstd) with palpate's own JSON channels — the
-//! [`RunHeader`] on [`topic::HEADER`], one [`StepFrame`] per control step on [`topic::STEP`],
-//! optionally one [`DynamicsFrame`] per step on [`topic::DYNAMICS`], and, unless the run was
-//! killed, one [`RunFooter`] after the last step on [`topic::FOOTER`] — each with a JSON Schema
-//! stored in the file, and Foxglove channels for looking at the run ([`topic::TF`],
+//! A log is one MCAP file (chunked, zstd) with palpate's own channels — the [`RunHeader`]
+//! on [`topic::HEADER`] (JSON), one [`StepFrame`] per control step on [`topic::STEP`]
+//! (protobuf), optionally one [`DynamicsFrame`] per step on [`topic::DYNAMICS`] (protobuf),
+//! and, unless the run was killed, one [`RunFooter`] after the last step on
+//! [`topic::FOOTER`] (JSON) — each with its schema stored in the file, and Foxglove channels for looking at the run ([`topic::TF`],
 //! [`topic::SCENE`], [`topic::TACTILE_CLOUD`], [`topic::TACTILE_CONTACTS`]). The header's
 //! fields are also in a `palpate.run` Metadata record. Timestamps are simulation time.
 //! The footer's wall-clock time, measured by the caller, is the only figure that differs
@@ -21,8 +21,9 @@
 //!   of truncated files;
 //! - [`error`] holds [`LogError`];
 //! - [`topic`] names the channels and schemas;
-//! - [`schema`] builds the JSON Schemas of the records;
-//! - [`foxglove`] holds the Foxglove messages and their schemas;
+//! - [`schema`] builds the JSON Schemas of the JSON records;
+//! - [`proto`] holds the protobuf messages of the binary channels and their descriptor;
+//! - [`foxglove`] builds the Foxglove SDK's messages from palpate's records;
 //! - [`cloud`] holds the voxel-deduplicated tactile point cloud;
 //! - `lenient` decodes JSON `null` floats as NaN.
 pub mod cloud;
@@ -30,6 +31,7 @@ pub mod error;
 pub mod foxglove;
 pub mod frame;
 mod lenient;
+pub mod proto;
 pub mod reader;
 pub mod schema;
 pub mod topic;
@@ -39,7 +41,7 @@ pub use cloud::TactileCloud;
 pub use error::{LogError, LogResult};
 pub use frame::{
     BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, ReplayFrame, RunFooter, RunHeader,
-    SceneBody, ScenePrimitive, StepContacts, StepFrame, StepInputs,
+    SceneBody, ScenePrimitive, StepContacts, StepFrame, StepInputs, StepView,
 };
 pub use reader::{read_all, read_all_steps, LogContents, LogReader, LogRecord, ReaderOptions};
 pub use writer::{Discard, LogSink, LogStats, LogWriter, WriterOptions};

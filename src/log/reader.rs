@@ -21,8 +21,8 @@ use mcap::{McapError, Message};
 use serde::de::DeserializeOwned;
 
 use super::error::{LogError, LogResult};
-use super::frame::{DynamicsFrame, RunFooter, RunHeader, StepFrame};
-use super::topic;
+use super::frame::{DynamicsFrame, RunFooter, RunHeader, StepFrame, StepView};
+use super::{proto, topic};
 
 /// Options of [`LogReader`].
 #[derive(Debug, Clone, PartialEq)]
@@ -64,6 +64,7 @@ pub struct LogReader<R: Read = BufReader<File>> {
     source: R,
     reader: MessageReader,
     header: RunHeader,
+    log_format: u32,
     footer: Option<RunFooter>,
     offset: u64,
     steps: u64,
@@ -102,6 +103,7 @@ impl<R: Read> LogReader<R> {
             source,
             reader: MessageReader::new_with_options(options),
             header: placeholder_header(),
+            log_format: 1,
             footer: None,
             offset: 0,
             steps: 0,
@@ -115,7 +117,9 @@ impl<R: Read> LogReader<R> {
             };
             match message.channel.topic.as_str() {
                 topic::HEADER => {
-                    reader.header = reader.decode(&message)?;
+                    let record: HeaderRecord = reader.decode(&message)?;
+                    reader.header = record.header;
+                    reader.log_format = record.log_format;
                     return Ok(reader);
                 }
                 topic::STEP | topic::DYNAMICS => break,
@@ -131,6 +135,12 @@ impl<R: Read> LogReader<R> {
     /// The run's header.
     pub fn header(&self) -> &RunHeader {
         &self.header
+    }
+
+    /// The log's format version ([`topic::LOG_FORMAT`] for logs this build writes; 1 for
+    /// logs of the JSON era, whose header has no `log_format`).
+    pub fn log_format(&self) -> u32 {
+        self.log_format
     }
 
     /// The run's footer, once the stream has passed it: after [`Self::next_step`] (or
@@ -179,7 +189,7 @@ impl<R: Read> LogReader<R> {
     /// The next step decoded as `T`: a view of the step record with only the fields it
     /// names (such as [`super::StepInputs`]), which skips the parsing of the others. After
     /// an error, `None`.
-    pub fn next_step_as<T: DeserializeOwned>(&mut self) -> Option<LogResult<T>> {
+    pub fn next_step_as<T: StepView>(&mut self) -> Option<LogResult<T>> {
         loop {
             let message = match self.next_message()? {
                 Ok(m) => m,
@@ -187,7 +197,11 @@ impl<R: Read> LogReader<R> {
             };
             match message.channel.topic.as_str() {
                 topic::STEP => {
-                    let step = self.decode(&message);
+                    let step = if message.channel.message_encoding == topic::PROTOBUF {
+                        self.decode_step_frame(&message).map(T::from)
+                    } else {
+                        self.decode(&message)
+                    };
                     if step.is_ok() {
                         self.steps += 1;
                     }
@@ -212,7 +226,12 @@ impl<R: Read> LogReader<R> {
             };
             match message.channel.topic.as_str() {
                 topic::STEP => return Some(self.decode_step(&message).map(LogRecord::Step)),
-                topic::DYNAMICS => return Some(self.decode(&message).map(LogRecord::Dynamics)),
+                topic::DYNAMICS => {
+                    return Some(
+                        self.decode_binary(&message, proto::decode_dynamics)
+                            .map(LogRecord::Dynamics),
+                    )
+                }
                 topic::FOOTER => {
                     if let Err(e) = self.decode_footer(&message) {
                         return Some(Err(e));
@@ -234,9 +253,36 @@ impl<R: Read> LogReader<R> {
     }
 
     fn decode_step(&mut self, message: &Message<'static>) -> LogResult<StepFrame> {
-        let step = self.decode(message)?;
+        let step = self.decode_step_frame(message)?;
         self.steps += 1;
         Ok(step)
+    }
+
+    fn decode_step_frame(&mut self, message: &Message<'static>) -> LogResult<StepFrame> {
+        self.decode_binary(message, proto::decode_step)
+    }
+
+    /// Decodes a message of a channel that is protobuf from log format 2 on and JSON before.
+    fn decode_binary<T: DeserializeOwned>(
+        &mut self,
+        message: &Message<'static>,
+        binary: fn(&[u8]) -> Result<T, proto::ProtoError>,
+    ) -> LogResult<T> {
+        if message.channel.message_encoding != topic::PROTOBUF {
+            return self.decode(message);
+        }
+        binary(&message.data).map_err(|e| self.decode_error(message, e.to_string()))
+    }
+
+    fn decode_error(&mut self, message: &Message<'static>, detail: String) -> LogError {
+        self.done = true;
+        LogError::Decode {
+            path: self.path.clone(),
+            channel: message.channel.topic.clone(),
+            sequence: message.sequence,
+            at_step: self.steps,
+            detail,
+        }
     }
 
     fn decode_footer(&mut self, message: &Message<'static>) -> LogResult<()> {
@@ -244,26 +290,18 @@ impl<R: Read> LogReader<R> {
         Ok(())
     }
 
+    /// Decodes a message of a JSON channel.
     fn decode<T: DeserializeOwned>(&mut self, message: &Message<'static>) -> LogResult<T> {
-        let result = if message.channel.message_encoding != topic::MESSAGE_ENCODING {
+        let result = if message.channel.message_encoding != topic::JSON {
             Err(format!(
                 "message encoding is `{}`, expected `{}`",
                 message.channel.message_encoding,
-                topic::MESSAGE_ENCODING
+                topic::JSON
             ))
         } else {
             serde_json::from_slice(&message.data).map_err(|e| e.to_string())
         };
-        result.map_err(|detail| {
-            self.done = true;
-            LogError::Decode {
-                path: self.path.clone(),
-                channel: message.channel.topic.clone(),
-                sequence: message.sequence,
-                at_step: self.steps,
-                detail,
-            }
-        })
+        result.map_err(|detail| self.decode_error(message, detail))
     }
 
     /// The next message of any channel, pulling bytes from the source as needed.
@@ -440,6 +478,20 @@ pub fn read_all(path: impl AsRef<Path>) -> LogResult<LogContents> {
         footer: reader.footer,
         damage,
     })
+}
+
+/// The header record: the [`RunHeader`] and the log format (absent, that is 1, in logs of the
+/// JSON era).
+#[derive(serde::Deserialize)]
+struct HeaderRecord {
+    #[serde(flatten)]
+    header: RunHeader,
+    #[serde(default = "json_era")]
+    log_format: u32,
+}
+
+fn json_era() -> u32 {
+    1
 }
 
 /// Stands in for the header until it is read; never visible to callers.

@@ -40,9 +40,19 @@ pub const FOOTER_SCHEMA: &str = "palpate.RunFooter";
 
 /// Name of the MCAP Metadata record holding the header's fields as strings.
 pub const RUN_METADATA: &str = "palpate.run";
-/// Message encoding of every channel.
-pub const MESSAGE_ENCODING: &str = "json";
-/// Schema encoding of every channel.
-pub const SCHEMA_ENCODING: &str = "jsonschema";
+/// Message encoding of the JSON channels ([`HEADER`], [`STATS`], [`FOOTER`]; in logs of
+/// format 1, every channel).
+pub const JSON: &str = "json";
+/// Schema encoding of the JSON channels.
+pub const JSON_SCHEMA: &str = "jsonschema";
+/// Message and schema encoding of the binary channels ([`STEP`], [`DYNAMICS`], [`REPLAY`] and
+/// the Foxglove channels, from log format 2 on).
+pub const PROTOBUF: &str = "protobuf";
+
+/// Version of the log format this build writes, recorded as `log_format` in the header:
+/// 1 (no `log_format` field) had every channel in JSON; 2 has the step, dynamics and
+/// replay channels in protobuf and the Foxglove channels as the Foxglove SDK's protobuf
+/// messages. The reader reads both.
+pub const LOG_FORMAT: u32 = 2;
 /// The frame every pose, point and arrow is expressed in.
 pub const WORLD_FRAME: &str = "world";

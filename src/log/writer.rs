@@ -23,10 +23,11 @@ use serde::Serialize;
 
 use super::cloud::TactileCloud;
 use super::error::{LogError, LogResult};
-use super::foxglove::{self, ArrowStyle, Time};
+use super::foxglove::{self, ArrowStyle};
 use super::frame::{
     BodyPose, DynamicsFrame, ReplayFrame, RunFooter, RunHeader, SceneBody, StepFrame,
 };
+use super::proto;
 use super::schema;
 use super::topic;
 use crate::live::{LivePublisher, LiveTap};
@@ -242,7 +243,7 @@ fn mcap_error(path: &Path, e: McapError) -> LogError {
 }
 
 /// One message on its way to the sink: already encoded, or a step frame the writer thread
-/// encodes itself (so JSON encoding runs beside the simulation, not in its loop).
+/// encodes itself (so encoding runs beside the simulation, not in its loop).
 enum Item {
     Bytes(MessageHeader, Vec<u8>),
     Step(MessageHeader, Box<StepFrame>),
@@ -269,11 +270,7 @@ fn write_item<W: Write + Seek>(
             Ok(Some(data))
         }
         Item::Step(header, frame) => {
-            scratch.clear();
-            serde_json::to_writer(&mut *scratch, &*frame).map_err(|source| LogError::Encode {
-                channel: topic::STEP,
-                source,
-            })?;
+            proto::encode_step(&frame, scratch);
             sink.write(&header, scratch)?;
             Ok(None)
         }
@@ -493,8 +490,6 @@ pub struct LogWriter<W: Write + Seek + Send + 'static = BufWriter<File>> {
     path: PathBuf,
     backend: Backend<W>,
     ch: Channels,
-    /// Reused base64 buffer for the point cloud.
-    text: String,
     cloud: TactileCloud,
     next_cloud_t: f64,
     arrows_shown: bool,
@@ -572,7 +567,6 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
             backend: Backend::start(sink, &opts)?,
             path,
             ch,
-            text: String::new(),
             cloud: TactileCloud::new(opts.cloud_voxel_m, opts.cloud_max_points),
             next_cloud_t: f64::NEG_INFINITY,
             arrows_shown: false,
@@ -596,6 +590,24 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
         data.clear();
         serde_json::to_writer(&mut data, value)
             .map_err(|source| LogError::Encode { channel, source })?;
+        self.put_bytes(chan, t_ns, data)
+    }
+
+    /// Encodes a message with `encode` (which clears the buffer first) and queues it on
+    /// `chan` at `t_ns`.
+    fn put_with(
+        &mut self,
+        chan: Chan,
+        t_ns: u64,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) -> LogResult<Chan> {
+        let mut data = self.backend.buffer();
+        encode(&mut data);
+        self.put_bytes(chan, t_ns, data)
+    }
+
+    /// Queues an encoded message on `chan` at `t_ns`.
+    fn put_bytes(&mut self, chan: Chan, t_ns: u64, data: Vec<u8>) -> LogResult<Chan> {
         let mut chan = chan;
         let header = chan.header(t_ns);
         self.backend
@@ -604,15 +616,19 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
     }
 
     fn write_start(&mut self, header: &RunHeader, scene: &[SceneBody]) -> LogResult<()> {
-        self.ch.header = self.put(topic::HEADER, self.ch.header, 0, header)?;
-        let (update, skipped) = foxglove::scene_update(Time::from_nanos(0), scene);
+        let record = HeaderRecord {
+            header,
+            log_format: topic::LOG_FORMAT,
+        };
+        self.ch.header = self.put(topic::HEADER, self.ch.header, 0, &record)?;
+        let (update, skipped) = foxglove::scene_update(foxglove::stamp(0), scene);
         self.stats.skipped_primitives = skipped;
-        self.ch.scene = self.put(topic::SCENE, self.ch.scene, 0, &update)?;
+        self.ch.scene = self.put_with(self.ch.scene, 0, |b| foxglove::encode(&update, b))?;
         // The metadata record closes the first chunk, which is then flushed to the OS, so the
         // header survives even if the run dies before the first data chunk is full.
         let metadata = Metadata {
             name: topic::RUN_METADATA.to_string(),
-            metadata: header_strings(header)?,
+            metadata: header_strings(&record)?,
         };
         self.backend.send(&self.path, Command::Metadata(metadata))
     }
@@ -622,7 +638,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
     pub fn write_step(&mut self, frame: &StepFrame) -> LogResult<()> {
         self.check_open("a step")?;
         let t_ns = nanos(frame.t);
-        self.ch.step = self.put(topic::STEP, self.ch.step, t_ns, frame)?;
+        self.ch.step = self.put_with(self.ch.step, t_ns, |b| proto::encode_step(frame, b))?;
         self.ch.stats = self.put(topic::STATS, self.ch.stats, t_ns, &StepRow::of(frame))?;
         self.after_step(frame, t_ns)
     }
@@ -670,15 +686,11 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
         }
         if t >= self.next_cloud_t || !t.is_finite() {
             self.next_cloud_t = t + self.opts.cloud_period_s;
-            let stamp = Time::from_nanos(t_ns);
+            let stamp = foxglove::stamp(t_ns);
             if self.cloud.take_changed() {
-                let mut text = std::mem::take(&mut self.text);
-                text.clear();
-                foxglove::encode_points(self.cloud.points(), &mut text);
-                let msg = foxglove::point_cloud(stamp, topic::WORLD_FRAME, &text);
-                let result = self.put(topic::TACTILE_CLOUD, self.ch.cloud, t_ns, &msg);
-                self.text = text;
-                self.ch.cloud = result?;
+                let msg = foxglove::point_cloud(stamp, topic::WORLD_FRAME, self.cloud.points());
+                self.ch.cloud =
+                    self.put_with(self.ch.cloud, t_ns, |b| foxglove::encode(&msg, b))?;
                 self.stats.cloud_messages += 1;
             }
             // An empty update is written once after the last contact, to clear the arrows.
@@ -690,7 +702,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
                     &self.opts.arrows,
                 );
                 self.ch.contacts =
-                    self.put(topic::TACTILE_CONTACTS, self.ch.contacts, t_ns, &msg)?;
+                    self.put_with(self.ch.contacts, t_ns, |b| foxglove::encode(&msg, b))?;
                 self.stats.contact_messages += 1;
                 self.arrows_shown = !contacts.is_empty();
             }
@@ -709,22 +721,17 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
     ) -> LogResult<()> {
         self.check_open("a log message")?;
         let t_ns = nanos(t);
-        let msg = foxglove::Log {
-            timestamp: Time::from_nanos(t_ns),
-            level,
-            message: message.into(),
-            name: name.to_string(),
-            file: String::new(),
-            line: 0,
-        };
-        self.ch.log = self.put(topic::LOG, self.ch.log, t_ns, &msg)?;
+        let msg = foxglove::log_message(foxglove::stamp(t_ns), level, name, message.into());
+        self.ch.log = self.put_with(self.ch.log, t_ns, |b| foxglove::encode(&msg, b))?;
         Ok(())
     }
 
     /// Writes one [`DynamicsFrame`] on [`topic::DYNAMICS`].
     pub fn write_dynamics(&mut self, frame: &DynamicsFrame) -> LogResult<()> {
         self.check_open("a dynamics frame")?;
-        self.ch.dynamics = self.put(topic::DYNAMICS, self.ch.dynamics, nanos(frame.t), frame)?;
+        let t_ns = nanos(frame.t);
+        self.ch.dynamics =
+            self.put_with(self.ch.dynamics, t_ns, |b| proto::encode_dynamics(frame, b))?;
         self.stats.dynamics += 1;
         Ok(())
     }
@@ -732,7 +739,8 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
     /// Writes one [`ReplayFrame`] on [`topic::REPLAY`] (replay logs only).
     pub fn write_replay(&mut self, frame: &ReplayFrame) -> LogResult<()> {
         self.check_open("a replay frame")?;
-        self.ch.replay = self.put(topic::REPLAY, self.ch.replay, nanos(frame.t), frame)?;
+        let t_ns = nanos(frame.t);
+        self.ch.replay = self.put_with(self.ch.replay, t_ns, |b| proto::encode_replay(frame, b))?;
         Ok(())
     }
 
@@ -741,8 +749,8 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
     pub fn write_poses(&mut self, t: f64, poses: &[BodyPose]) -> LogResult<()> {
         self.check_open("body poses")?;
         let t_ns = nanos(t);
-        let msg = foxglove::frame_transforms(Time::from_nanos(t_ns), topic::WORLD_FRAME, poses);
-        self.ch.tf = self.put(topic::TF, self.ch.tf, t_ns, &msg)?;
+        let msg = foxglove::frame_transforms(foxglove::stamp(t_ns), topic::WORLD_FRAME, poses);
+        self.ch.tf = self.put_with(self.ch.tf, t_ns, |b| foxglove::encode(&msg, b))?;
         self.stats.pose_messages += 1;
         Ok(())
     }
@@ -814,15 +822,23 @@ impl<W: Write + Seek + Send + 'static> Drop for LogWriter<W> {
     }
 }
 
+/// The header record as written: the [`RunHeader`]'s fields and the log format version.
+#[derive(Serialize)]
+struct HeaderRecord<'a> {
+    #[serde(flatten)]
+    header: &'a RunHeader,
+    log_format: u32,
+}
+
 /// The header's fields as strings, for the `palpate.run` Metadata record: strings as they are,
 /// numbers and arrays as JSON.
-fn header_strings(header: &RunHeader) -> LogResult<BTreeMap<String, String>> {
+fn header_strings(header: &HeaderRecord) -> LogResult<BTreeMap<String, String>> {
     let value = serde_json::to_value(header).map_err(|source| LogError::Encode {
         channel: topic::HEADER,
         source,
     })?;
     let serde_json::Value::Object(fields) = value else {
-        unreachable!("RunHeader serializes as an object")
+        unreachable!("the header record serializes as an object")
     };
     Ok(fields
         .into_iter()
@@ -834,66 +850,68 @@ fn header_strings(header: &RunHeader) -> LogResult<BTreeMap<String, String>> {
 }
 
 fn register_channels<W: Write + Seek>(sink: &mut Sink<W>) -> LogResult<Channels> {
-    let mut add =
-        |channel: &'static str, schema_name: &str, schema: serde_json::Value| -> LogResult<Chan> {
-            let data = serde_json::to_vec_pretty(&schema)
-                .map_err(|source| LogError::Encode { channel, source })?;
-            let schema_id = sink
-                .mcap
-                .add_schema(schema_name, topic::SCHEMA_ENCODING, &data)
-                .map_err(|e| mcap_error(&sink.path, e))?;
-            let id = sink
-                .mcap
-                .add_channel(
-                    schema_id,
-                    channel,
-                    topic::MESSAGE_ENCODING,
-                    &BTreeMap::new(),
-                )
-                .map_err(|e| mcap_error(&sink.path, e))?;
-            if let Some(live) = &mut sink.live {
-                live.add_channel(
-                    id,
-                    channel,
-                    topic::MESSAGE_ENCODING,
-                    schema_name,
-                    topic::SCHEMA_ENCODING,
-                    &data,
-                )?;
+    let mut add = |channel: &'static str, schema: ChannelSchema| -> LogResult<Chan> {
+        let (schema_name, encoding, data) = match schema {
+            ChannelSchema::Json(name, schema) => {
+                let data = serde_json::to_vec_pretty(&schema)
+                    .map_err(|source| LogError::Encode { channel, source })?;
+                (name.to_string(), topic::JSON, data)
             }
-            Ok(Chan { id, seq: 0 })
+            ChannelSchema::Protobuf(name, data) => (name.to_string(), topic::PROTOBUF, data),
         };
+        let schema_encoding = if encoding == topic::JSON {
+            topic::JSON_SCHEMA
+        } else {
+            topic::PROTOBUF
+        };
+        let schema_id = sink
+            .mcap
+            .add_schema(&schema_name, schema_encoding, &data)
+            .map_err(|e| mcap_error(&sink.path, e))?;
+        let id = sink
+            .mcap
+            .add_channel(schema_id, channel, encoding, &BTreeMap::new())
+            .map_err(|e| mcap_error(&sink.path, e))?;
+        if let Some(live) = &mut sink.live {
+            live.add_channel(id, channel, encoding, &schema_name, schema_encoding, &data)?;
+        }
+        Ok(Chan { id, seq: 0 })
+    };
+    let palpate = proto::descriptor_set();
+    let own = |name: &'static str| ChannelSchema::Protobuf(name.to_string(), palpate.clone());
+    fn sdk<T: ::foxglove::Encode>() -> ChannelSchema {
+        let (name, data) = foxglove::schema_of::<T>();
+        ChannelSchema::Protobuf(name, data)
+    }
+    use ::foxglove::messages as fox;
     Ok(Channels {
-        header: add(topic::HEADER, topic::HEADER_SCHEMA, schema::run_header())?,
-        step: add(topic::STEP, topic::STEP_SCHEMA, schema::step_frame())?,
-        stats: add(topic::STATS, topic::STATS_SCHEMA, schema::step_stats())?,
-        log: add(topic::LOG, foxglove::LOG_SCHEMA, foxglove::log_schema())?,
-        dynamics: add(
-            topic::DYNAMICS,
-            topic::DYNAMICS_SCHEMA,
-            schema::dynamics_frame(),
+        header: add(
+            topic::HEADER,
+            ChannelSchema::Json(topic::HEADER_SCHEMA, schema::run_header()),
         )?,
-        tf: add(
-            topic::TF,
-            foxglove::FRAME_TRANSFORMS_SCHEMA,
-            foxglove::frame_transforms_schema(),
+        step: add(topic::STEP, own(topic::STEP_SCHEMA))?,
+        stats: add(
+            topic::STATS,
+            ChannelSchema::Json(topic::STATS_SCHEMA, schema::step_stats()),
         )?,
-        scene: add(
-            topic::SCENE,
-            foxglove::SCENE_UPDATE_SCHEMA,
-            foxglove::scene_update_schema(),
+        log: add(topic::LOG, sdk::<fox::Log>())?,
+        dynamics: add(topic::DYNAMICS, own(topic::DYNAMICS_SCHEMA))?,
+        tf: add(topic::TF, sdk::<fox::FrameTransforms>())?,
+        scene: add(topic::SCENE, sdk::<fox::SceneUpdate>())?,
+        cloud: add(topic::TACTILE_CLOUD, sdk::<fox::PointCloud>())?,
+        contacts: add(topic::TACTILE_CONTACTS, sdk::<fox::SceneUpdate>())?,
+        replay: add(topic::REPLAY, own(topic::REPLAY_SCHEMA))?,
+        footer: add(
+            topic::FOOTER,
+            ChannelSchema::Json(topic::FOOTER_SCHEMA, schema::run_footer()),
         )?,
-        cloud: add(
-            topic::TACTILE_CLOUD,
-            foxglove::POINT_CLOUD_SCHEMA,
-            foxglove::point_cloud_schema(),
-        )?,
-        contacts: add(
-            topic::TACTILE_CONTACTS,
-            foxglove::SCENE_UPDATE_SCHEMA,
-            foxglove::scene_update_schema(),
-        )?,
-        replay: add(topic::REPLAY, topic::REPLAY_SCHEMA, schema::replay_frame())?,
-        footer: add(topic::FOOTER, topic::FOOTER_SCHEMA, schema::run_footer())?,
     })
+}
+
+/// A channel's schema: a JSON Schema, or a protobuf message of a `FileDescriptorSet`.
+enum ChannelSchema {
+    /// Schema name and JSON Schema.
+    Json(&'static str, serde_json::Value),
+    /// Message name and the encoded `FileDescriptorSet` holding it.
+    Protobuf(String, Vec<u8>),
 }

@@ -8,14 +8,12 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
+use ::foxglove::messages::{FrameTransforms, PointCloud as FoxgloveCloud, SceneUpdate};
 use mcap::records::MessageHeader;
-use serde::Serialize;
 
 use super::{CloudFrame, PointCloud, ReconError};
-use crate::log::foxglove::{
-    self, Color, Pose, SceneEntity, SceneUpdate, Time, TriangleListPrimitive,
-};
-use crate::log::BodyPose;
+use crate::log::foxglove;
+use crate::log::{topic, BodyPose};
 use crate::model::mesh::TriMesh;
 
 /// Colour of the mesh in the scene (RGBA).
@@ -46,33 +44,22 @@ pub fn write_scene_mcap(
         .profile("")
         .create(BufWriter::new(file))
         .map_err(|e| io_err(path, e))?;
-    let mut channel = |topic: &str, schema_name: &str, schema: serde_json::Value| {
-        let data = serde_json::to_vec(&schema).map_err(|e| io_err(path, e))?;
+    let mut channel = |topic: &str, (schema_name, data): (String, Vec<u8>)| {
         let schema_id = w
-            .add_schema(schema_name, "jsonschema", &data)
+            .add_schema(&schema_name, topic::PROTOBUF, &data)
             .map_err(|e| io_err(path, e))?;
-        w.add_channel(schema_id, topic, "json", &BTreeMap::new())
+        w.add_channel(schema_id, topic, topic::PROTOBUF, &BTreeMap::new())
             .map_err(|e| io_err(path, e))
     };
-    let tf = channel(
-        "/tf",
-        foxglove::FRAME_TRANSFORMS_SCHEMA,
-        foxglove::frame_transforms_schema(),
-    )?;
-    let cl = channel(
-        "/recon/cloud",
-        foxglove::POINT_CLOUD_SCHEMA,
-        foxglove::point_cloud_schema(),
-    )?;
-    let me = channel(
-        "/recon/mesh",
-        foxglove::SCENE_UPDATE_SCHEMA,
-        foxglove::scene_update_schema(),
-    )?;
+    let tf = channel("/tf", foxglove::schema_of::<FrameTransforms>())?;
+    let cl = channel("/recon/cloud", foxglove::schema_of::<FoxgloveCloud>())?;
+    let me = channel("/recon/mesh", foxglove::schema_of::<SceneUpdate>())?;
     let frame_id = frame.name();
-    let t = Time::from_nanos(0);
-    let put = |w: &mut mcap::Writer<BufWriter<File>>, ch: u16, value: &dyn ErasedJson| {
-        let data = value.json().map_err(|e| io_err(path, e))?;
+    let t = foxglove::stamp(0);
+    let mut data = Vec::new();
+    let mut put = |w: &mut mcap::Writer<BufWriter<File>>, ch: u16, msg: &dyn ErasedMessage| {
+        data.clear();
+        msg.encode_into(&mut data);
         w.write_to_known_channel(
             &MessageHeader {
                 channel_id: ch,
@@ -97,17 +84,13 @@ pub fn write_scene_mcap(
         .iter()
         .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
         .collect();
-    let mut text = String::new();
-    foxglove::encode_points(&points, &mut text);
-    put(&mut w, cl, &foxglove::point_cloud(t, frame_id, &text))?;
-    let mut entity = SceneEntity::new(t, frame_id, "recon-mesh", true);
-    entity.triangles.push(TriangleListPrimitive {
-        pose: Pose::new([0.0; 3], [1.0, 0.0, 0.0, 0.0]),
-        points: mesh.vertices.iter().map(|&v| v.into()).collect(),
-        color: Color::from(MESH_COLOR),
-        colors: Vec::new(),
-        indices: mesh.faces.iter().flatten().copied().collect(),
-    });
+    put(&mut w, cl, &foxglove::point_cloud(t, frame_id, &points))?;
+    let mut entity = foxglove::entity(t, frame_id, "recon-mesh", true);
+    entity.triangles.push(foxglove::triangles(
+        mesh.vertices.iter().copied(),
+        mesh.faces.iter().flatten().copied().collect(),
+        MESH_COLOR,
+    ));
     let update = SceneUpdate {
         deletions: Vec::new(),
         entities: vec![entity],
@@ -117,13 +100,13 @@ pub fn write_scene_mcap(
     Ok(())
 }
 
-/// JSON encoding behind a trait object (the messages have different types).
-trait ErasedJson {
-    fn json(&self) -> serde_json::Result<Vec<u8>>;
+/// Protobuf encoding behind a trait object (the messages have different types).
+trait ErasedMessage {
+    fn encode_into(&self, out: &mut Vec<u8>);
 }
 
-impl<T: Serialize> ErasedJson for T {
-    fn json(&self) -> serde_json::Result<Vec<u8>> {
-        serde_json::to_vec(self)
+impl<T: prost::Message> ErasedMessage for T {
+    fn encode_into(&self, out: &mut Vec<u8>) {
+        foxglove::encode(self, out)
     }
 }
