@@ -28,6 +28,7 @@ pub mod dataset;
 pub mod experiment;
 pub mod live;
 pub mod log;
+pub mod mcap_scan;
 pub mod metrics;
 pub mod model;
 pub mod par;

@@ -518,6 +518,12 @@ fn a_truncated_file_yields_the_steps_of_its_complete_chunks() {
         .map(|c| (c.chunk_start_offset + c.chunk_length) as usize)
         .max()
         .unwrap();
+    // The data section ends with the data-end record, where the summary starts: a cut in
+    // the summary loses nothing the reader needs.
+    let footer_at = bytes.len() - 8 - 29;
+    let summary_start =
+        u64::from_le_bytes(bytes[footer_at + 9..footer_at + 17].try_into().unwrap()) as usize;
+    assert!(summary_start > data_end);
 
     let mut cuts: Vec<usize> = (1..20).map(|k| bytes.len() * k / 20).collect();
     cuts.extend([
@@ -556,7 +562,8 @@ fn a_truncated_file_yields_the_steps_of_its_complete_chunks() {
             r.footer()
         );
         match damage {
-            Some(LogError::Truncated { at_step, path, .. }) => {
+            None if cut >= summary_start => assert_eq!(steps.len(), run.steps.len()),
+            Some(LogError::Truncated { at_step, path, .. }) if cut < summary_start => {
                 assert_eq!(at_step, steps.len() as u64);
                 assert_eq!(path, cut_path);
             }
@@ -775,22 +782,92 @@ fn the_summary_takes_the_wall_time_from_the_footer() {
     assert!((rtf - 0.4 / wall).abs() < 1e-9, "{rtf}");
 }
 
+/// Steps of each chunk, in file order, and the chunks' byte ranges (data chunks only: the
+/// first chunk holds the header).
+fn data_chunks(bytes: &[u8]) -> Vec<(usize, usize, usize)> {
+    let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+    let mut chunks = Vec::new();
+    let mut counted = 0;
+    for c in &summary.chunk_indexes {
+        let end = (c.chunk_start_offset + c.chunk_length) as usize;
+        let upto = steps_in_complete_chunks(bytes, end);
+        chunks.push((c.chunk_start_offset as usize, end, upto - counted));
+        counted = upto;
+    }
+    chunks.remove(0);
+    chunks
+}
+
 #[test]
-fn a_corrupt_chunk_stops_the_reading_with_the_steps_before_it() {
+fn a_flipped_byte_in_any_chunk_costs_exactly_that_chunks_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let run = write_run(&path, 600, small_chunks());
+    let bytes = std::fs::read(&path).unwrap();
+    let chunks = data_chunks(&bytes);
+    assert!(chunks.len() >= 8, "{} chunks", chunks.len());
+    let bad = dir.path().join("bad.mcap");
+    let mut first = 0;
+    for (k, &(start, end, held)) in chunks.iter().enumerate() {
+        // Flip a byte in the middle of the chunk's compressed records.
+        let mut damaged = bytes.clone();
+        damaged[(start + end) / 2] ^= 0x5A;
+        std::fs::write(&bad, &damaged).unwrap();
+        let (_, steps, damage) = read_all_steps(&bad).unwrap();
+        assert_eq!(steps.len(), run.steps.len() - held, "chunk {k}");
+        // Every other chunk's steps, in order, bit for bit.
+        let kept: Vec<&StepFrame> = run.steps[..first]
+            .iter()
+            .chain(&run.steps[first + held..])
+            .collect();
+        assert!(steps.iter().zip(&kept).all(|(a, b)| a == *b), "chunk {k}");
+        match damage {
+            Some(LogError::DamagedChunks {
+                chunks: 1,
+                lost_steps,
+                ref detail,
+                ..
+            }) => {
+                assert_eq!(lost_steps, held as u64, "chunk {k}");
+                assert!(
+                    detail.starts_with(&format!("after step {first}:")),
+                    "{detail}"
+                );
+                assert!(
+                    detail.contains("CRC") || detail.contains("zstd"),
+                    "{detail}"
+                );
+            }
+            other => panic!("chunk {k}: {other:?}"),
+        }
+        let e = damage.unwrap().to_string();
+        assert!(e.contains(&format!("{held} steps lost")), "{e}");
+        first += held;
+    }
+}
+
+#[test]
+fn without_skipping_a_damaged_chunk_stops_the_reading_with_the_steps_before_it() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
     let run = write_run(&path, 600, small_chunks());
     let mut bytes = std::fs::read(&path).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let victim = &summary.chunk_indexes[5];
-    let before = steps_in_complete_chunks(&bytes, victim.chunk_start_offset as usize);
-    // Flip a byte in the middle of the chunk's compressed data.
-    let mid = (victim.chunk_start_offset + victim.chunk_length / 2) as usize;
-    bytes[mid] ^= 0x5A;
-    let bad = dir.path().join("bad.mcap");
-    std::fs::write(&bad, &bytes).unwrap();
-
-    let (_, steps, damage) = read_all_steps(&bad).unwrap();
+    let (start, end, _) = data_chunks(&bytes)[4];
+    let before = steps_in_complete_chunks(&bytes, start);
+    bytes[(start + end) / 2] ^= 0x5A;
+    let opts = ReaderOptions {
+        skip_damaged_chunks: false,
+        ..ReaderOptions::default()
+    };
+    let mut r = LogReader::from_reader(Cursor::new(&bytes), "bad.mcap", opts).unwrap();
+    let mut steps = Vec::new();
+    let damage = loop {
+        match r.next_step() {
+            Some(Ok(s)) => steps.push(s),
+            Some(Err(e)) => break Some(e),
+            None => break None,
+        }
+    };
     assert_eq!(
         steps.len(),
         before,

@@ -1,6 +1,80 @@
-//! The bag reader, included by path for the fuzz targets, and their shared helpers.
+//! The bag reader and the log reader's parsing layers (the bounded MCAP scanner, the
+//! protobuf and JSON records), included by path for the fuzz targets, and their shared
+//! helpers.
 #[path = "../../src/bag/mod.rs"]
 pub mod bag;
+#[path = "../../src/mcap_scan.rs"]
+pub mod mcap_scan;
+
+/// The records of palpate's run logs and their decoders (`src/log`, without the writer and
+/// the reader's glue, which need the rest of palpate).
+pub mod log {
+    #[path = "../../../src/log/frame.rs"]
+    pub mod frame;
+    #[path = "../../../src/log/lenient.rs"]
+    mod lenient;
+    #[path = "../../../src/log/proto.rs"]
+    pub mod proto;
+    #[path = "../../../src/log/topic.rs"]
+    pub mod topic;
+}
+
+/// Reads `data` as a run log the way `LogReader` does: the bounded scanner with damaged
+/// chunks skipped, a record limit of 32 MiB, every message of palpate's channels decoded
+/// as its channel's encoding says (the header as JSON, steps as every view, dynamics and
+/// replay frames). Errors are fine; panics and huge allocations are what the fuzzer looks
+/// for.
+pub fn read_log_bytes(data: &[u8]) {
+    use log::frame::{RunFooter, StepContacts, StepFrame, StepInputs};
+    use log::proto::{self, StepView};
+    use log::topic;
+    use mcap_scan::{Record, ScanOptions, Scanner};
+    let opts = ScanOptions {
+        max_record_bytes: 32 << 20,
+        check_crc: true,
+        skip_damaged_chunks: true,
+    };
+    let Ok(mut scanner) = Scanner::new(data, Some(data.len() as u64), opts) else {
+        return;
+    };
+    let mut channels = std::collections::BTreeMap::new();
+    while let Some(Ok(record)) = scanner.next_record() {
+        match record {
+            Record::Channel(c) => {
+                channels.insert(c.id, (c.topic, c.message_encoding == topic::PROTOBUF));
+            }
+            Record::Message { channel, data, .. } => {
+                let Some((t, protobuf)) = channels.get(&channel) else {
+                    continue;
+                };
+                match (t.as_str(), protobuf) {
+                    (topic::STEP, true) => {
+                        let _ = StepFrame::decode_protobuf(data);
+                        let _ = StepInputs::decode_protobuf(data);
+                        let _ = StepContacts::decode_protobuf(data);
+                    }
+                    (topic::STEP, false) => {
+                        let _ = serde_json::from_slice::<StepFrame>(data);
+                    }
+                    (topic::DYNAMICS, true) => {
+                        let _ = proto::decode_dynamics(data);
+                    }
+                    (topic::REPLAY, true) => {
+                        let _ = proto::decode_replay(data);
+                    }
+                    (topic::HEADER, false) => {
+                        let _ = serde_json::from_slice::<log::frame::RunHeader>(data);
+                    }
+                    (topic::FOOTER, false) => {
+                        let _ = serde_json::from_slice::<RunFooter>(data);
+                    }
+                    _ => {}
+                }
+            }
+            _ => {}
+        }
+    }
+}
 
 /// Writes `data` to a per-process scratch file (in /dev/shm when it exists) and reads it as
 /// a bag completely: info, every message, every decode. Errors are fine; panics and huge

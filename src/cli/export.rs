@@ -11,7 +11,7 @@ pub fn export(file: &Path, format: &str, out: Option<&Path>) -> Result<(), CliEr
     match export_log(file, format, out, &mut stdout) {
         Ok(damage) => {
             if let Some(d) = damage {
-                eprintln!("warning: {d} (the steps before it were exported)");
+                eprintln!("warning: {d} (every intact step was exported)");
             }
             Ok(())
         }

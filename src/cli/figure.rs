@@ -10,7 +10,7 @@ pub fn figure(name: &str, runs: &[PathBuf], out: &Path) -> Result<(), CliError> 
     let kind: FigureKind = name.parse().map_err(|e| CliError::from_err(&e))?;
     let damage = make_figure(kind, runs, out).map_err(|e| CliError::from_err(&e))?;
     for d in damage {
-        eprintln!("warning: {d} (the steps before it were used)");
+        eprintln!("warning: {d} (every intact step was used)");
     }
     super::print_line(&format!("figure written to {}", out.display()))
 }

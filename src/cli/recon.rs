@@ -69,7 +69,7 @@ pub fn recon(a: ReconArgs) -> Result<(), CliError> {
     }
     let log = cloud_from_log(&a.log).map_err(err)?;
     if let Some(d) = &log.damage {
-        eprintln!("warning: {d} (the contacts before it were used)");
+        eprintln!("warning: {d} (the contacts of every intact step were used)");
     }
     // Before the (long) reconstruction, so that a bad truth file fails fast.
     let truth = truth_for(&log.header, log.frame, a.truth.as_deref()).map_err(err)?;

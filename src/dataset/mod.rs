@@ -311,7 +311,7 @@ pub fn index_file(path: &Path, rel: &str) -> DatasetResult<CatalogRow> {
         match step {
             Ok(f) => builder.push_contacts(&f),
             Err(e) => {
-                reasons.push(format!("truncated: {e}"));
+                reasons.push(format!("damaged: {e}"));
                 damaged = true;
                 break;
             }

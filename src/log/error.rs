@@ -112,6 +112,26 @@ pub enum LogError {
         /// The MCAP reader's diagnosis.
         detail: String,
     },
+    /// Chunks of the log were damaged (a failed CRC) and skipped: every other step was read
+    /// (reported once, after the last of them).
+    #[error(
+        "{}: {chunks} damaged chunk(s) skipped, {lost_steps} steps lost (the first at byte {first_offset}, {detail}); the other {at_step} steps were read",
+        path.display()
+    )]
+    DamagedChunks {
+        /// The file.
+        path: PathBuf,
+        /// Chunks skipped.
+        chunks: u32,
+        /// Steps they held (from their message indexes).
+        lost_steps: u64,
+        /// Steps read, all of them intact.
+        at_step: u64,
+        /// Where the first damaged chunk starts (bytes).
+        first_offset: u64,
+        /// The first one: the steps read before it and what is wrong with it.
+        detail: String,
+    },
     /// A message passed the MCAP checks but its payload is not the record its channel says
     /// (a log from an incompatible version, or a foreign writer).
     #[error(
@@ -138,7 +158,10 @@ impl LogError {
     pub fn is_damage(&self) -> bool {
         matches!(
             self,
-            LogError::Truncated { .. } | LogError::Corrupt { .. } | LogError::Decode { .. }
+            LogError::Truncated { .. }
+                | LogError::Corrupt { .. }
+                | LogError::Decode { .. }
+                | LogError::DamagedChunks { .. }
         )
     }
 
@@ -147,7 +170,8 @@ impl LogError {
         match self {
             LogError::Truncated { at_step, .. }
             | LogError::Corrupt { at_step, .. }
-            | LogError::Decode { at_step, .. } => Some(*at_step),
+            | LogError::Decode { at_step, .. }
+            | LogError::DamagedChunks { at_step, .. } => Some(*at_step),
             _ => None,
         }
     }

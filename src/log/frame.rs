@@ -270,43 +270,6 @@ pub struct StepInputs {
     pub ee_quat: [f64; 4],
 }
 
-impl From<StepFrame> for StepContacts {
-    fn from(f: StepFrame) -> Self {
-        StepContacts {
-            step: f.step,
-            t: f.t,
-            contacts: f.contacts,
-            phase: f.phase,
-            object_pos: f.object_pos,
-            object_quat: f.object_quat,
-        }
-    }
-}
-
-impl From<StepFrame> for StepInputs {
-    fn from(f: StepFrame) -> Self {
-        StepInputs {
-            step: f.step,
-            t: f.t,
-            q: f.q,
-            qd: f.qd,
-            tau: f.tau,
-            contacts: f.contacts,
-            phase: f.phase,
-            object_pos: f.object_pos,
-            object_quat: f.object_quat,
-            ee_pos: f.ee_pos,
-            ee_quat: f.ee_quat,
-        }
-    }
-}
-
-/// A view of a step record ([`StepFrame`] itself, [`StepInputs`], [`StepContacts`]): decoded
-/// from JSON with only its fields, or taken from a whole frame decoded from protobuf.
-pub trait StepView: serde::de::DeserializeOwned + From<StepFrame> {}
-
-impl<T: serde::de::DeserializeOwned + From<StepFrame>> StepView for T {}
-
 fn identity_quat() -> [f64; 4] {
     [1.0, 0.0, 0.0, 0.0]
 }

@@ -41,7 +41,10 @@ pub use cloud::TactileCloud;
 pub use error::{LogError, LogResult};
 pub use frame::{
     BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, ReplayFrame, RunFooter, RunHeader,
-    SceneBody, ScenePrimitive, StepContacts, StepFrame, StepInputs, StepView,
+    SceneBody, ScenePrimitive, StepContacts, StepFrame, StepInputs,
 };
-pub use reader::{read_all, read_all_steps, LogContents, LogReader, LogRecord, ReaderOptions};
+pub use proto::StepView;
+pub use reader::{
+    read_all, read_all_steps, ChunkGap, LogContents, LogReader, LogRecord, ReaderOptions,
+};
 pub use writer::{Discard, LogSink, LogStats, LogWriter, WriterOptions};

@@ -15,7 +15,10 @@ use prost::Message;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
-use super::frame::{ContactRecord, DesiredPointRecord, DynamicsFrame, ReplayFrame, StepFrame};
+use super::frame::{
+    ContactRecord, DesiredPointRecord, DynamicsFrame, ReplayFrame, StepContacts, StepFrame,
+    StepInputs,
+};
 use super::topic;
 
 /// A tactile contact ([`ContactRecord`]).
@@ -322,11 +325,7 @@ impl Step {
             tau_null: self.tau_null,
             tau_limits: self.tau_limits,
             tau_bias: self.tau_bias,
-            contacts: self
-                .contacts
-                .into_iter()
-                .map(Contact::into_record)
-                .collect::<Result<_, _>>()?,
+            contacts: records(self.contacts)?,
             c_and_d: usizes(self.c_and_d),
             c_minus_d: usizes(self.c_minus_d),
             d_minus_c: usizes(self.d_minus_c),
@@ -359,6 +358,105 @@ pub fn encode_step(frame: &StepFrame, out: &mut Vec<u8>) {
 /// Decodes a step frame.
 pub fn decode_step(bytes: &[u8]) -> Result<StepFrame, ProtoError> {
     decode::<Step>(topic::STEP_SCHEMA, bytes)?.into_frame()
+}
+
+/// The fields of [`Step`] that [`StepContacts`] reads; prost skips the others without
+/// decoding them (a packed vector costs one length read).
+#[allow(missing_docs)]
+#[derive(Clone, PartialEq, Message)]
+pub struct StepContactsView {
+    #[prost(uint64, tag = "1")]
+    pub step: u64,
+    #[prost(double, tag = "2")]
+    pub t: f64,
+    #[prost(message, repeated, tag = "13")]
+    pub contacts: Vec<Contact>,
+    #[prost(string, tag = "26")]
+    pub phase: String,
+    #[prost(double, repeated, tag = "27")]
+    pub object_pos: Vec<f64>,
+    #[prost(double, repeated, tag = "28")]
+    pub object_quat: Vec<f64>,
+}
+
+/// The fields of [`Step`] that [`StepInputs`] reads.
+#[allow(missing_docs)]
+#[derive(Clone, PartialEq, Message)]
+pub struct StepInputsView {
+    #[prost(uint64, tag = "1")]
+    pub step: u64,
+    #[prost(double, tag = "2")]
+    pub t: f64,
+    #[prost(double, repeated, tag = "3")]
+    pub q: Vec<f64>,
+    #[prost(double, repeated, tag = "4")]
+    pub qd: Vec<f64>,
+    #[prost(double, repeated, tag = "5")]
+    pub tau: Vec<f64>,
+    #[prost(message, repeated, tag = "13")]
+    pub contacts: Vec<Contact>,
+    #[prost(double, repeated, tag = "20")]
+    pub ee_pos: Vec<f64>,
+    #[prost(double, repeated, tag = "21")]
+    pub ee_quat: Vec<f64>,
+    #[prost(string, tag = "26")]
+    pub phase: String,
+    #[prost(double, repeated, tag = "27")]
+    pub object_pos: Vec<f64>,
+    #[prost(double, repeated, tag = "28")]
+    pub object_quat: Vec<f64>,
+}
+
+fn records(contacts: Vec<Contact>) -> Result<Vec<ContactRecord>, ProtoError> {
+    contacts.into_iter().map(Contact::into_record).collect()
+}
+
+/// A view of a step record ([`StepFrame`] itself, [`StepInputs`], [`StepContacts`]):
+/// decoded with only its fields, from JSON (format 1) or protobuf (format 2).
+pub trait StepView: serde::de::DeserializeOwned {
+    /// Decodes the view from a protobuf `palpate.StepFrame`.
+    fn decode_protobuf(bytes: &[u8]) -> Result<Self, ProtoError>;
+}
+
+impl StepView for StepFrame {
+    fn decode_protobuf(bytes: &[u8]) -> Result<Self, ProtoError> {
+        decode_step(bytes)
+    }
+}
+
+impl StepView for StepContacts {
+    fn decode_protobuf(bytes: &[u8]) -> Result<Self, ProtoError> {
+        const S: &str = topic::STEP_SCHEMA;
+        let v: StepContactsView = decode(S, bytes)?;
+        Ok(StepContacts {
+            step: v.step,
+            t: v.t,
+            contacts: records(v.contacts)?,
+            phase: v.phase,
+            object_pos: fixed(S, "object_pos", v.object_pos)?,
+            object_quat: fixed(S, "object_quat", v.object_quat)?,
+        })
+    }
+}
+
+impl StepView for StepInputs {
+    fn decode_protobuf(bytes: &[u8]) -> Result<Self, ProtoError> {
+        const S: &str = topic::STEP_SCHEMA;
+        let v: StepInputsView = decode(S, bytes)?;
+        Ok(StepInputs {
+            step: v.step,
+            t: v.t,
+            q: v.q,
+            qd: v.qd,
+            tau: v.tau,
+            contacts: records(v.contacts)?,
+            phase: v.phase,
+            object_pos: fixed(S, "object_pos", v.object_pos)?,
+            object_quat: fixed(S, "object_quat", v.object_quat)?,
+            ee_pos: fixed(S, "ee_pos", v.ee_pos)?,
+            ee_quat: fixed(S, "ee_quat", v.ee_quat)?,
+        })
+    }
 }
 
 /// Encodes a dynamics frame into `out` (cleared first).
@@ -727,6 +825,37 @@ mod tests {
             }
         }
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn the_views_decode_their_fields_of_a_whole_step() {
+        let frame = full_frame();
+        let mut bytes = Vec::new();
+        encode_step(&frame, &mut bytes);
+        let c = StepContacts::decode_protobuf(&bytes).unwrap();
+        assert_eq!(
+            (
+                c.step,
+                c.t,
+                &c.contacts,
+                &c.phase,
+                c.object_pos,
+                c.object_quat
+            ),
+            (
+                frame.step,
+                frame.t,
+                &frame.contacts,
+                &frame.phase,
+                frame.object_pos,
+                frame.object_quat
+            )
+        );
+        let i = StepInputs::decode_protobuf(&bytes).unwrap();
+        assert_eq!(i.tau[..2], frame.tau[..2]);
+        assert_eq!(i.q.len(), 3);
+        assert_eq!((i.ee_pos, i.ee_quat), (frame.ee_pos, frame.ee_quat));
+        assert_eq!(i.contacts, frame.contacts);
     }
 
     #[test]

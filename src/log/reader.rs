@@ -1,28 +1,35 @@
 //! [`LogReader`]: streams the steps of a log back, one chunk in memory at a time.
 //!
-//! The file is read front to back through `mcap::sans_io::MessageReader` over a
+//! The file is read front to back by the bounded MCAP scanner ([`crate::mcap_scan`]) over a
 //! [`BufReader`], never loaded whole nor memory-mapped, so replaying a long run costs the
 //! memory of one chunk. The summary and footer are not needed: a log whose writer was killed
-//! yields every step of its complete chunks and then reports [`LogError::Truncated`]. Each
-//! chunk's CRC is checked before any of its messages is yielded, so damage inside a chunk
-//! loses that chunk and is reported as [`LogError::Corrupt`], never as wrong steps. Lengths
-//! read from the file are capped by [`ReaderOptions::max_record_bytes`] before anything is
-//! allocated for them.
+//! yields every step of its complete chunks and then reports [`LogError::Truncated`].
+//! Lengths read from the file are capped by [`ReaderOptions::max_record_bytes`] before
+//! anything is allocated for them.
+//!
+//! Each chunk's CRC is checked before any of its messages is yielded. A chunk that fails it
+//! (or does not decompress) costs only its own messages: by default
+//! ([`ReaderOptions::skip_damaged_chunks`]) the reader skips it, counts the steps it held
+//! from its message indexes, goes on with the next chunk, and once every intact step has
+//! been read reports the loss as [`LogError::DamagedChunks`] ([`LogReader::gaps`] lists the
+//! chunks). Without skipping (replay, which cannot carry the controller's state across a
+//! gap), the damaged chunk ends the reading with [`LogError::Corrupt`].
 //!
 //! The [`RunFooter`] comes after the last step; it is decoded on the way and available from
 //! [`LogReader::footer`] once the stream has passed it, that is once
 //! [`LogReader::next_step`] (or [`LogReader::next_record`]) has returned `None`.
+use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{self, BufReader, Read};
+use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
-use mcap::{McapError, Message};
 use serde::de::DeserializeOwned;
 
 use super::error::{LogError, LogResult};
-use super::frame::{DynamicsFrame, RunFooter, RunHeader, StepFrame, StepView};
-use super::{proto, topic};
+use super::frame::{DynamicsFrame, RunFooter, RunHeader, StepFrame};
+use super::proto::{self, StepView};
+use super::topic;
+use crate::mcap_scan::{Record, ScanError, ScanOptions, Scanner};
 
 /// Options of [`LogReader`].
 #[derive(Debug, Clone, PartialEq)]
@@ -32,6 +39,10 @@ pub struct ReaderOptions {
     pub max_record_bytes: usize,
     /// Size of the file buffer (bytes).
     pub buffer_size: usize,
+    /// Skip a chunk whose CRC fails and go on (the loss is reported at the end as
+    /// [`LogError::DamagedChunks`]); false: the damaged chunk ends the reading
+    /// ([`LogError::Corrupt`]). Default true.
+    pub skip_damaged_chunks: bool,
 }
 
 impl Default for ReaderOptions {
@@ -39,6 +50,7 @@ impl Default for ReaderOptions {
         ReaderOptions {
             max_record_bytes: 256 << 20,
             buffer_size: 1 << 16,
+            skip_damaged_chunks: true,
         }
     }
 }
@@ -54,22 +66,61 @@ pub enum LogRecord {
     Dynamics(DynamicsFrame),
 }
 
-/// Largest read handed to the source at once; the MCAP reader's buffer only grows with bytes
-/// actually read, whatever a (possibly corrupt) length field asks for.
-const READ_STEP: usize = 1 << 16;
+/// A damaged chunk the reader skipped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChunkGap {
+    /// Where the chunk record starts in the file (bytes).
+    pub offset: u64,
+    /// What is wrong with it (`chunk CRC failed ...`).
+    pub detail: String,
+    /// Steps read before it.
+    pub after_step: u64,
+    /// Steps it held, from its message indexes (0 when the file has none).
+    pub lost_steps: u64,
+}
+
+/// What palpate reads of a channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    Header,
+    Step,
+    Dynamics,
+    Footer,
+    Other,
+}
+
+#[derive(Debug, Clone)]
+struct ChannelInfo {
+    topic: String,
+    kind: Kind,
+    protobuf: bool,
+}
+
+/// The message in hand: its channel and sequence (its bytes are in `LogReader::data`).
+#[derive(Debug, Clone, Copy)]
+struct Msg {
+    channel: u16,
+    kind: Kind,
+    sequence: u32,
+}
 
 /// Streams a log: [`header`](Self::header) at once, then the steps (and dynamics) in order.
 pub struct LogReader<R: Read = BufReader<File>> {
     path: PathBuf,
-    source: R,
-    reader: MessageReader,
+    scanner: Scanner<R>,
+    channels: BTreeMap<u16, ChannelInfo>,
+    /// The payload of the message in hand.
+    data: Vec<u8>,
     header: RunHeader,
     log_format: u32,
     footer: Option<RunFooter>,
-    offset: u64,
     steps: u64,
     done: bool,
-    topics: std::collections::BTreeMap<String, u64>,
+    /// Whether the message indexes being read follow a damaged chunk.
+    counting_gap: bool,
+    gaps: Vec<ChunkGap>,
+    gaps_reported: bool,
+    topics: BTreeMap<String, u64>,
 }
 
 impl LogReader<BufReader<File>> {
@@ -85,44 +136,66 @@ impl LogReader<BufReader<File>> {
             path: path.to_path_buf(),
             source,
         })?;
+        let len = file.metadata().ok().map(|m| m.len());
         let source = BufReader::with_capacity(opts.buffer_size.max(4096), file);
-        Self::from_reader(source, path, opts)
+        Self::start(source, len, path, opts)
     }
 }
 
 impl<R: Read> LogReader<R> {
     /// Reads a log from any byte source; `label` names it in errors.
     pub fn from_reader(source: R, label: impl AsRef<Path>, opts: ReaderOptions) -> LogResult<Self> {
-        let options = LinearReaderOptions::default()
-            .with_prevalidate_chunk_crcs(true)
-            .with_validate_data_section_crc(true)
-            .with_validate_summary_section_crc(true)
-            .with_record_length_limit(opts.max_record_bytes);
+        Self::start(source, None, label.as_ref(), opts)
+    }
+
+    fn start(source: R, len: Option<u64>, path: &Path, opts: ReaderOptions) -> LogResult<Self> {
+        let scan = ScanOptions {
+            max_record_bytes: opts.max_record_bytes as u64,
+            check_crc: true,
+            skip_damaged_chunks: opts.skip_damaged_chunks,
+        };
+        let scanner = Scanner::new(source, len, scan).map_err(|e| match e {
+            ScanError::NotMcap(detail) => LogError::NotMcap {
+                path: path.to_path_buf(),
+                detail,
+            },
+            ScanError::Io(source) => LogError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+            e => LogError::NotMcap {
+                path: path.to_path_buf(),
+                detail: e.to_string(),
+            },
+        })?;
         let mut reader = LogReader {
-            path: label.as_ref().to_path_buf(),
-            source,
-            reader: MessageReader::new_with_options(options),
+            path: path.to_path_buf(),
+            scanner,
+            channels: BTreeMap::new(),
+            data: Vec::new(),
             header: placeholder_header(),
             log_format: 1,
             footer: None,
-            offset: 0,
             steps: 0,
             done: false,
-            topics: std::collections::BTreeMap::new(),
+            counting_gap: false,
+            gaps: Vec::new(),
+            gaps_reported: false,
+            topics: BTreeMap::new(),
         };
         loop {
             let message = match reader.next_message() {
                 Some(message) => message?,
                 None => break,
             };
-            match message.channel.topic.as_str() {
-                topic::HEADER => {
-                    let record: HeaderRecord = reader.decode(&message)?;
+            match message.kind {
+                Kind::Header => {
+                    let record: HeaderRecord = reader.decode(message)?;
                     reader.header = record.header;
                     reader.log_format = record.log_format;
                     return Ok(reader);
                 }
-                topic::STEP | topic::DYNAMICS => break,
+                Kind::Step | Kind::Dynamics => break,
                 _ => {}
             }
         }
@@ -157,7 +230,7 @@ impl<R: Read> LogReader<R> {
     }
 
     /// Messages seen so far per channel (topic), every channel included, sorted by topic.
-    pub fn topic_counts(&self) -> &std::collections::BTreeMap<String, u64> {
+    pub fn topic_counts(&self) -> &BTreeMap<String, u64> {
         &self.topics
     }
 
@@ -166,49 +239,36 @@ impl<R: Read> LogReader<R> {
         self.steps
     }
 
+    /// The damaged chunks skipped so far, in file order.
+    pub fn gaps(&self) -> &[ChunkGap] {
+        &self.gaps
+    }
+
     /// The next step, skipping (without decoding) every other message. After an error,
     /// `None`.
     pub fn next_step(&mut self) -> Option<LogResult<StepFrame>> {
-        loop {
-            let message = match self.next_message()? {
-                Ok(m) => m,
-                Err(e) => return Some(Err(e)),
-            };
-            match message.channel.topic.as_str() {
-                topic::STEP => return Some(self.decode_step(&message)),
-                topic::FOOTER => {
-                    if let Err(e) = self.decode_footer(&message) {
-                        return Some(Err(e));
-                    }
-                }
-                _ => {}
-            }
-        }
+        self.next_step_as::<StepFrame>()
     }
 
     /// The next step decoded as `T`: a view of the step record with only the fields it
-    /// names (such as [`super::StepInputs`]), which skips the parsing of the others. After
-    /// an error, `None`.
+    /// names (such as [`super::StepInputs`]), which skips the decoding of the others.
+    /// After an error, `None`.
     pub fn next_step_as<T: StepView>(&mut self) -> Option<LogResult<T>> {
         loop {
             let message = match self.next_message()? {
                 Ok(m) => m,
                 Err(e) => return Some(Err(e)),
             };
-            match message.channel.topic.as_str() {
-                topic::STEP => {
-                    let step = if message.channel.message_encoding == topic::PROTOBUF {
-                        self.decode_step_frame(&message).map(T::from)
-                    } else {
-                        self.decode(&message)
-                    };
+            match message.kind {
+                Kind::Step => {
+                    let step = self.decode_binary(message, T::decode_protobuf);
                     if step.is_ok() {
                         self.steps += 1;
                     }
                     return Some(step);
                 }
-                topic::FOOTER => {
-                    if let Err(e) = self.decode_footer(&message) {
+                Kind::Footer => {
+                    if let Err(e) = self.decode_footer(message) {
                         return Some(Err(e));
                     }
                 }
@@ -224,16 +284,22 @@ impl<R: Read> LogReader<R> {
                 Ok(m) => m,
                 Err(e) => return Some(Err(e)),
             };
-            match message.channel.topic.as_str() {
-                topic::STEP => return Some(self.decode_step(&message).map(LogRecord::Step)),
-                topic::DYNAMICS => {
+            match message.kind {
+                Kind::Step => {
+                    let step = self.decode_binary(message, proto::decode_step);
+                    if step.is_ok() {
+                        self.steps += 1;
+                    }
+                    return Some(step.map(LogRecord::Step));
+                }
+                Kind::Dynamics => {
                     return Some(
-                        self.decode_binary(&message, proto::decode_dynamics)
+                        self.decode_binary(message, proto::decode_dynamics)
                             .map(LogRecord::Dynamics),
                     )
                 }
-                topic::FOOTER => {
-                    if let Err(e) = self.decode_footer(&message) {
+                Kind::Footer => {
+                    if let Err(e) = self.decode_footer(message) {
                         return Some(Err(e));
                     }
                 }
@@ -252,143 +318,192 @@ impl<R: Read> LogReader<R> {
         Records { reader: self }
     }
 
-    fn decode_step(&mut self, message: &Message<'static>) -> LogResult<StepFrame> {
-        let step = self.decode_step_frame(message)?;
-        self.steps += 1;
-        Ok(step)
-    }
-
-    fn decode_step_frame(&mut self, message: &Message<'static>) -> LogResult<StepFrame> {
-        self.decode_binary(message, proto::decode_step)
+    fn decode_footer(&mut self, message: Msg) -> LogResult<()> {
+        self.footer = Some(self.decode(message)?);
+        Ok(())
     }
 
     /// Decodes a message of a channel that is protobuf from log format 2 on and JSON before.
     fn decode_binary<T: DeserializeOwned>(
         &mut self,
-        message: &Message<'static>,
+        message: Msg,
         binary: fn(&[u8]) -> Result<T, proto::ProtoError>,
     ) -> LogResult<T> {
-        if message.channel.message_encoding != topic::PROTOBUF {
+        if !self.channels[&message.channel].protobuf {
             return self.decode(message);
         }
-        binary(&message.data).map_err(|e| self.decode_error(message, e.to_string()))
+        binary(&self.data).map_err(|e| self.decode_error(message, e.to_string()))
     }
 
-    fn decode_error(&mut self, message: &Message<'static>, detail: String) -> LogError {
+    fn decode_error(&mut self, message: Msg, detail: String) -> LogError {
         self.done = true;
         LogError::Decode {
             path: self.path.clone(),
-            channel: message.channel.topic.clone(),
+            channel: self.channels[&message.channel].topic.clone(),
             sequence: message.sequence,
             at_step: self.steps,
             detail,
         }
     }
 
-    fn decode_footer(&mut self, message: &Message<'static>) -> LogResult<()> {
-        self.footer = Some(self.decode(message)?);
-        Ok(())
-    }
-
     /// Decodes a message of a JSON channel.
-    fn decode<T: DeserializeOwned>(&mut self, message: &Message<'static>) -> LogResult<T> {
-        let result = if message.channel.message_encoding != topic::JSON {
+    fn decode<T: DeserializeOwned>(&mut self, message: Msg) -> LogResult<T> {
+        let result = if self.channels[&message.channel].protobuf {
             Err(format!(
                 "message encoding is `{}`, expected `{}`",
-                message.channel.message_encoding,
+                topic::PROTOBUF,
                 topic::JSON
             ))
         } else {
-            serde_json::from_slice(&message.data).map_err(|e| e.to_string())
+            serde_json::from_slice(&self.data).map_err(|e| e.to_string())
         };
         result.map_err(|detail| self.decode_error(message, detail))
     }
 
-    /// The next message of any channel, pulling bytes from the source as needed.
-    fn next_message(&mut self) -> Option<LogResult<Message<'static>>> {
+    /// The next message of a known channel (its payload into `data`), pulling bytes from
+    /// the source as needed; skipped chunks are noted on the way.
+    fn next_message(&mut self) -> Option<LogResult<Msg>> {
         if self.done {
             return None;
         }
         loop {
-            match self.reader.next_event() {
+            let record = match self.scanner.next_record() {
                 None => {
                     self.done = true;
-                    return None;
-                }
-                Some(Ok(MessageReadEvent::ReadRequest(need))) => {
-                    let buf = self.reader.insert(need.clamp(1, READ_STEP));
-                    let read = loop {
-                        match self.source.read(buf) {
-                            Ok(n) => break n,
-                            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-                            Err(source) => {
-                                self.done = true;
-                                return Some(Err(LogError::Io {
-                                    path: self.path.clone(),
-                                    source,
-                                }));
-                            }
-                        }
-                    };
-                    self.offset += read as u64;
-                    self.reader.notify_read(read);
-                }
-                Some(Ok(MessageReadEvent::Message(message))) => {
-                    match self.topics.get_mut(message.channel.topic.as_str()) {
-                        Some(n) => *n += 1,
-                        None => {
-                            self.topics.insert(message.channel.topic.clone(), 1);
-                        }
-                    }
-                    return Some(Ok(message));
+                    return self.report_gaps();
                 }
                 Some(Err(e)) => {
                     self.done = true;
                     return Some(Err(self.damage(e)));
                 }
+                Some(Ok(record)) => record,
+            };
+            let counting = std::mem::replace(&mut self.counting_gap, false);
+            match record {
+                Record::Schema(_) => {}
+                Record::Channel(c) => {
+                    let kind = match c.topic.as_str() {
+                        topic::HEADER => Kind::Header,
+                        topic::STEP => Kind::Step,
+                        topic::DYNAMICS => Kind::Dynamics,
+                        topic::FOOTER => Kind::Footer,
+                        _ => Kind::Other,
+                    };
+                    let protobuf = c.message_encoding == topic::PROTOBUF;
+                    if kind != Kind::Other && !protobuf && c.message_encoding != topic::JSON {
+                        self.done = true;
+                        return Some(Err(LogError::Decode {
+                            path: self.path.clone(),
+                            channel: c.topic,
+                            sequence: 0,
+                            at_step: self.steps,
+                            detail: format!(
+                                "message encoding is `{}`, expected `{}` or `{}`",
+                                c.message_encoding,
+                                topic::PROTOBUF,
+                                topic::JSON
+                            ),
+                        }));
+                    }
+                    self.channels.insert(
+                        c.id,
+                        ChannelInfo {
+                            topic: c.topic,
+                            kind,
+                            protobuf,
+                        },
+                    );
+                }
+                Record::Message {
+                    channel,
+                    sequence,
+                    data,
+                    ..
+                } => {
+                    let Some(info) = self.channels.get(&channel) else {
+                        // A message on a channel never declared: not a palpate record.
+                        continue;
+                    };
+                    match self.topics.get_mut(info.topic.as_str()) {
+                        Some(n) => *n += 1,
+                        None => {
+                            self.topics.insert(info.topic.clone(), 1);
+                        }
+                    }
+                    if info.kind == Kind::Other {
+                        continue;
+                    }
+                    let kind = info.kind;
+                    self.data.clear();
+                    self.data.extend_from_slice(data);
+                    return Some(Ok(Msg {
+                        channel,
+                        kind,
+                        sequence,
+                    }));
+                }
+                Record::MessageIndex { channel, count } => {
+                    if counting {
+                        self.counting_gap = true;
+                        let is_step = self
+                            .channels
+                            .get(&channel)
+                            .is_some_and(|c| c.kind == Kind::Step);
+                        if let (true, Some(gap)) = (is_step, self.gaps.last_mut()) {
+                            gap.lost_steps += count;
+                        }
+                    }
+                }
+                Record::DamagedChunk { offset, detail } => {
+                    self.gaps.push(ChunkGap {
+                        offset,
+                        detail,
+                        after_step: self.steps,
+                        lost_steps: 0,
+                    });
+                    self.counting_gap = true;
+                }
             }
         }
     }
 
-    fn damage(&self, e: McapError) -> LogError {
-        let path = self.path.clone();
-        let (at_step, offset) = (self.steps, self.offset);
-        // The magic is the first 8 bytes: failing there means this is not an MCAP file.
-        if offset <= mcap::MAGIC.len() as u64
-            && matches!(e, McapError::BadMagic | McapError::UnexpectedEof)
-        {
-            return LogError::NotMcap {
-                path,
-                detail: if offset == 0 {
-                    "the file is empty".to_string()
-                } else {
-                    format!("{e} in the first {offset} bytes")
-                },
-            };
+    /// At the end of a stream that skipped damaged chunks: the loss, once.
+    fn report_gaps(&mut self) -> Option<LogResult<Msg>> {
+        if self.gaps.is_empty() || self.gaps_reported {
+            return None;
         }
-        // A chunk whose writer died still has its placeholder lengths (all ones).
-        let unfinished = |len: u64| len > u64::MAX / 2;
+        self.gaps_reported = true;
+        let first = &self.gaps[0];
+        Some(Err(LogError::DamagedChunks {
+            path: self.path.clone(),
+            chunks: self.gaps.len() as u32,
+            lost_steps: self.gaps.iter().map(|g| g.lost_steps).sum(),
+            at_step: self.steps,
+            first_offset: first.offset,
+            detail: format!("after step {}: {}", first.after_step, first.detail),
+        }))
+    }
+
+    fn damage(&self, e: ScanError) -> LogError {
+        let path = self.path.clone();
+        let (at_step, offset) = (self.steps, self.scanner.offset());
         match e {
-            McapError::Io(source) => LogError::Io { path, source },
-            McapError::UnexpectedEof
-            | McapError::UnexpectedEoc
-            | McapError::BadChunkLength { .. } => LogError::Truncated {
+            ScanError::Io(source) => LogError::Io { path, source },
+            // Nothing but the magic: not a log.
+            ScanError::Truncated { .. } if offset <= crate::mcap_scan::MAGIC.len() as u64 => {
+                LogError::NotMcap {
+                    path,
+                    detail: "the file holds only the MCAP magic".into(),
+                }
+            }
+            ScanError::Truncated { detail, .. } => LogError::Truncated {
                 path,
                 at_step,
                 offset,
-                detail: e.to_string(),
+                detail,
             },
-            McapError::RecordTooLarge { len, .. } | McapError::ChunkTooLarge(len)
-                if unfinished(len) =>
-            {
-                LogError::Truncated {
-                    path,
-                    at_step,
-                    offset,
-                    detail: format!("unfinished chunk: {e}"),
-                }
-            }
-            e => LogError::Corrupt {
+            ScanError::NotMcap(detail) => LogError::NotMcap { path, detail },
+            e @ (ScanError::Corrupt { .. } | ScanError::Unsupported { .. }) => LogError::Corrupt {
                 path,
                 at_step,
                 offset,

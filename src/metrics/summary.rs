@@ -184,7 +184,7 @@ impl Summary {
             self.sim_time_s,
             wall,
             if self.truncated {
-                " (log truncated)"
+                " (log incomplete: damaged or truncated)"
             } else {
                 ""
             },

@@ -192,7 +192,13 @@ pub fn replay<R: Read>(
         let frame = match item {
             Ok(f) => f,
             Err(e) => {
-                stopped = Some(crate::scenario::error_chain(&e));
+                let why = crate::scenario::error_chain(&e);
+                stopped = Some(match e {
+                    LogError::Corrupt { .. } | LogError::DamagedChunks { .. } => format!(
+                        "{why}; the replay stops at this gap: the controller's state cannot be carried across lost steps"
+                    ),
+                    _ => why,
+                });
                 break;
             }
         };
@@ -316,7 +322,13 @@ pub fn replay_file(
     set: &[String],
     opts: &ReplayOptions,
 ) -> Result<ReplayReport, ReplayError> {
-    let mut reader = LogReader::open(path)?;
+    // A damaged chunk stops the replay there (the controller's state cannot be carried
+    // across the lost steps) instead of being skipped.
+    let reader_opts = crate::log::ReaderOptions {
+        skip_damaged_chunks: false,
+        ..Default::default()
+    };
+    let mut reader = LogReader::open_with(path, reader_opts)?;
     let config = if config_file.is_some() || !set.is_empty() {
         let logged = RunConfig::from_toml(&reader.header().options_toml)?;
         Some(logged.with_overrides(config_file, set)?)

@@ -1,0 +1,669 @@
+//! A bounded MCAP record scanner, shared by the run-log reader ([`crate::log::LogReader`])
+//! and the ROS 2 MCAP bag reader (`bag::ros2_mcap`).
+//!
+//! An MCAP file is a magic, then records (an opcode byte, a `uint64` length, the content):
+//! schemas, channels and messages, possibly grouped in chunks (uncompressed, zstd or lz4),
+//! each chunk followed by its message indexes, up to a data-end record; then the summary.
+//! [`Scanner`] reads the data section front to back from any [`Read`], one decompressed
+//! chunk in memory at a time.
+//!
+//! The records are parsed here rather than by the `mcap` crate, whose parser reserves the
+//! length a string field declares before reading it (a damaged length makes it reserve up
+//! to 4 GiB). Here every length is checked against the bytes of its enclosing record (or
+//! chunk, or the file when its length is known) before anything is allocated, a record may
+//! not exceed [`ScanOptions::max_record_bytes`], and a chunk may not decompress to more than
+//! it declares.
+//!
+//! A chunk whose CRC fails (or that does not decompress) is damage confined to that chunk:
+//! with [`ScanOptions::skip_damaged_chunks`] the scanner reports it as
+//! [`Record::DamagedChunk`] and goes on with the next record (the chunk's message indexes,
+//! which lie outside it, then say how many messages it held); without, it is
+//! [`ScanError::Corrupt`]. This module only parses; it never decides what a message means.
+use std::io::{self, Read};
+
+/// The file magic (also at the end of a complete file).
+pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// Opcodes of the records the scanner reads.
+pub mod op {
+    /// Footer.
+    pub const FOOTER: u8 = 0x02;
+    /// Schema.
+    pub const SCHEMA: u8 = 0x03;
+    /// Channel.
+    pub const CHANNEL: u8 = 0x04;
+    /// Message.
+    pub const MESSAGE: u8 = 0x05;
+    /// Chunk.
+    pub const CHUNK: u8 = 0x06;
+    /// Message index.
+    pub const MESSAGE_INDEX: u8 = 0x07;
+    /// Statistics.
+    pub const STATISTICS: u8 = 0x0b;
+    /// Data end.
+    pub const DATA_END: u8 = 0x0f;
+}
+
+/// Opcode and length of a record.
+pub const RECORD_HEAD: u64 = 9;
+
+/// Options of [`Scanner`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanOptions {
+    /// Largest record or decompressed chunk accepted (bytes); anything claiming more is
+    /// [`ScanError::Corrupt`] instead of being allocated.
+    pub max_record_bytes: u64,
+    /// Check each chunk's CRC (of its decompressed records) before yielding its messages.
+    pub check_crc: bool,
+    /// Report a damaged chunk as [`Record::DamagedChunk`] and go on, instead of failing.
+    pub skip_damaged_chunks: bool,
+}
+
+impl Default for ScanOptions {
+    fn default() -> Self {
+        ScanOptions {
+            max_record_bytes: 256 << 20,
+            check_crc: true,
+            skip_damaged_chunks: true,
+        }
+    }
+}
+
+/// What stopped a scan.
+#[derive(Debug, thiserror::Error)]
+pub enum ScanError {
+    /// The source does not start with the MCAP magic.
+    #[error("no MCAP magic: {0}")]
+    NotMcap(String),
+    /// The source ends inside a record, or without a data-end record.
+    #[error("{detail} (byte {offset})")]
+    Truncated {
+        /// Bytes of the source consumed.
+        offset: u64,
+        /// What was cut short.
+        detail: String,
+    },
+    /// A record that cannot be what it says.
+    #[error("{detail} (record at byte {offset})")]
+    Corrupt {
+        /// Where the record starts.
+        offset: u64,
+        /// What is wrong.
+        detail: String,
+    },
+    /// A chunk compression this build does not read.
+    #[error("chunk compression `{compression}` (chunk at byte {offset})")]
+    Unsupported {
+        /// Where the chunk starts.
+        offset: u64,
+        /// The compression.
+        compression: String,
+    },
+    /// Reading the source failed.
+    #[error(transparent)]
+    Io(#[from] io::Error),
+}
+
+/// Bounded reads of a record's fields.
+pub struct Fields<'a> {
+    b: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Fields<'a> {
+    /// Fields of `b`, from its start.
+    pub fn new(b: &'a [u8]) -> Self {
+        Fields { b, pos: 0 }
+    }
+
+    /// Whether every byte was read.
+    pub fn is_empty(&self) -> bool {
+        self.pos >= self.b.len()
+    }
+
+    /// The next `n` bytes.
+    pub fn take(&mut self, n: u64, what: &str) -> Result<&'a [u8], String> {
+        let left = self.b.len() - self.pos;
+        if n > left as u64 {
+            return Err(format!("{what} of {n} bytes, {left} left in the record"));
+        }
+        let s = &self.b[self.pos..self.pos + n as usize];
+        self.pos += n as usize;
+        Ok(s)
+    }
+
+    /// The next `N` bytes as an array.
+    pub fn array<const N: usize>(&mut self, what: &str) -> Result<[u8; N], String> {
+        let s = self.take(N as u64, what)?;
+        let mut a = [0u8; N];
+        a.copy_from_slice(s);
+        Ok(a)
+    }
+
+    /// A little-endian `u16`.
+    pub fn u16(&mut self, what: &str) -> Result<u16, String> {
+        Ok(u16::from_le_bytes(self.array(what)?))
+    }
+
+    /// A little-endian `u32`.
+    pub fn u32(&mut self, what: &str) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.array(what)?))
+    }
+
+    /// A little-endian `u64`.
+    pub fn u64(&mut self, what: &str) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.array(what)?))
+    }
+
+    /// A `u32`-prefixed string (bytes that are not UTF-8 replaced).
+    pub fn string(&mut self, what: &str) -> Result<String, String> {
+        let n = self.u32(what)?;
+        let s = self.take(u64::from(n), what)?;
+        Ok(String::from_utf8_lossy(s).into_owned())
+    }
+
+    /// The bytes left.
+    pub fn rest(&mut self) -> &'a [u8] {
+        let s = &self.b[self.pos..];
+        self.pos = self.b.len();
+        s
+    }
+}
+
+/// A schema record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SchemaRecord {
+    /// Schema id.
+    pub id: u16,
+    /// Schema name.
+    pub name: String,
+    /// Schema encoding.
+    pub encoding: String,
+    /// Schema data.
+    pub data: Vec<u8>,
+}
+
+/// A channel record (its metadata map is skipped).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelRecord {
+    /// Channel id.
+    pub id: u16,
+    /// Id of its schema (0: none).
+    pub schema_id: u16,
+    /// Topic.
+    pub topic: String,
+    /// Message encoding.
+    pub message_encoding: String,
+}
+
+/// Parses a schema record's content.
+pub fn parse_schema(b: &[u8]) -> Result<SchemaRecord, String> {
+    let mut f = Fields::new(b);
+    let id = f.u16("schema id")?;
+    let name = f.string("schema name")?;
+    let encoding = f.string("schema encoding")?;
+    let n = f.u32("schema data")?;
+    let data = f.take(u64::from(n), "schema data")?.to_vec();
+    Ok(SchemaRecord {
+        id,
+        name,
+        encoding,
+        data,
+    })
+}
+
+/// Parses a channel record's content.
+pub fn parse_channel(b: &[u8]) -> Result<ChannelRecord, String> {
+    let mut f = Fields::new(b);
+    let id = f.u16("channel id")?;
+    let schema_id = f.u16("channel schema id")?;
+    let topic = f.string("channel topic")?;
+    let message_encoding = f.string("channel message encoding")?;
+    Ok(ChannelRecord {
+        id,
+        schema_id,
+        topic,
+        message_encoding,
+    })
+}
+
+/// One record of the data section, as [`Scanner::next_record`] yields it.
+#[derive(Debug)]
+pub enum Record<'a> {
+    /// A schema.
+    Schema(SchemaRecord),
+    /// A channel.
+    Channel(ChannelRecord),
+    /// A message; `data` lies in the scanner's buffer until the next call.
+    Message {
+        /// Channel id.
+        channel: u16,
+        /// Sequence number.
+        sequence: u32,
+        /// Log time (ns).
+        log_time: u64,
+        /// Payload.
+        data: &'a [u8],
+    },
+    /// A message index after a chunk: how many messages of `channel` the chunk holds.
+    MessageIndex {
+        /// Channel id.
+        channel: u16,
+        /// Messages indexed.
+        count: u64,
+    },
+    /// A chunk that failed its CRC or did not decompress, skipped
+    /// ([`ScanOptions::skip_damaged_chunks`]); its message indexes follow.
+    DamagedChunk {
+        /// Where the chunk record starts.
+        offset: u64,
+        /// What is wrong with it.
+        detail: String,
+    },
+}
+
+/// Where a record's bytes are (so that the borrow of the buffers ends with the call).
+enum Found {
+    Schema(SchemaRecord),
+    Channel(ChannelRecord),
+    Message {
+        channel: u16,
+        sequence: u32,
+        log_time: u64,
+        in_chunk: bool,
+        start: usize,
+        len: usize,
+    },
+    MessageIndex(u16, u64),
+    DamagedChunk(u64, String),
+}
+
+/// Reads the records of an MCAP data section front to back (see the module doc).
+pub struct Scanner<R: Read> {
+    r: R,
+    opts: ScanOptions,
+    /// Bytes of the source consumed.
+    pos: u64,
+    /// The source's length, when known: lengths are checked against it before reading.
+    len: Option<u64>,
+    record: Vec<u8>,
+    chunk: Vec<u8>,
+    chunk_at: u64,
+    chunk_pos: usize,
+    in_chunk: bool,
+    done: bool,
+}
+
+impl<R: Read> Scanner<R> {
+    /// Checks the magic and starts after it; `len` is the source's length if known.
+    pub fn new(mut r: R, len: Option<u64>, opts: ScanOptions) -> Result<Self, ScanError> {
+        let mut magic = [0u8; 8];
+        let mut got = 0;
+        while got < 8 {
+            match r.read(&mut magic[got..]) {
+                Ok(0) => break,
+                Ok(n) => got += n,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        if got == 0 {
+            return Err(ScanError::NotMcap("the file is empty".into()));
+        }
+        if got < 8 || &magic != MAGIC {
+            return Err(ScanError::NotMcap(format!(
+                "the first {got} bytes are not the MCAP magic"
+            )));
+        }
+        Ok(Scanner {
+            r,
+            opts,
+            pos: 8,
+            len,
+            record: Vec::new(),
+            chunk: Vec::new(),
+            chunk_at: 0,
+            chunk_pos: 0,
+            in_chunk: false,
+            done: false,
+        })
+    }
+
+    /// Bytes of the source consumed so far.
+    pub fn offset(&self) -> u64 {
+        self.pos
+    }
+
+    /// The next record; `None` at the data-end record (or the footer). After an error,
+    /// `None`.
+    pub fn next_record(&mut self) -> Option<Result<Record<'_>, ScanError>> {
+        if self.done {
+            return None;
+        }
+        let found = match self.step() {
+            Ok(Some(f)) => f,
+            Ok(None) => {
+                self.done = true;
+                return None;
+            }
+            Err(e) => {
+                self.done = true;
+                return Some(Err(e));
+            }
+        };
+        Some(Ok(match found {
+            Found::Schema(s) => Record::Schema(s),
+            Found::Channel(c) => Record::Channel(c),
+            Found::Message {
+                channel,
+                sequence,
+                log_time,
+                in_chunk,
+                start,
+                len,
+            } => {
+                let buf = if in_chunk { &self.chunk } else { &self.record };
+                Record::Message {
+                    channel,
+                    sequence,
+                    log_time,
+                    data: &buf[start..start + len],
+                }
+            }
+            Found::MessageIndex(channel, count) => Record::MessageIndex { channel, count },
+            Found::DamagedChunk(offset, detail) => Record::DamagedChunk { offset, detail },
+        }))
+    }
+
+    fn corrupt(offset: u64, detail: impl Into<String>) -> ScanError {
+        ScanError::Corrupt {
+            offset,
+            detail: detail.into(),
+        }
+    }
+
+    fn truncated(&self, detail: impl Into<String>) -> ScanError {
+        ScanError::Truncated {
+            offset: self.pos,
+            detail: detail.into(),
+        }
+    }
+
+    /// Reads exactly `buf.len()` bytes; the end of the source is truncation.
+    fn fill(&mut self, what: &str, n: u64) -> Result<(), ScanError> {
+        self.record.clear();
+        // Grow with the bytes actually read, never by what a length field claims.
+        let got = (&mut self.r)
+            .take(n)
+            .read_to_end(&mut self.record)
+            .map_err(ScanError::Io)?;
+        self.pos += got as u64;
+        if (got as u64) < n {
+            return Err(self.truncated(format!("{what} of {n} bytes cut short after {got}")));
+        }
+        Ok(())
+    }
+
+    fn step(&mut self) -> Result<Option<Found>, ScanError> {
+        loop {
+            if self.in_chunk {
+                if self.chunk_pos >= self.chunk.len() {
+                    self.in_chunk = false;
+                    continue;
+                }
+                let at = self.chunk_pos;
+                let chunk_at = self.chunk_at;
+                let err = |e: String| {
+                    Self::corrupt(chunk_at, format!("record at byte {at} of the chunk: {e}"))
+                };
+                let mut f = Fields::new(&self.chunk[at..]);
+                let op = f.array::<1>("opcode").map_err(err)?[0];
+                let n = f.u64("record length").map_err(err)?;
+                let content = f.take(n, "record").map_err(err)?;
+                let start = at + RECORD_HEAD as usize;
+                self.chunk_pos = start + content.len();
+                if let Some(found) = parse_record(op, content, true, start).map_err(err)? {
+                    return Ok(Some(found));
+                }
+                continue;
+            }
+            let at = self.pos;
+            let mut head = [0u8; RECORD_HEAD as usize];
+            let mut got = 0;
+            while got < head.len() {
+                match self.r.read(&mut head[got..]) {
+                    Ok(0) => break,
+                    Ok(k) => got += k,
+                    Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                    Err(e) => return Err(e.into()),
+                }
+            }
+            self.pos += got as u64;
+            if got == 0 {
+                return Err(self.truncated("the file ends without a data-end record"));
+            }
+            if got < head.len() {
+                return Err(self.truncated("record head cut short"));
+            }
+            let op = head[0];
+            let n = u64::from_le_bytes(head[1..9].try_into().unwrap_or_default());
+            if let Some(len) = self.len {
+                if n > len.saturating_sub(self.pos) {
+                    return Err(self.truncated(format!(
+                        "record of {n} bytes at byte {at}, {} left in the file",
+                        len.saturating_sub(self.pos)
+                    )));
+                }
+            }
+            match op {
+                op::DATA_END | op::FOOTER => return Ok(None),
+                op::CHUNK | op::SCHEMA | op::CHANNEL | op::MESSAGE | op::MESSAGE_INDEX => {
+                    if n > self.opts.max_record_bytes {
+                        // A chunk whose writer died still has its placeholder lengths.
+                        if n > u64::MAX / 2 {
+                            return Err(self.truncated(format!(
+                                "unfinished record at byte {at} (length {n})"
+                            )));
+                        }
+                        return Err(Self::corrupt(
+                            at,
+                            format!("record of {n} bytes, above the limit"),
+                        ));
+                    }
+                    self.fill("record", n)?;
+                    if op == op::CHUNK {
+                        match self.enter_chunk(at) {
+                            Ok(()) => continue,
+                            Err(ChunkDamage::Fatal(e)) => return Err(e),
+                            Err(ChunkDamage::Skippable(detail)) => {
+                                if self.opts.skip_damaged_chunks {
+                                    return Ok(Some(Found::DamagedChunk(at, detail)));
+                                }
+                                return Err(Self::corrupt(at, detail));
+                            }
+                        }
+                    }
+                    match parse_record(op, &self.record, false, 0) {
+                        Ok(Some(found)) => return Ok(Some(found)),
+                        Ok(None) => continue,
+                        Err(e) => return Err(Self::corrupt(at, e)),
+                    }
+                }
+                _ => {
+                    let skipped = io::copy(&mut (&mut self.r).take(n), &mut io::sink())?;
+                    self.pos += skipped;
+                    if skipped < n {
+                        return Err(self.truncated(format!("record at byte {at} cut short")));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Decompresses the chunk record in `record` (found at `at`) into `chunk`, checking its
+    /// CRC.
+    fn enter_chunk(&mut self, at: u64) -> Result<(), ChunkDamage> {
+        let mut f = Fields::new(&self.record);
+        let parsed = (|| -> Result<_, String> {
+            f.u64("start time")?;
+            f.u64("end time")?;
+            let size = f.u64("uncompressed size")?;
+            let crc = f.u32("crc")?;
+            let compression = f.string("compression")?;
+            let n = f.u64("records length")?;
+            let data = f.take(n, "records")?;
+            Ok((size, crc, compression, data))
+        })();
+        let (size, crc, compression, data) =
+            parsed.map_err(|e| ChunkDamage::Skippable(format!("chunk: {e}")))?;
+        if size > self.opts.max_record_bytes {
+            return Err(ChunkDamage::Skippable(format!(
+                "chunk of {size} bytes uncompressed, above the limit"
+            )));
+        }
+        self.chunk.clear();
+        let read = match compression.as_str() {
+            "" => {
+                self.chunk.extend_from_slice(data);
+                Ok(0)
+            }
+            "zstd" => {
+                self.chunk.reserve(size.min(64 << 20) as usize);
+                zstd::stream::read::Decoder::new(data)
+                    .and_then(|d| d.take(size + 1).read_to_end(&mut self.chunk))
+            }
+            "lz4" => {
+                self.chunk.reserve(size.min(64 << 20) as usize);
+                lz4::Decoder::new(data).and_then(|d| d.take(size + 1).read_to_end(&mut self.chunk))
+            }
+            other => {
+                return Err(ChunkDamage::Fatal(ScanError::Unsupported {
+                    offset: at,
+                    compression: other.to_string(),
+                }))
+            }
+        };
+        read.map_err(|e| ChunkDamage::Skippable(format!("{compression} chunk: {e}")))?;
+        if self.chunk.len() as u64 != size {
+            return Err(ChunkDamage::Skippable(format!(
+                "chunk decompressed to {}{} bytes, it declares {size}",
+                self.chunk.len().min(size as usize + 1),
+                if self.chunk.len() as u64 > size {
+                    " or more"
+                } else {
+                    ""
+                }
+            )));
+        }
+        if self.opts.check_crc && crc != 0 {
+            let computed = crc32fast::hash(&self.chunk);
+            if computed != crc {
+                return Err(ChunkDamage::Skippable(format!(
+                    "chunk CRC failed (saved {crc:#010x}, computed {computed:#010x})"
+                )));
+            }
+        }
+        self.chunk_at = at;
+        self.chunk_pos = 0;
+        self.in_chunk = true;
+        Ok(())
+    }
+}
+
+/// Why a chunk could not be entered.
+enum ChunkDamage {
+    /// Damage inside the chunk: skip it, or fail, as the options say.
+    Skippable(String),
+    /// Not damage: the scan cannot go on.
+    Fatal(ScanError),
+}
+
+/// A record's meaning; `start` is where `content` lies in its buffer.
+fn parse_record(
+    op: u8,
+    content: &[u8],
+    in_chunk: bool,
+    start: usize,
+) -> Result<Option<Found>, String> {
+    match op {
+        op::SCHEMA => Ok(Some(Found::Schema(parse_schema(content)?))),
+        op::CHANNEL => Ok(Some(Found::Channel(parse_channel(content)?))),
+        op::MESSAGE => {
+            let mut f = Fields::new(content);
+            let channel = f.u16("channel id")?;
+            let sequence = f.u32("sequence")?;
+            let log_time = f.u64("log time")?;
+            f.u64("publish time")?;
+            let data = f.rest();
+            Ok(Some(Found::Message {
+                channel,
+                sequence,
+                log_time,
+                in_chunk,
+                start: start + (content.len() - data.len()),
+                len: data.len(),
+            }))
+        }
+        op::MESSAGE_INDEX => {
+            let mut f = Fields::new(content);
+            let channel = f.u16("channel id")?;
+            let n = f.u32("message index records")?;
+            Ok(Some(Found::MessageIndex(channel, u64::from(n) / 16)))
+        }
+        _ => Ok(None),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn field_lengths_are_checked_against_the_record() {
+        let mut rec = 3u16.to_le_bytes().to_vec();
+        rec.extend(4u32.to_le_bytes());
+        rec.extend(b"a/Tb");
+        rec.extend(7u32.to_le_bytes());
+        rec.extend(b"ros2msg");
+        rec.extend(2u32.to_le_bytes());
+        rec.extend(b"xy");
+        let s = parse_schema(&rec).unwrap();
+        assert_eq!(
+            (s.id, s.name.as_str(), s.encoding.as_str(), &s.data[..]),
+            (3, "a/Tb", "ros2msg", &b"xy"[..])
+        );
+        for n in 0..rec.len() {
+            assert!(parse_schema(&rec[..n]).is_err());
+        }
+        let mut bad = rec.clone();
+        bad[2..6].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = parse_schema(&bad).unwrap_err();
+        assert!(e.contains("4294967295 bytes"), "{e}");
+    }
+
+    #[test]
+    fn a_short_or_foreign_source_is_not_mcap() {
+        let e = Scanner::new(&b""[..], None, ScanOptions::default()).err();
+        assert!(matches!(e, Some(ScanError::NotMcap(d)) if d.contains("empty")));
+        let e = Scanner::new(&b"PK\x03\x04 not mcap"[..], None, ScanOptions::default()).err();
+        assert!(matches!(e, Some(ScanError::NotMcap(_))));
+    }
+
+    #[test]
+    fn a_length_beyond_the_limit_is_refused_before_allocating() {
+        let mut b = MAGIC.to_vec();
+        b.push(op::CHUNK);
+        b.extend_from_slice(&(1u64 << 40).to_le_bytes());
+        let mut s = Scanner::new(&b[..], None, ScanOptions::default()).unwrap();
+        let e = s.next_record().unwrap().unwrap_err();
+        assert!(matches!(e, ScanError::Corrupt { .. }), "{e}");
+        // Within the limit but beyond the bytes: truncation, after reading what is there.
+        let mut b = MAGIC.to_vec();
+        b.push(op::SCHEMA);
+        b.extend_from_slice(&(1u64 << 20).to_le_bytes());
+        b.extend_from_slice(&[0; 10]);
+        let mut s = Scanner::new(&b[..], None, ScanOptions::default()).unwrap();
+        let e = s.next_record().unwrap().unwrap_err();
+        assert!(matches!(e, ScanError::Truncated { .. }), "{e}");
+    }
+}
