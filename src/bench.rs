@@ -1,6 +1,9 @@
 //! Benchmarks that print their figures (`palpate bench`, `cargo bench`): the GWS of a
 //! 12-contact grasp (alone and in a batch of 1000), the controller step for the 23-DOF robot
-//! with 11 contacts, and the real-time factor of Exp 1 with logging.
+//! with 11 contacts (time and heap allocations), the bare simulation's real-time factor, and
+//! the real-time factor of Exp 1 with logging.
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use nalgebra::Vector3;
@@ -11,6 +14,54 @@ use crate::control::{ArmTask, Contact, ControlInput, Controller, Structure};
 use crate::model::{HandKind, LinkPart};
 use crate::scenario::{exp1, RunConfig};
 use crate::sim::Sim;
+
+/// The system allocator, counting allocations (and reallocations) and their bytes, for the
+/// benchmarks' allocations per step. Install it with `#[global_allocator]` (the `palpate`
+/// binary does); without it [`allocations`] stays at zero. One relaxed atomic addition per
+/// allocation.
+pub struct CountingAlloc;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+static ALLOCATED_BYTES: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: every call is forwarded unchanged to `System`, which upholds `GlobalAlloc`'s
+// contract; the counters have no effect on the memory handed out.
+unsafe impl GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        ALLOCATED_BYTES.fetch_add(layout.size() as u64, Ordering::Relaxed);
+        // SAFETY: forwarded with the caller's layout.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` was allocated by `System` with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        ALLOCATED_BYTES.fetch_add(layout.size() as u64, Ordering::Relaxed);
+        // SAFETY: forwarded with the caller's layout.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        ALLOCATED_BYTES.fetch_add(new_size as u64, Ordering::Relaxed);
+        // SAFETY: `ptr` was allocated by `System` with `layout`; forwarded unchanged.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// Allocations and bytes allocated so far by [`CountingAlloc`], all threads (zero when it
+/// is not the global allocator).
+pub fn allocations() -> (u64, u64) {
+    (
+        ALLOCATIONS.load(Ordering::Relaxed),
+        ALLOCATED_BYTES.load(Ordering::Relaxed),
+    )
+}
 
 /// Timing of the controller step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,6 +80,10 @@ pub struct StepTiming {
     pub median_us: f64,
     /// 99th percentile (µs).
     pub p99_us: f64,
+    /// Heap allocations per step, `None` without [`CountingAlloc`].
+    pub allocations_per_step: Option<f64>,
+    /// Bytes allocated per step, `None` without [`CountingAlloc`].
+    pub bytes_per_step: Option<f64>,
 }
 
 /// A realistic controller input for the Allegro robot at Exp 1's start pose with 11
@@ -92,7 +147,13 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         .iter()
         .filter(|d| !input.contacts.iter().any(|c| c.link == **d))
         .count();
-    let mut times = Vec::with_capacity(iterations);
+    let mut times = Vec::with_capacity(iterations.max(1));
+    // A first allocation tells whether the counting allocator is installed.
+    let (before, _) = allocations();
+    std::hint::black_box(Vec::<u8>::with_capacity(1));
+    let counting = allocations().0 > before;
+    // Only the steps allocate in this loop (`times` has its capacity).
+    let (a0, b0) = allocations();
     for k in 0..iterations.max(1) {
         input.t = k as f64 * 1e-3;
         let t0 = Instant::now();
@@ -100,6 +161,9 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         times.push(t0.elapsed().as_secs_f64() * 1e6);
         std::hint::black_box(out);
     }
+    let (a1, b1) = allocations();
+    let steps = times.len() as f64;
+    let per_step = |x: u64| counting.then(|| x as f64 / steps);
     let mean = times.iter().sum::<f64>() / times.len() as f64;
     times.sort_by(f64::total_cmp);
     Ok(StepTiming {
@@ -110,7 +174,33 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         mean_us: mean,
         median_us: times[times.len() / 2],
         p99_us: times[(times.len() * 99) / 100],
+        allocations_per_step: per_step(a1 - a0),
+        bytes_per_step: per_step(b1 - b0),
     })
+}
+
+/// Real-time factor of the bare simulation: Exp 1's world from its start pose, stepped
+/// with zero torques (no skin, controller or log) for `seconds` of simulated time. The
+/// ceiling of `run exp1`'s real-time factor on this machine.
+pub fn sim_ceiling(seconds: f64) -> Result<f64, String> {
+    let cfg = RunConfig::preset("exp1");
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let setup = exp1::setup(HandKind::Allegro, &cfg, &mut rng).map_err(|e| e.to_string())?;
+    let robot = setup.world.robot.clone();
+    let model = setup.world.load().map_err(|e| e.to_string())?;
+    let mut sim = Sim::new(model, robot.clone(), cfg.skin.clone()).map_err(|e| e.to_string())?;
+    let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
+    sim.solve_ik(&q0, &setup.start_pos, &setup.start_rot, 200)
+        .map_err(|e| e.to_string())?;
+    let zeros = vec![0.0; robot.joints.len()];
+    let start = sim.time();
+    let t0 = Instant::now();
+    while sim.time() - start < seconds {
+        sim.step1();
+        sim.apply(&zeros).map_err(|e| e.to_string())?;
+        sim.step2().map_err(|e| e.to_string())?;
+    }
+    Ok((sim.time() - start) / t0.elapsed().as_secs_f64())
 }
 
 /// Timing of the Grasp Wrench Space of one grasp, with the volume and with ε only.

@@ -102,8 +102,12 @@ pub fn bench(
         return Ok(());
     }
     let t = palpate::bench::controller_step(steps).map_err(CliError)?;
+    let allocs = match (t.allocations_per_step, t.bytes_per_step) {
+        (Some(a), Some(b)) => format!("; {a:.1} allocations ({b:.0} bytes) per step"),
+        _ => String::new(),
+    };
     super::print_line(&format!(
-        "controller step ({} dof, {} contacts, {} free desired points, {} steps): mean {:.2} µs, median {:.2} µs, p99 {:.2} µs ({:.0} Hz)",
+        "controller step ({} dof, {} contacts, {} free desired points, {} steps): mean {:.2} µs, median {:.2} µs, p99 {:.2} µs ({:.0} Hz){allocs}",
         t.dof, t.contacts, t.free_desired, t.iterations, t.mean_us, t.median_us, t.p99_us, 1e6 / t.mean_us
     ))?;
     if sim_seconds > 0.0 {
@@ -122,6 +126,10 @@ pub fn bench(
             out: out.clone(),
             progress: false,
         };
+        let ceiling = palpate::bench::sim_ceiling(sim_seconds).map_err(CliError)?;
+        super::print_line(&format!(
+            "bare simulation (Exp 1's world, zero torques, no skin, controller or log): {ceiling:.1}x real time"
+        ))?;
         let r = run(&req).map_err(|e| CliError::from_err(&e))?;
         let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
         super::print_line(&format!(
@@ -131,6 +139,14 @@ pub fn bench(
             r.sim_time / r.wall_time,
             bytes as f64 / 1e6,
             bytes as f64 / 1e3 / r.sim_time
+        ))?;
+        let started = std::time::Instant::now();
+        let (summary, _) =
+            palpate::metrics::summarize_log(&out).map_err(|e| CliError::from_err(&e))?;
+        super::print_line(&format!(
+            "summary of that log ({} steps): {:.3} s",
+            summary.steps,
+            started.elapsed().as_secs_f64()
         ))?;
         replay_speed(&out, false)?;
         let _ = std::fs::remove_dir_all(&dir);
