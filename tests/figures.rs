@@ -56,7 +56,12 @@ fn header(r: &Run) -> RunHeader {
 fn write_run(dir: &Path, name: &str, r: &Run, scale: f64, touch: bool) -> PathBuf {
     let path = dir.join(name);
     let h = header(r);
-    let mut w = LogWriter::create(&path, &h, &[], WriterOptions::default()).unwrap();
+    // Chunks of 16 kB, so that even the short runs have a few.
+    let opts = WriterOptions {
+        chunk_size: 16 << 10,
+        ..WriterOptions::default()
+    };
+    let mut w = LogWriter::create(&path, &h, &[], opts).unwrap();
     let steps = 200;
     for i in 0..steps {
         let n = if touch {
@@ -495,8 +500,13 @@ fn bad_figure_inputs_are_one_line_errors() {
     assert!(!d.join("x.png").exists(), "no figure for a failed command");
 
     // A truncated log is drawn from the steps before the cut, with a warning.
+    // Cut inside the last chunk (a cut in the summary after it would lose nothing).
     let bytes = std::fs::read(&exp1[1]).unwrap();
-    std::fs::write(d.join("cut.mcap"), &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let chunks = mcap::Summary::read(&bytes).unwrap().unwrap().chunk_indexes;
+    assert!(chunks.len() >= 3, "{} chunks", chunks.len());
+    let last = chunks.last().unwrap();
+    let cut = (last.chunk_start_offset + last.chunk_length / 2) as usize;
+    std::fs::write(d.join("cut.mcap"), &bytes[..cut]).unwrap();
     let out = palpate(d, &["figure", "fig5", "cut.mcap", "--out", "cut.png"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");

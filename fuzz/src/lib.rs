@@ -8,16 +8,7 @@ pub mod mcap_scan;
 
 /// The records of palpate's run logs and their decoders (`src/log`, without the writer and
 /// the reader's glue, which need the rest of palpate).
-pub mod log {
-    #[path = "../../../src/log/frame.rs"]
-    pub mod frame;
-    #[path = "../../../src/log/lenient.rs"]
-    mod lenient;
-    #[path = "../../../src/log/proto.rs"]
-    pub mod proto;
-    #[path = "../../../src/log/topic.rs"]
-    pub mod topic;
-}
+pub mod log;
 
 /// Reads `data` as a run log the way `LogReader` does: the bounded scanner with damaged
 /// chunks skipped, a record limit of 32 MiB, every message of palpate's channels decoded
