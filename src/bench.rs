@@ -86,19 +86,27 @@ pub struct StepTiming {
     pub bytes_per_step: Option<f64>,
 }
 
-/// A realistic controller input for the Allegro robot at Exp 1's start pose with 11
-/// contacts: six desired finger links (C∩D) and five undesired ones (palm, the three
-/// abduction links, the last arm link), so three desired points remain in D\C.
-pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), String> {
+/// Exp 1's set-up (the `exp1` preset, the Allegro robot) and its simulation with the robot
+/// at the start pose.
+fn exp1_at_start(rng: &mut ChaCha8Rng) -> Result<(crate::scenario::Setup, Sim), String> {
     let cfg = RunConfig::preset("exp1");
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let setup = exp1::setup(HandKind::Allegro, &cfg, &mut rng).map_err(|e| e.to_string())?;
+    let setup = exp1::setup(HandKind::Allegro, &cfg, rng).map_err(|e| e.to_string())?;
     let robot = setup.world.robot.clone();
     let model = setup.world.load().map_err(|e| e.to_string())?;
     let mut sim = Sim::new(model, robot.clone(), cfg.skin.clone()).map_err(|e| e.to_string())?;
     let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
     sim.solve_ik(&q0, &setup.start_pos, &setup.start_rot, 200)
         .map_err(|e| e.to_string())?;
+    Ok((setup, sim))
+}
+
+/// A realistic controller input for the Allegro robot at Exp 1's start pose with 11
+/// contacts: six desired finger links (C∩D) and five undesired ones (palm, the three
+/// abduction links, the last arm link), so three desired points remain in D\C.
+pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), String> {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (setup, mut sim) = exp1_at_start(&mut rng)?;
+    let robot = setup.world.robot.clone();
     sim.step1();
     // Contacts on six desired links, and on five undesired ones (palm, abduction links, arm).
     let desired = setup.desired.clone();
@@ -183,16 +191,8 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
 /// with zero torques (no skin, controller or log) for `seconds` of simulated time. The
 /// ceiling of `run exp1`'s real-time factor on this machine.
 pub fn sim_ceiling(seconds: f64) -> Result<f64, String> {
-    let cfg = RunConfig::preset("exp1");
-    let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let setup = exp1::setup(HandKind::Allegro, &cfg, &mut rng).map_err(|e| e.to_string())?;
-    let robot = setup.world.robot.clone();
-    let model = setup.world.load().map_err(|e| e.to_string())?;
-    let mut sim = Sim::new(model, robot.clone(), cfg.skin.clone()).map_err(|e| e.to_string())?;
-    let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
-    sim.solve_ik(&q0, &setup.start_pos, &setup.start_rot, 200)
-        .map_err(|e| e.to_string())?;
-    let zeros = vec![0.0; robot.joints.len()];
+    let (setup, mut sim) = exp1_at_start(&mut ChaCha8Rng::seed_from_u64(0))?;
+    let zeros = vec![0.0; setup.world.robot.joints.len()];
     let start = sim.time();
     let t0 = Instant::now();
     while sim.time() - start < seconds {
