@@ -104,6 +104,12 @@ fn exp1_at_start(rng: &mut ChaCha8Rng) -> Result<(crate::scenario::Setup, Sim), 
 /// contacts: six desired finger links (C∩D) and five undesired ones (palm, the three
 /// abduction links, the last arm link), so three desired points remain in D\C.
 pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), String> {
+    let (setup, _, input) = eleven_contacts()?;
+    Ok((Structure::new(&setup.world.robot), setup.task, input))
+}
+
+/// [`eleven_contact_input`] with the set-up and the simulation it was computed in.
+fn eleven_contacts() -> Result<(crate::scenario::Setup, Sim, ControlInput), String> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let (setup, mut sim) = exp1_at_start(&mut rng)?;
     let robot = setup.world.robot.clone();
@@ -142,7 +148,35 @@ pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), Stri
             }
         })
         .collect();
-    Ok((Structure::new(&robot), setup.task, input))
+    Ok((setup, sim, input))
+}
+
+/// Median time (µs) of what an open-loop replay does per step besides the controller: set
+/// the model to a logged state ([`Sim::set_state`]) and evaluate it for the controller's
+/// input ([`Sim::control_input`]: kinematics, Jacobians, M, bias) with [`eleven_contact_input`]'s
+/// 11 contacts. With the controller step it bounds the replay's throughput.
+pub fn model_evaluation(iterations: usize) -> Result<f64, String> {
+    let (setup, mut sim, input) = eleven_contacts()?;
+    let skin: Vec<crate::sim::SkinContact> = input
+        .contacts
+        .iter()
+        .map(|c| crate::sim::SkinContact {
+            link: c.link,
+            pos: c.pos,
+            normal: c.normal,
+            force: c.force,
+        })
+        .collect();
+    let (q, qd) = (input.q.as_slice(), input.qd.as_slice());
+    let mut times = Vec::with_capacity(iterations.max(1));
+    for k in 0..iterations.max(1) {
+        let t0 = Instant::now();
+        sim.set_state(k as f64 * 1e-3, q, qd)
+            .map_err(|e| e.to_string())?;
+        std::hint::black_box(sim.control_input(&skin, &setup.desired));
+        times.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    Ok(mean_median(times).1)
 }
 
 /// Times `iterations` controller steps on [`eleven_contact_input`].

@@ -15,7 +15,7 @@ fn peak_rss_kb() -> Option<u64> {
 
 /// Replays `log` open-loop and prints the speed (and, when `memory`, the process's peak
 /// memory, meaningful when the replay is all the process did).
-fn replay_speed(log: &std::path::Path, memory: bool) -> Result<(), CliError> {
+fn replay_speed(log: &std::path::Path, memory: bool, bound: Option<f64>) -> Result<(), CliError> {
     let started = std::time::Instant::now();
     let report = palpate::replay::replay_file(log, None, &[], &Default::default())
         .map_err(|e| CliError::from_err(&e))?;
@@ -34,6 +34,13 @@ fn replay_speed(log: &std::path::Path, memory: bool) -> Result<(), CliError> {
         wall,
         report.steps as f64 / wall
     );
+    if let Some(bound) = bound {
+        let speed = report.steps as f64 / wall;
+        line.push_str(&format!(
+            "; {:.0} % of the bound ({bound:.0} steps/s)",
+            100.0 * speed / bound
+        ));
+    }
     if memory {
         if let Some(kb) = peak_rss_kb() {
             line.push_str(&format!("; peak memory {:.1} MB", kb as f64 / 1e3));
@@ -83,7 +90,7 @@ pub fn bench(
     gws_grasps: Option<&std::path::Path>,
 ) -> Result<(), CliError> {
     if let Some(log) = replay {
-        return replay_speed(log, true);
+        return replay_speed(log, true, None);
     }
     if let Some(dir) = gws_grasps {
         write_gws_grasps(dir)?;
@@ -148,7 +155,13 @@ pub fn bench(
             summary.steps,
             started.elapsed().as_secs_f64()
         ))?;
-        replay_speed(&out, false)?;
+        let model_us = palpate::bench::model_evaluation(steps.min(5000)).map_err(CliError)?;
+        let bound = 1e6 / (t.median_us + model_us);
+        super::print_line(&format!(
+            "replay bound: controller step {:.2} µs + model evaluation {model_us:.2} µs (median) per step = {bound:.0} steps/s",
+            t.median_us
+        ))?;
+        replay_speed(&out, false, Some(bound))?;
         let _ = std::fs::remove_dir_all(&dir);
     }
     Ok(())
