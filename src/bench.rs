@@ -3,7 +3,7 @@
 //! with 11 contacts (time and heap allocations), the bare simulation's real-time factor, and
 //! the real-time factor of Exp 1 with logging.
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 use nalgebra::Vector3;
@@ -15,21 +15,33 @@ use crate::model::{HandKind, LinkPart};
 use crate::scenario::{exp1, RunConfig};
 use crate::sim::Sim;
 
-/// The system allocator, counting allocations (and reallocations) and their bytes, for the
-/// benchmarks' allocations per step. Install it with `#[global_allocator]` (the `palpate`
-/// binary does); without it [`allocations`] stays at zero. One relaxed atomic addition per
-/// allocation.
+/// The system allocator, counting allocations (and reallocations) and their bytes while
+/// [`count_allocations`] is on, for the benchmarks' allocations per step. Install it with
+/// `#[global_allocator]` (the `palpate` binary does); without it [`allocations`] stays at
+/// zero. Off, it costs one relaxed load per allocation.
 pub struct CountingAlloc;
 
+static COUNTING: AtomicBool = AtomicBool::new(false);
 static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 static ALLOCATED_BYTES: AtomicU64 = AtomicU64::new(0);
+
+/// Turns the counting of [`CountingAlloc`] on or off (all threads).
+pub fn count_allocations(on: bool) {
+    COUNTING.store(on, Ordering::Relaxed);
+}
+
+fn count(bytes: usize) {
+    if COUNTING.load(Ordering::Relaxed) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        ALLOCATED_BYTES.fetch_add(bytes as u64, Ordering::Relaxed);
+    }
+}
 
 // SAFETY: every call is forwarded unchanged to `System`, which upholds `GlobalAlloc`'s
 // contract; the counters have no effect on the memory handed out.
 unsafe impl GlobalAlloc for CountingAlloc {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        ALLOCATED_BYTES.fetch_add(layout.size() as u64, Ordering::Relaxed);
+        count(layout.size());
         // SAFETY: forwarded with the caller's layout.
         unsafe { System.alloc(layout) }
     }
@@ -40,22 +52,20 @@ unsafe impl GlobalAlloc for CountingAlloc {
     }
 
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        ALLOCATED_BYTES.fetch_add(layout.size() as u64, Ordering::Relaxed);
+        count(layout.size());
         // SAFETY: forwarded with the caller's layout.
         unsafe { System.alloc_zeroed(layout) }
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        ALLOCATED_BYTES.fetch_add(new_size as u64, Ordering::Relaxed);
+        count(new_size);
         // SAFETY: `ptr` was allocated by `System` with `layout`; forwarded unchanged.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
 
-/// Allocations and bytes allocated so far by [`CountingAlloc`], all threads (zero when it
-/// is not the global allocator).
+/// Allocations and bytes counted so far by [`CountingAlloc`], all threads (zero when it is
+/// not the global allocator).
 pub fn allocations() -> (u64, u64) {
     (
         ALLOCATIONS.load(Ordering::Relaxed),
@@ -191,6 +201,7 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         .count();
     let mut times = Vec::with_capacity(iterations.max(1));
     // A first allocation tells whether the counting allocator is installed.
+    count_allocations(true);
     let (before, _) = allocations();
     std::hint::black_box(Vec::<u8>::with_capacity(1));
     let counting = allocations().0 > before;
@@ -204,6 +215,7 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         std::hint::black_box(out);
     }
     let (a1, b1) = allocations();
+    count_allocations(false);
     let steps = times.len() as f64;
     let per_step = |x: u64| counting.then(|| x as f64 / steps);
     let mean = times.iter().sum::<f64>() / times.len() as f64;

@@ -189,6 +189,32 @@ fn bag_export_parquet_reads_back_as_the_decoded_values() {
     }
     // A string with a line break is one quoted field.
     assert!(text.contains("\"tab\tand\nnewline\""));
+    // Streamed in row groups of 5 rows: the same CSV, and the same Parquet table.
+    let small = |format: &str, out: &Path| {
+        ok(&palpate(&[
+            "bag",
+            "export",
+            path.to_str().unwrap(),
+            "--topic",
+            "/joint_states",
+            "--format",
+            format,
+            "--out",
+            out.to_str().unwrap(),
+            "--row-group",
+            "5",
+        ]))
+    };
+    assert!(messages.len() > 10, "{} messages", messages.len());
+    let csv7 = tmp.path().join("js7.csv");
+    small("csv", &csv7);
+    assert_eq!(std::fs::read_to_string(&csv7).unwrap(), text);
+    let pq7 = tmp.path().join("js7.parquet");
+    small("parquet", &pq7);
+    let df7 = ParquetReader::new(File::open(&pq7).unwrap())
+        .finish()
+        .unwrap();
+    assert!(df7.equals_missing(&df), "row groups of 5 change the table");
     // A topic not in the bag is an error naming it.
     let bad = palpate(&[
         "bag",

@@ -46,6 +46,11 @@ pub struct ExportArgs {
     /// Output file.
     #[arg(long)]
     pub out: PathBuf,
+    /// Rows held in memory at once: one Parquet row group, one batch of CSV lines. The
+    /// export reads the bag twice (its columns first, then its rows), so its memory does
+    /// not grow with the bag.
+    #[arg(long, default_value_t = 8192, value_name = "ROWS")]
+    pub row_group: usize,
 }
 
 /// `palpate import`.
@@ -87,7 +92,7 @@ pub fn import(a: ImportArgs) -> Result<(), CliError> {
 pub fn bag(cmd: BagCommand) -> Result<(), CliError> {
     match cmd {
         BagCommand::Info(a) => info(&a.bag, a.json),
-        BagCommand::Export(a) => export(&a.bag, &a.topic, &a.format, &a.out),
+        BagCommand::Export(a) => export(&a.bag, &a.topic, &a.format, &a.out, a.row_group),
     }
 }
 
@@ -215,43 +220,79 @@ fn cell(l: &Leaf<'_>) -> Cell {
     }
 }
 
-/// A topic read for export: its columns, the message times and the rows.
-type TopicTable = (TopicSchema, Vec<u64>, Vec<Vec<Option<Cell>>>);
-
-/// Reads a topic into a schema and its rows (cells aligned to the schema's columns; rows
-/// read before a column appeared are shorter and padded with nulls on output).
-fn read_topic(b: &Bag, topic: &str) -> Result<TopicTable, CliError> {
+/// The topic's columns, from a first pass over its messages (decoded and flattened, nothing
+/// kept: a column may first appear in any message).
+fn topic_schema(b: &Bag, topic: &str) -> Result<(TopicSchema, u64), CliError> {
     let mut schema = TopicSchema::new();
-    let mut times = Vec::new();
-    // Rows keyed by column name order at their time; realigned at the end.
-    let mut raw: Vec<Vec<(String, Cell)>> = Vec::new();
+    let mut count = 0;
+    for_messages(b, topic, |_, row| {
+        schema.observe(row);
+        count += 1;
+        Ok(())
+    })?;
+    Ok((schema, count))
+}
+
+/// Calls `f` with the time and the flattened leaves of every message of `topic`, in order.
+fn for_messages(
+    b: &Bag,
+    topic: &str,
+    mut f: impl FnMut(u64, &[(String, Leaf<'_>)]) -> Result<(), CliError>,
+) -> Result<(), CliError> {
     let messages = b
         .messages(Some(&[topic]))
         .map_err(|e| CliError::from_err(&e))?;
     for m in messages {
         let m = m.map_err(|e| CliError::from_err(&e))?;
         let v = b.decode(&m).map_err(|e| CliError::from_err(&e))?;
-        let row = bag::flatten(&v);
-        schema.observe(&row);
-        times.push(m.time_ns);
-        raw.push(row.iter().map(|(n, l)| (n.clone(), cell(l))).collect());
+        f(m.time_ns, &bag::flatten(&v))?;
     }
-    let rows = raw
-        .into_iter()
-        .map(|row| {
-            let mut out = vec![None; schema.columns().len()];
-            for (name, c) in row {
-                if let Some(i) = schema.position(&name) {
-                    out[i] = Some(c);
-                }
-            }
-            out
-        })
-        .collect();
-    Ok((schema, times, rows))
+    Ok(())
 }
 
-fn export(path: &Path, topic: &str, format: &str, out: &Path) -> Result<(), CliError> {
+/// Second pass: the topic's rows, aligned to `schema`'s columns, handed to `sink` in groups
+/// of at most `group` (times and rows).
+fn for_row_groups(
+    b: &Bag,
+    topic: &str,
+    schema: &TopicSchema,
+    group: usize,
+    mut sink: impl FnMut(&[u64], &[Vec<Option<Cell>>]) -> Result<(), CliError>,
+) -> Result<(), CliError> {
+    let mut times = Vec::with_capacity(group);
+    let mut rows: Vec<Vec<Option<Cell>>> = Vec::with_capacity(group);
+    for_messages(b, topic, |t, row| {
+        rows.push(
+            schema
+                .align(row)
+                .iter()
+                .map(|l| l.as_ref().map(cell))
+                .collect(),
+        );
+        times.push(t);
+        if rows.len() == group {
+            sink(&times, &rows)?;
+            times.clear();
+            rows.clear();
+        }
+        Ok(())
+    })?;
+    if !rows.is_empty() {
+        sink(&times, &rows)?;
+    }
+    Ok(())
+}
+
+fn export(
+    path: &Path,
+    topic: &str,
+    format: &str,
+    out: &Path,
+    row_group: usize,
+) -> Result<(), CliError> {
+    if row_group == 0 {
+        return Err(CliError("--row-group must be at least 1".into()));
+    }
     let format = match format {
         "parquet" => TableFormat::Parquet,
         "csv" => TableFormat::Csv,
@@ -262,26 +303,37 @@ fn export(path: &Path, topic: &str, format: &str, out: &Path) -> Result<(), CliE
         }
     };
     let b = open(path)?;
-    let (schema, times, rows) = read_topic(&b, topic)?;
+    let (schema, count) = topic_schema(&b, topic)?;
     let file = std::fs::File::create(out)
         .map_err(|e| CliError(format!("cannot create {}: {e}", out.display())))?;
     let mut w = std::io::BufWriter::new(file);
+    let write_err = |e: &dyn std::fmt::Display| CliError(format!("writing {}: {e}", out.display()));
+    let table_err =
+        |e: polars::prelude::PolarsError| CliError(format!("building the table of {topic}: {e}"));
     match format {
         TableFormat::Parquet => {
-            let mut df = dataframe(&schema, &times, &rows)
-                .map_err(|e| CliError(format!("building the table of {topic}: {e}")))?;
-            palpate::metrics::dataframe::write_parquet(&mut df, &mut w)
-                .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;
+            // The columns' types come from the schema alone (an empty table of it).
+            let empty = dataframe(&schema, &[], &[]).map_err(table_err)?;
+            let mut batched = palpate::metrics::dataframe::parquet_writer(&mut w)
+                .batched(empty.schema())
+                .map_err(|e| write_err(&e))?;
+            for_row_groups(&b, topic, &schema, row_group, |times, rows| {
+                let df = dataframe(&schema, times, rows).map_err(table_err)?;
+                batched.write_batch(&df).map_err(|e| write_err(&e))
+            })?;
+            batched.finish().map_err(|e| write_err(&e))?;
         }
-        TableFormat::Csv => write_csv(&mut w, &schema, &times, &rows)
-            .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?,
+        TableFormat::Csv => {
+            write_csv_header(&mut w, &schema).map_err(|e| write_err(&e))?;
+            for_row_groups(&b, topic, &schema, row_group, |times, rows| {
+                write_csv_rows(&mut w, &schema, times, rows).map_err(|e| write_err(&e))
+            })?;
+        }
     }
-    w.flush()
-        .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;
+    w.flush().map_err(|e| write_err(&e))?;
     eprintln!(
-        "{}: {} messages of {topic}, {} columns",
+        "{}: {count} messages of {topic}, {} columns",
         out.display(),
-        times.len(),
         schema.columns().len() + 1
     );
     Ok(())
@@ -377,18 +429,22 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-fn write_csv<W: Write>(
-    w: &mut W,
-    schema: &TopicSchema,
-    times: &[u64],
-    rows: &[Vec<Option<Cell>>],
-) -> std::io::Result<()> {
+fn write_csv_header<W: Write>(w: &mut W, schema: &TopicSchema) -> std::io::Result<()> {
     let mut line = String::from("time_ns");
     for c in schema.columns() {
         line.push(',');
         line.push_str(&csv_field(&c.name));
     }
-    writeln!(w, "{line}")?;
+    writeln!(w, "{line}")
+}
+
+fn write_csv_rows<W: Write>(
+    w: &mut W,
+    schema: &TopicSchema,
+    times: &[u64],
+    rows: &[Vec<Option<Cell>>],
+) -> std::io::Result<()> {
+    let mut line = String::new();
     for (t, row) in times.iter().zip(rows) {
         line.clear();
         line.push_str(&t.to_string());

@@ -38,7 +38,11 @@ impl StepTable {
 
 /// Writes `df` as a Parquet file (zstd-compressed columns) into `w`.
 pub fn write_parquet<W: Write>(df: &mut DataFrame, w: W) -> PolarsResult<u64> {
-    ParquetWriter::new(w)
-        .with_compression(ParquetCompression::Zstd(None))
-        .finish(df)
+    parquet_writer(w).finish(df)
+}
+
+/// The Parquet writer of [`write_parquet`] (zstd), for writers that go on in row groups
+/// (`ParquetWriter::batched`).
+pub fn parquet_writer<W: Write>(w: W) -> ParquetWriter<W> {
+    ParquetWriter::new(w).with_compression(ParquetCompression::Zstd(None))
 }
