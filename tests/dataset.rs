@@ -109,18 +109,24 @@ fn bag_export_parquet_reads_back_as_the_decoded_values() {
     let (dir, _) = fixtures();
     let tmp = tempfile::tempdir().unwrap();
     let path = dir.join("ros2_mcap");
+    // Exports /joint_states as `format` into `out`, rows grouped by `row_group`.
+    let export = |format: &str, out: &Path, row_group: &str| {
+        ok(&palpate(&[
+            "bag",
+            "export",
+            path.to_str().unwrap(),
+            "--topic",
+            "/joint_states",
+            "--format",
+            format,
+            "--out",
+            out.to_str().unwrap(),
+            "--row-group",
+            row_group,
+        ]))
+    };
     let out = tmp.path().join("js.parquet");
-    ok(&palpate(&[
-        "bag",
-        "export",
-        path.to_str().unwrap(),
-        "--topic",
-        "/joint_states",
-        "--format",
-        "parquet",
-        "--out",
-        out.to_str().unwrap(),
-    ]));
+    export("parquet", &out, "8192");
     let df = ParquetReader::new(File::open(&out).unwrap())
         .finish()
         .unwrap();
@@ -167,17 +173,7 @@ fn bag_export_parquet_reads_back_as_the_decoded_values() {
     assert!(df.column("position.0").is_ok());
     // CSV has the same rows, with a header line.
     let csv = tmp.path().join("js.csv");
-    ok(&palpate(&[
-        "bag",
-        "export",
-        path.to_str().unwrap(),
-        "--topic",
-        "/joint_states",
-        "--format",
-        "csv",
-        "--out",
-        csv.to_str().unwrap(),
-    ]));
+    export("csv", &csv, "8192");
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.starts_with("time_ns,"));
     for m in &messages {
@@ -190,27 +186,12 @@ fn bag_export_parquet_reads_back_as_the_decoded_values() {
     // A string with a line break is one quoted field.
     assert!(text.contains("\"tab\tand\nnewline\""));
     // Streamed in row groups of 5 rows: the same CSV, and the same Parquet table.
-    let small = |format: &str, out: &Path| {
-        ok(&palpate(&[
-            "bag",
-            "export",
-            path.to_str().unwrap(),
-            "--topic",
-            "/joint_states",
-            "--format",
-            format,
-            "--out",
-            out.to_str().unwrap(),
-            "--row-group",
-            "5",
-        ]))
-    };
     assert!(messages.len() > 10, "{} messages", messages.len());
     let csv7 = tmp.path().join("js7.csv");
-    small("csv", &csv7);
+    export("csv", &csv7, "5");
     assert_eq!(std::fs::read_to_string(&csv7).unwrap(), text);
     let pq7 = tmp.path().join("js7.parquet");
-    small("parquet", &pq7);
+    export("parquet", &pq7, "5");
     let df7 = ParquetReader::new(File::open(&pq7).unwrap())
         .finish()
         .unwrap();

@@ -205,6 +205,26 @@ struct Run {
     stats: palpate::log::LogStats,
 }
 
+/// Writes step `s`, a dynamics frame (kept in `dyns`) every 10th step and the poses every
+/// 20th.
+fn write_with_extras(
+    w: &mut LogWriter,
+    rng: &mut Rng,
+    s: &StepFrame,
+    dyns: &mut Vec<DynamicsFrame>,
+) {
+    let i = s.step;
+    w.write_step(s).unwrap();
+    if i % 10 == 0 {
+        let d = dynamics(rng, i);
+        w.write_dynamics(&d).unwrap();
+        dyns.push(d);
+    }
+    if i % 20 == 0 {
+        w.write_poses(i as f64 * 0.001, &poses(i as f64)).unwrap();
+    }
+}
+
 /// Writes `n` steps (dynamics every 10th, poses every 20th) and the footer to `path`.
 fn write_run(path: &Path, n: u64, opts: WriterOptions) -> Run {
     let mut rng = Rng(7);
@@ -213,16 +233,8 @@ fn write_run(path: &Path, n: u64, opts: WriterOptions) -> Run {
     let mut dyns = Vec::new();
     for i in 0..n {
         let s = step(&mut rng, i, 8);
-        w.write_step(&s).unwrap();
+        write_with_extras(&mut w, &mut rng, &s, &mut dyns);
         steps.push(s);
-        if i % 10 == 0 {
-            let d = dynamics(&mut rng, i);
-            w.write_dynamics(&d).unwrap();
-            dyns.push(d);
-        }
-        if i % 20 == 0 {
-            w.write_poses(i as f64 * 0.001, &poses(i as f64)).unwrap();
-        }
     }
     w.write_footer(&footer(n)).unwrap();
     let stats = w.finish().unwrap();
@@ -1087,15 +1099,7 @@ fn the_official_python_reader_decodes_every_message() {
         let mut s = step(&mut rng, i, 3);
         s.k = vec![1, 4];
         s.phase = "explore".into();
-        w.write_step(&s).unwrap();
-        if i % 10 == 0 {
-            let d = dynamics(&mut rng, i);
-            w.write_dynamics(&d).unwrap();
-            dyns.push(d);
-        }
-        if i % 20 == 0 {
-            w.write_poses(i as f64 * 0.001, &poses(i as f64)).unwrap();
-        }
+        write_with_extras(&mut w, &mut rng, &s, &mut dyns);
         w.write_replay(&palpate::log::ReplayFrame {
             step: i,
             t: s.t,
