@@ -215,12 +215,12 @@ fn write_with_extras(
 ) {
     let i = s.step;
     w.write_step(s).unwrap();
-    if i % 10 == 0 {
+    if i.is_multiple_of(10) {
         let d = dynamics(rng, i);
         w.write_dynamics(&d).unwrap();
         dyns.push(d);
     }
-    if i % 20 == 0 {
+    if i.is_multiple_of(20) {
         w.write_poses(i as f64 * 0.001, &poses(i as f64)).unwrap();
     }
 }
