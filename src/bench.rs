@@ -1,6 +1,9 @@
 //! Benchmarks that print their figures (`palpate bench`, `cargo bench`): the GWS of a
 //! 12-contact grasp (alone and in a batch of 1000), the controller step for the 23-DOF robot
-//! with 11 contacts, and the real-time factor of Exp 1 with logging.
+//! with 11 contacts (time and heap allocations), the bare simulation's real-time factor, and
+//! the real-time factor of Exp 1 with logging.
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 use nalgebra::Vector3;
@@ -11,6 +14,64 @@ use crate::control::{ArmTask, Contact, ControlInput, Controller, Structure};
 use crate::model::{HandKind, LinkPart};
 use crate::scenario::{exp1, RunConfig};
 use crate::sim::Sim;
+
+/// The system allocator, counting allocations (and reallocations) and their bytes while
+/// [`count_allocations`] is on, for the benchmarks' allocations per step. Install it with
+/// `#[global_allocator]` (the `palpate` binary does); without it [`allocations`] stays at
+/// zero. Off, it costs one relaxed load per allocation.
+pub struct CountingAlloc;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+static ALLOCATED_BYTES: AtomicU64 = AtomicU64::new(0);
+
+/// Turns the counting of [`CountingAlloc`] on or off (all threads).
+pub fn count_allocations(on: bool) {
+    COUNTING.store(on, Ordering::Relaxed);
+}
+
+fn count(bytes: usize) {
+    if COUNTING.load(Ordering::Relaxed) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        ALLOCATED_BYTES.fetch_add(bytes as u64, Ordering::Relaxed);
+    }
+}
+
+// SAFETY: every call is forwarded unchanged to `System`, which upholds `GlobalAlloc`'s
+// contract; the counters have no effect on the memory handed out.
+unsafe impl GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count(layout.size());
+        // SAFETY: forwarded with the caller's layout.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` was allocated by `System` with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count(layout.size());
+        // SAFETY: forwarded with the caller's layout.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count(new_size);
+        // SAFETY: `ptr` was allocated by `System` with `layout`; forwarded unchanged.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// Allocations and bytes counted so far by [`CountingAlloc`], all threads (zero when it is
+/// not the global allocator).
+pub fn allocations() -> (u64, u64) {
+    (
+        ALLOCATIONS.load(Ordering::Relaxed),
+        ALLOCATED_BYTES.load(Ordering::Relaxed),
+    )
+}
 
 /// Timing of the controller step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,21 +90,39 @@ pub struct StepTiming {
     pub median_us: f64,
     /// 99th percentile (µs).
     pub p99_us: f64,
+    /// Heap allocations per step, `None` without [`CountingAlloc`].
+    pub allocations_per_step: Option<f64>,
+    /// Bytes allocated per step, `None` without [`CountingAlloc`].
+    pub bytes_per_step: Option<f64>,
 }
 
-/// A realistic controller input for the Allegro robot at Exp 1's start pose with 11
-/// contacts: six desired finger links (C∩D) and five undesired ones (palm, the three
-/// abduction links, the last arm link), so three desired points remain in D\C.
-pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), String> {
+/// Exp 1's set-up (the `exp1` preset, the Allegro robot) and its simulation with the robot
+/// at the start pose.
+fn exp1_at_start(rng: &mut ChaCha8Rng) -> Result<(crate::scenario::Setup, Sim), String> {
     let cfg = RunConfig::preset("exp1");
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let setup = exp1::setup(HandKind::Allegro, &cfg, &mut rng).map_err(|e| e.to_string())?;
+    let setup = exp1::setup(HandKind::Allegro, &cfg, rng).map_err(|e| e.to_string())?;
     let robot = setup.world.robot.clone();
     let model = setup.world.load().map_err(|e| e.to_string())?;
     let mut sim = Sim::new(model, robot.clone(), cfg.skin.clone()).map_err(|e| e.to_string())?;
     let q0: Vec<f64> = robot.joints.iter().map(|j| j.initial).collect();
     sim.solve_ik(&q0, &setup.start_pos, &setup.start_rot, 200)
         .map_err(|e| e.to_string())?;
+    Ok((setup, sim))
+}
+
+/// A realistic controller input for the Allegro robot at Exp 1's start pose with 11
+/// contacts: six desired finger links (C∩D) and five undesired ones (palm, the three
+/// abduction links, the last arm link), so three desired points remain in D\C.
+pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), String> {
+    let (setup, _, input) = eleven_contacts()?;
+    Ok((Structure::new(&setup.world.robot), setup.task, input))
+}
+
+/// [`eleven_contact_input`] with the set-up and the simulation it was computed in.
+fn eleven_contacts() -> Result<(crate::scenario::Setup, Sim, ControlInput), String> {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (setup, mut sim) = exp1_at_start(&mut rng)?;
+    let robot = setup.world.robot.clone();
     sim.step1();
     // Contacts on six desired links, and on five undesired ones (palm, abduction links, arm).
     let desired = setup.desired.clone();
@@ -79,7 +158,35 @@ pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), Stri
             }
         })
         .collect();
-    Ok((Structure::new(&robot), setup.task, input))
+    Ok((setup, sim, input))
+}
+
+/// Median time (µs) of what an open-loop replay does per step besides the controller: set
+/// the model to a logged state ([`Sim::set_state`]) and evaluate it for the controller's
+/// input ([`Sim::control_input`]: kinematics, Jacobians, M, bias) with [`eleven_contact_input`]'s
+/// 11 contacts. With the controller step it bounds the replay's throughput.
+pub fn model_evaluation(iterations: usize) -> Result<f64, String> {
+    let (setup, mut sim, input) = eleven_contacts()?;
+    let skin: Vec<crate::sim::SkinContact> = input
+        .contacts
+        .iter()
+        .map(|c| crate::sim::SkinContact {
+            link: c.link,
+            pos: c.pos,
+            normal: c.normal,
+            force: c.force,
+        })
+        .collect();
+    let (q, qd) = (input.q.as_slice(), input.qd.as_slice());
+    let mut times = Vec::with_capacity(iterations.max(1));
+    for k in 0..iterations.max(1) {
+        let t0 = Instant::now();
+        sim.set_state(k as f64 * 1e-3, q, qd)
+            .map_err(|e| e.to_string())?;
+        std::hint::black_box(sim.control_input(&skin, &setup.desired));
+        times.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    Ok(mean_median(times).1)
 }
 
 /// Times `iterations` controller steps on [`eleven_contact_input`].
@@ -92,7 +199,14 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         .iter()
         .filter(|d| !input.contacts.iter().any(|c| c.link == **d))
         .count();
-    let mut times = Vec::with_capacity(iterations);
+    let mut times = Vec::with_capacity(iterations.max(1));
+    // A first allocation tells whether the counting allocator is installed.
+    count_allocations(true);
+    let (before, _) = allocations();
+    std::hint::black_box(Vec::<u8>::with_capacity(1));
+    let counting = allocations().0 > before;
+    // Only the steps allocate in this loop (`times` has its capacity).
+    let (a0, b0) = allocations();
     for k in 0..iterations.max(1) {
         input.t = k as f64 * 1e-3;
         let t0 = Instant::now();
@@ -100,6 +214,10 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         times.push(t0.elapsed().as_secs_f64() * 1e6);
         std::hint::black_box(out);
     }
+    let (a1, b1) = allocations();
+    count_allocations(false);
+    let steps = times.len() as f64;
+    let per_step = |x: u64| counting.then(|| x as f64 / steps);
     let mean = times.iter().sum::<f64>() / times.len() as f64;
     times.sort_by(f64::total_cmp);
     Ok(StepTiming {
@@ -110,7 +228,25 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         mean_us: mean,
         median_us: times[times.len() / 2],
         p99_us: times[(times.len() * 99) / 100],
+        allocations_per_step: per_step(a1 - a0),
+        bytes_per_step: per_step(b1 - b0),
     })
+}
+
+/// Real-time factor of the bare simulation: Exp 1's world from its start pose, stepped
+/// with zero torques (no skin, controller or log) for `seconds` of simulated time. The
+/// ceiling of `run exp1`'s real-time factor on this machine.
+pub fn sim_ceiling(seconds: f64) -> Result<f64, String> {
+    let (setup, mut sim) = exp1_at_start(&mut ChaCha8Rng::seed_from_u64(0))?;
+    let zeros = vec![0.0; setup.world.robot.joints.len()];
+    let start = sim.time();
+    let t0 = Instant::now();
+    while sim.time() - start < seconds {
+        sim.step1();
+        sim.apply(&zeros).map_err(|e| e.to_string())?;
+        sim.step2().map_err(|e| e.to_string())?;
+    }
+    Ok((sim.time() - start) / t0.elapsed().as_secs_f64())
 }
 
 /// Timing of the Grasp Wrench Space of one grasp, with the volume and with ε only.

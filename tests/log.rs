@@ -5,12 +5,14 @@ use std::io::Cursor;
 use std::path::Path;
 use std::time::Instant;
 
+use foxglove::messages::{FrameTransforms, Log, PointCloud, SceneUpdate};
 use palpate::log::foxglove::{POINT_CLOUD_SCHEMA, SCENE_UPDATE_SCHEMA};
 use palpate::log::{
     read_all, read_all_steps, topic, BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame,
     GuardRecord, LogError, LogReader, LogRecord, LogWriter, ReaderOptions, RunFooter, RunHeader,
     SceneBody, ScenePrimitive, StepFrame, WriterOptions,
 };
+use prost::Message;
 
 /// splitmix64: a fixed-seed generator, enough for test data.
 struct Rng(u64);
@@ -211,6 +213,26 @@ struct Run {
     stats: palpate::log::LogStats,
 }
 
+/// Writes step `s`, a dynamics frame (kept in `dyns`) every 10th step and the poses every
+/// 20th.
+fn write_with_extras(
+    w: &mut LogWriter,
+    rng: &mut Rng,
+    s: &StepFrame,
+    dyns: &mut Vec<DynamicsFrame>,
+) {
+    let i = s.step;
+    w.write_step(s).unwrap();
+    if i.is_multiple_of(10) {
+        let d = dynamics(rng, i);
+        w.write_dynamics(&d).unwrap();
+        dyns.push(d);
+    }
+    if i.is_multiple_of(20) {
+        w.write_poses(i as f64 * 0.001, &poses(i as f64)).unwrap();
+    }
+}
+
 /// Writes `n` steps (dynamics every 10th, poses every 20th) and the footer to `path`.
 fn write_run(path: &Path, n: u64, opts: WriterOptions) -> Run {
     let mut rng = Rng(7);
@@ -219,16 +241,8 @@ fn write_run(path: &Path, n: u64, opts: WriterOptions) -> Run {
     let mut dyns = Vec::new();
     for i in 0..n {
         let s = step(&mut rng, i, 8);
-        w.write_step(&s).unwrap();
+        write_with_extras(&mut w, &mut rng, &s, &mut dyns);
         steps.push(s);
-        if i % 10 == 0 {
-            let d = dynamics(&mut rng, i);
-            w.write_dynamics(&d).unwrap();
-            dyns.push(d);
-        }
-        if i % 20 == 0 {
-            w.write_poses(i as f64 * 0.001, &poses(i as f64)).unwrap();
-        }
     }
     w.write_footer(&footer(n)).unwrap();
     let stats = w.finish().unwrap();
@@ -275,7 +289,7 @@ fn header_steps_and_dynamics_round_trip_bit_exactly() {
 }
 
 #[test]
-fn extreme_floats_round_trip_and_non_finite_ones_come_back_as_nan() {
+fn extreme_and_non_finite_floats_round_trip() {
     let mut rng = Rng(1);
     let mut s = step(&mut rng, 0, 1);
     let extremes = [
@@ -313,7 +327,11 @@ fn extreme_floats_round_trip_and_non_finite_ones_come_back_as_nan() {
     for (a, b) in extremes.iter().zip(&back.q) {
         assert_eq!(a.to_bits(), b.to_bits(), "{a:e} came back as {b:e}");
     }
-    assert!(back.tau[0].is_nan() && back.tau[1].is_nan() && back.ee_pos[2].is_nan());
+    // Protobuf doubles carry the non-finite values themselves (JSON logs wrote `null`,
+    // read back as NaN).
+    assert!(back.tau[0].is_nan());
+    assert_eq!(back.tau[1], f64::INFINITY);
+    assert_eq!(back.ee_pos[2], f64::NEG_INFINITY);
     assert!(r.next_step().is_none());
 }
 
@@ -339,9 +357,18 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
         let m = m.unwrap();
         let ch = &m.channel;
         *counts.entry(ch.topic.clone()).or_insert(0) += 1;
-        assert_eq!(ch.message_encoding, "json");
+        let json = matches!(
+            ch.topic.as_str(),
+            "/palpate/header" | "/palpate/stats" | "/palpate/footer"
+        );
         let schema = ch.schema.as_ref().expect("every channel has a schema");
-        assert_eq!(schema.encoding, "jsonschema");
+        if json {
+            assert_eq!(ch.message_encoding, "json");
+            assert_eq!(schema.encoding, "jsonschema");
+        } else {
+            assert_eq!(ch.message_encoding, "protobuf");
+            assert_eq!(schema.encoding, "protobuf");
+        }
         let expected_name = match ch.topic.as_str() {
             "/palpate/header" => "palpate.RunHeader",
             "/palpate/step" => "palpate.StepFrame",
@@ -355,14 +382,37 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
             other => panic!("unexpected channel {other}"),
         };
         assert_eq!(schema.name, expected_name);
-        let schema_json: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
-        assert_eq!(schema_json["title"], expected_name);
+        if json {
+            let schema_json: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
+            assert_eq!(schema_json["title"], expected_name);
+        } else {
+            // A FileDescriptorSet that defines the message the schema names.
+            let set = prost_types::FileDescriptorSet::decode(&schema.data[..]).unwrap();
+            let defined = set.file.iter().any(|f| {
+                f.message_type
+                    .iter()
+                    .any(|d| format!("{}.{}", f.package(), d.name()) == expected_name)
+            });
+            assert!(defined, "{expected_name} in the schema of {}", ch.topic);
+        }
         assert_eq!(m.log_time, m.publish_time);
-        let msg: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        let msg: serde_json::Value = if json {
+            serde_json::from_slice(&m.data).unwrap()
+        } else {
+            serde_json::Value::Null
+        };
         match ch.topic.as_str() {
             "/palpate/step" => {
-                let t = msg["t"].as_f64().unwrap();
+                let t = palpate::log::proto::decode_step(&m.data).unwrap().t;
                 assert_eq!(m.log_time, (t * 1e9).round() as u64);
+            }
+            "/palpate/dynamics" => {
+                let t = palpate::log::proto::decode_dynamics(&m.data).unwrap().t;
+                assert_eq!(m.log_time, (t * 1e9).round() as u64);
+            }
+            "/log" => {
+                let log = Log::decode(&m.data[..]).unwrap();
+                assert_eq!(log.timestamp.unwrap().total_nanos(), m.log_time);
             }
             "/palpate/stats" => {
                 // The step's own contact count and forces, at the step's time.
@@ -378,27 +428,33 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
                 assert_eq!(msg["completed"], true);
             }
             "/tf" => {
-                let tf = &msg["transforms"];
-                assert_eq!(tf.as_array().unwrap().len(), 3);
-                assert_eq!(tf[0]["parent_frame_id"], "world");
-                assert_eq!(tf[1]["child_frame_id"], "index_link_1");
-                assert_eq!(tf[0]["rotation"]["w"], 1.0);
+                let tf = FrameTransforms::decode(&m.data[..]).unwrap().transforms;
+                assert_eq!(tf.len(), 3);
+                assert_eq!(tf[0].parent_frame_id, "world");
+                assert_eq!(tf[1].child_frame_id, "index_link_1");
+                assert_eq!(tf[0].rotation.unwrap().w, 1.0);
+                assert_eq!(tf[0].timestamp.unwrap().total_nanos(), m.log_time);
             }
             "/scene" => {
-                let e = msg["entities"].as_array().unwrap();
+                let e = SceneUpdate::decode(&m.data[..]).unwrap().entities;
                 assert_eq!(e.len(), 3);
-                assert_eq!(e[1]["frame_id"], "index_link_1");
-                assert_eq!(e[1]["frame_locked"], true);
-                assert_eq!(e[0]["cubes"].as_array().unwrap().len(), 1);
+                assert_eq!(e[1].frame_id, "index_link_1");
+                assert!(e[1].frame_locked);
+                assert_eq!(e[0].cubes.len(), 1);
                 // capsule = cylinder + two spheres
-                assert_eq!(e[1]["cylinders"].as_array().unwrap().len(), 1);
-                assert_eq!(e[1]["spheres"].as_array().unwrap().len(), 2);
-                assert_eq!(e[2]["triangles"][0]["points"].as_array().unwrap().len(), 3);
+                assert_eq!(e[1].cylinders.len(), 1);
+                assert_eq!(e[1].spheres.len(), 2);
+                assert_eq!(e[2].triangles[0].points.len(), 3);
             }
             "/tactile/contacts" => {
-                let arrows = msg["entities"][0]["arrows"].as_array().unwrap();
-                assert_eq!(arrows.len(), 8);
-                assert_eq!(msg["entities"][0]["frame_id"], "world");
+                let e = SceneUpdate::decode(&m.data[..]).unwrap().entities;
+                assert_eq!(e[0].arrows.len(), 8);
+                assert_eq!(e[0].frame_id, "world");
+            }
+            "/tactile/cloud" => {
+                let cloud = PointCloud::decode(&m.data[..]).unwrap();
+                assert_eq!(cloud.frame_id, "world");
+                assert_eq!(cloud.data.len() % 12, 0);
             }
             _ => {}
         }
@@ -444,7 +500,8 @@ fn the_file_is_a_valid_mcap_for_an_independent_reader() {
             assert_eq!(m.metadata["dt"], "0.001");
             assert_eq!(m.metadata["object_pos"], "[0.5,-0.1,0.02]");
             assert_eq!(m.metadata["model_xml"], "<mujoco model=\"t\"/>");
-            assert_eq!(m.metadata.len(), 15);
+            assert_eq!(m.metadata["log_format"], "2");
+            assert_eq!(m.metadata.len(), 16);
         }
         other => panic!("not a metadata record: {other:?}"),
     }
@@ -481,6 +538,12 @@ fn a_truncated_file_yields_the_steps_of_its_complete_chunks() {
         .map(|c| (c.chunk_start_offset + c.chunk_length) as usize)
         .max()
         .unwrap();
+    // The data section ends with the data-end record, where the summary starts: a cut in
+    // the summary loses nothing the reader needs.
+    let footer_at = bytes.len() - 8 - 29;
+    let summary_start =
+        u64::from_le_bytes(bytes[footer_at + 9..footer_at + 17].try_into().unwrap()) as usize;
+    assert!(summary_start > data_end);
 
     let mut cuts: Vec<usize> = (1..20).map(|k| bytes.len() * k / 20).collect();
     cuts.extend([
@@ -519,7 +582,8 @@ fn a_truncated_file_yields_the_steps_of_its_complete_chunks() {
             r.footer()
         );
         match damage {
-            Some(LogError::Truncated { at_step, path, .. }) => {
+            None if cut >= summary_start => assert_eq!(steps.len(), run.steps.len()),
+            Some(LogError::Truncated { at_step, path, .. }) if cut < summary_start => {
                 assert_eq!(at_step, steps.len() as u64);
                 assert_eq!(path, cut_path);
             }
@@ -738,22 +802,92 @@ fn the_summary_takes_the_wall_time_from_the_footer() {
     assert!((rtf - 0.4 / wall).abs() < 1e-9, "{rtf}");
 }
 
+/// Steps of each chunk, in file order, and the chunks' byte ranges (data chunks only: the
+/// first chunk holds the header).
+fn data_chunks(bytes: &[u8]) -> Vec<(usize, usize, usize)> {
+    let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+    let mut chunks = Vec::new();
+    let mut counted = 0;
+    for c in &summary.chunk_indexes {
+        let end = (c.chunk_start_offset + c.chunk_length) as usize;
+        let upto = steps_in_complete_chunks(bytes, end);
+        chunks.push((c.chunk_start_offset as usize, end, upto - counted));
+        counted = upto;
+    }
+    chunks.remove(0);
+    chunks
+}
+
 #[test]
-fn a_corrupt_chunk_stops_the_reading_with_the_steps_before_it() {
+fn a_flipped_byte_in_any_chunk_costs_exactly_that_chunks_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let run = write_run(&path, 600, small_chunks());
+    let bytes = std::fs::read(&path).unwrap();
+    let chunks = data_chunks(&bytes);
+    assert!(chunks.len() >= 8, "{} chunks", chunks.len());
+    let bad = dir.path().join("bad.mcap");
+    let mut first = 0;
+    for (k, &(start, end, held)) in chunks.iter().enumerate() {
+        // Flip a byte in the middle of the chunk's compressed records.
+        let mut damaged = bytes.clone();
+        damaged[(start + end) / 2] ^= 0x5A;
+        std::fs::write(&bad, &damaged).unwrap();
+        let (_, steps, damage) = read_all_steps(&bad).unwrap();
+        assert_eq!(steps.len(), run.steps.len() - held, "chunk {k}");
+        // Every other chunk's steps, in order, bit for bit.
+        let kept: Vec<&StepFrame> = run.steps[..first]
+            .iter()
+            .chain(&run.steps[first + held..])
+            .collect();
+        assert!(steps.iter().zip(&kept).all(|(a, b)| a == *b), "chunk {k}");
+        match damage {
+            Some(LogError::DamagedChunks {
+                chunks: 1,
+                lost_steps,
+                ref detail,
+                ..
+            }) => {
+                assert_eq!(lost_steps, held as u64, "chunk {k}");
+                assert!(
+                    detail.starts_with(&format!("after step {first}:")),
+                    "{detail}"
+                );
+                assert!(
+                    detail.contains("CRC") || detail.contains("zstd"),
+                    "{detail}"
+                );
+            }
+            other => panic!("chunk {k}: {other:?}"),
+        }
+        let e = damage.unwrap().to_string();
+        assert!(e.contains(&format!("{held} steps lost")), "{e}");
+        first += held;
+    }
+}
+
+#[test]
+fn without_skipping_a_damaged_chunk_stops_the_reading_with_the_steps_before_it() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
     let run = write_run(&path, 600, small_chunks());
     let mut bytes = std::fs::read(&path).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let victim = &summary.chunk_indexes[5];
-    let before = steps_in_complete_chunks(&bytes, victim.chunk_start_offset as usize);
-    // Flip a byte in the middle of the chunk's compressed data.
-    let mid = (victim.chunk_start_offset + victim.chunk_length / 2) as usize;
-    bytes[mid] ^= 0x5A;
-    let bad = dir.path().join("bad.mcap");
-    std::fs::write(&bad, &bytes).unwrap();
-
-    let (_, steps, damage) = read_all_steps(&bad).unwrap();
+    let (start, end, _) = data_chunks(&bytes)[4];
+    let before = steps_in_complete_chunks(&bytes, start);
+    bytes[(start + end) / 2] ^= 0x5A;
+    let opts = ReaderOptions {
+        skip_damaged_chunks: false,
+        ..ReaderOptions::default()
+    };
+    let mut r = LogReader::from_reader(Cursor::new(&bytes), "bad.mcap", opts).unwrap();
+    let mut steps = Vec::new();
+    let damage = loop {
+        match r.next_step() {
+            Some(Ok(s)) => steps.push(s),
+            Some(Err(e)) => break Some(e),
+            None => break None,
+        }
+    };
     assert_eq!(
         steps.len(),
         before,
@@ -885,17 +1019,16 @@ fn the_point_cloud_stays_bounded_when_contacts_repeat() {
     assert_eq!(stats.contact_messages, 50);
 
     let bytes = cursor.into_inner();
-    let clouds: Vec<serde_json::Value> = mcap::MessageStream::new(&bytes)
+    let clouds: Vec<PointCloud> = mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(|m| m.unwrap())
         .filter(|m| m.channel.topic == topic::TACTILE_CLOUD)
-        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .map(|m| PointCloud::decode(&m.data[..]).unwrap())
         .collect();
     assert_eq!(clouds.len(), 1);
-    let data = clouds[0]["data"].as_str().unwrap();
-    assert_eq!(data.len(), 8 * 12 / 3 * 4, "8 points of 12 bytes, base64");
-    assert_eq!(clouds[0]["point_stride"], 12);
-    assert_eq!(clouds[0]["frame_id"], "world");
+    assert_eq!(clouds[0].data.len(), 8 * 12, "8 points of 12 bytes");
+    assert_eq!(clouds[0].point_stride, 12);
+    assert_eq!(clouds[0].frame_id, "world");
     assert_eq!(message_counts(&bytes)["/palpate/step"], 5000);
 }
 
@@ -949,4 +1082,129 @@ fn write_step_cost() {
         );
         assert!(us < 500.0, "{us} us per step");
     }
+}
+
+/// The official Python reader (`mcap` with `mcap-protobuf-support`, from the test venv that
+/// scripts/setup-python.sh makes) decodes every message of a log from the schemas in the
+/// file, and finds the values palpate wrote, bit for bit.
+#[test]
+fn the_official_python_reader_decodes_every_message() {
+    let python = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+    assert!(
+        python.exists(),
+        "{} is missing: run scripts/setup-python.sh first (`make test` does)",
+        python.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let mut rng = Rng(11);
+    let mut w = LogWriter::create(&path, &header(), &scene(), small_chunks()).unwrap();
+    let mut steps = Vec::new();
+    let mut dyns = Vec::new();
+    w.write_log(0.0, palpate::log::foxglove::LogLevel::Info, "test", "start")
+        .unwrap();
+    for i in 0..300 {
+        let mut s = step(&mut rng, i, 3);
+        s.k = vec![1, 4];
+        s.phase = "explore".into();
+        write_with_extras(&mut w, &mut rng, &s, &mut dyns);
+        w.write_replay(&palpate::log::ReplayFrame {
+            step: i,
+            t: s.t,
+            tau_logged: s.tau.clone(),
+            tau_replayed: s.tau.clone(),
+            tau_diff: vec![0.0; s.tau.len()],
+        })
+        .unwrap();
+        steps.push(s);
+    }
+    w.write_footer(&footer(300)).unwrap();
+    let stats = w.finish().unwrap();
+
+    let out = dir.path().join("python.json");
+    let status = std::process::Command::new(&python)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/read_log.py"))
+        .arg(&path)
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success(), "read_log.py failed: {status}");
+    let py: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+
+    let total: u64 = py["counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(total, stats.messages, "every message decoded");
+    assert_eq!(py["header"]["log_format"], topic::LOG_FORMAT);
+    assert_eq!(py["footer"], 300);
+    assert_eq!(
+        py["encodings"]["/palpate/step"],
+        serde_json::json!(["protobuf", "protobuf", "palpate.StepFrame"])
+    );
+    assert_eq!(
+        py["encodings"]["/tf"],
+        serde_json::json!(["protobuf", "protobuf", "foxglove.FrameTransforms"])
+    );
+    let hex = |x: f64| serde_json::Value::from(hexf(x));
+    let hexes = |v: &[f64]| serde_json::Value::from(v.iter().map(|&x| hexf(x)).collect::<Vec<_>>());
+    let py_steps = py["steps"].as_array().unwrap();
+    assert_eq!(py_steps.len(), steps.len());
+    for (p, s) in py_steps.iter().zip(&steps) {
+        assert_eq!(p["step"], s.step);
+        assert_eq!(p["t"], hex(s.t));
+        assert_eq!(p["q"], hexes(&s.q));
+        assert_eq!(p["tau"], hexes(&s.tau));
+        assert_eq!(p["ee_quat"], hexes(&s.ee_quat));
+        assert_eq!(p["k"], serde_json::json!(s.k));
+        assert_eq!(p["phase"], "explore");
+        let contacts = p["contacts"].as_array().unwrap();
+        assert_eq!(contacts.len(), s.contacts.len());
+        for (pc, c) in contacts.iter().zip(&s.contacts) {
+            assert_eq!(
+                pc,
+                &serde_json::json!([c.link, c.link_name, hexes(&c.pos), hex(c.force), c.desired])
+            );
+        }
+    }
+    let py_dyn = py["dynamics"].as_array().unwrap();
+    assert_eq!(py_dyn.len(), dyns.len());
+    for (p, d) in py_dyn.iter().zip(&dyns) {
+        assert_eq!(p["mass"], hexes(&d.mass));
+        assert_eq!(p["rows"], d.j_c_and_d.len());
+    }
+    assert_eq!(py["replay"].as_array().unwrap().len(), 300);
+    assert_eq!(
+        py["tf_children"],
+        serde_json::json!(["index_link_1", "mug", "palm"])
+    );
+    assert!(py["cloud_bytes"].as_u64().unwrap() > 0);
+    assert_eq!(py["arrows"], 3 * stats.contact_messages);
+    assert_eq!(py["logs"], serde_json::json!([[2, "start"]]));
+}
+
+/// Python's `float.hex()` of `x` (finite values; `inf`, `-inf`, `nan` as Python writes them).
+fn hexf(x: f64) -> String {
+    if x.is_nan() {
+        return "nan".into();
+    }
+    if x.is_infinite() {
+        return if x > 0.0 { "inf" } else { "-inf" }.into();
+    }
+    let sign = if x.is_sign_negative() { "-" } else { "" };
+    if x == 0.0 {
+        return format!("{sign}0x0.0p+0");
+    }
+    let bits = x.to_bits();
+    let exp = ((bits >> 52) & 0x7ff) as i64;
+    let mant = bits & ((1u64 << 52) - 1);
+    let (lead, e) = if exp == 0 {
+        (0, -1022)
+    } else {
+        (1, exp - 1023)
+    };
+    format!("{sign}0x{lead}.{mant:013x}p{e:+}")
 }

@@ -189,8 +189,9 @@ fn log_messages(path: &Path) -> Vec<String> {
         .filter_map(|m| m.ok())
         .filter(|m| m.channel.topic == palpate::log::topic::LOG)
         .map(|m| {
-            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-            v["message"].as_str().unwrap_or_default().to_string()
+            <palpate::log::foxglove::Log as prost::Message>::decode(&m.data[..])
+                .unwrap()
+                .message
         })
         .collect()
 }

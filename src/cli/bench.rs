@@ -15,7 +15,7 @@ fn peak_rss_kb() -> Option<u64> {
 
 /// Replays `log` open-loop and prints the speed (and, when `memory`, the process's peak
 /// memory, meaningful when the replay is all the process did).
-fn replay_speed(log: &std::path::Path, memory: bool) -> Result<(), CliError> {
+fn replay_speed(log: &std::path::Path, memory: bool, bound: Option<f64>) -> Result<(), CliError> {
     let started = std::time::Instant::now();
     let report = palpate::replay::replay_file(log, None, &[], &Default::default())
         .map_err(|e| CliError::from_err(&e))?;
@@ -34,6 +34,13 @@ fn replay_speed(log: &std::path::Path, memory: bool) -> Result<(), CliError> {
         wall,
         report.steps as f64 / wall
     );
+    if let Some(bound) = bound {
+        let speed = report.steps as f64 / wall;
+        line.push_str(&format!(
+            "; {:.0} % of the bound ({bound:.0} steps/s)",
+            100.0 * speed / bound
+        ));
+    }
     if memory {
         if let Some(kb) = peak_rss_kb() {
             line.push_str(&format!("; peak memory {:.1} MB", kb as f64 / 1e3));
@@ -83,7 +90,7 @@ pub fn bench(
     gws_grasps: Option<&std::path::Path>,
 ) -> Result<(), CliError> {
     if let Some(log) = replay {
-        return replay_speed(log, true);
+        return replay_speed(log, true, None);
     }
     if let Some(dir) = gws_grasps {
         write_gws_grasps(dir)?;
@@ -102,8 +109,12 @@ pub fn bench(
         return Ok(());
     }
     let t = palpate::bench::controller_step(steps).map_err(CliError)?;
+    let allocs = match (t.allocations_per_step, t.bytes_per_step) {
+        (Some(a), Some(b)) => format!("; {a:.1} allocations ({b:.0} bytes) per step"),
+        _ => String::new(),
+    };
     super::print_line(&format!(
-        "controller step ({} dof, {} contacts, {} free desired points, {} steps): mean {:.2} µs, median {:.2} µs, p99 {:.2} µs ({:.0} Hz)",
+        "controller step ({} dof, {} contacts, {} free desired points, {} steps): mean {:.2} µs, median {:.2} µs, p99 {:.2} µs ({:.0} Hz){allocs}",
         t.dof, t.contacts, t.free_desired, t.iterations, t.mean_us, t.median_us, t.p99_us, 1e6 / t.mean_us
     ))?;
     if sim_seconds > 0.0 {
@@ -122,6 +133,10 @@ pub fn bench(
             out: out.clone(),
             progress: false,
         };
+        let ceiling = palpate::bench::sim_ceiling(sim_seconds).map_err(CliError)?;
+        super::print_line(&format!(
+            "bare simulation (Exp 1's world, zero torques, no skin, controller or log): {ceiling:.1}x real time"
+        ))?;
         let r = run(&req).map_err(|e| CliError::from_err(&e))?;
         let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
         super::print_line(&format!(
@@ -132,7 +147,21 @@ pub fn bench(
             bytes as f64 / 1e6,
             bytes as f64 / 1e3 / r.sim_time
         ))?;
-        replay_speed(&out, false)?;
+        let started = std::time::Instant::now();
+        let (summary, _) =
+            palpate::metrics::summarize_log(&out).map_err(|e| CliError::from_err(&e))?;
+        super::print_line(&format!(
+            "summary of that log ({} steps): {:.3} s",
+            summary.steps,
+            started.elapsed().as_secs_f64()
+        ))?;
+        let model_us = palpate::bench::model_evaluation(steps.min(5000)).map_err(CliError)?;
+        let bound = 1e6 / (t.median_us + model_us);
+        super::print_line(&format!(
+            "replay bound: controller step {:.2} µs + model evaluation {model_us:.2} µs (median) per step = {bound:.0} steps/s",
+            t.median_us
+        ))?;
+        replay_speed(&out, false, Some(bound))?;
         let _ = std::fs::remove_dir_all(&dir);
     }
     Ok(())
