@@ -183,6 +183,47 @@ pub fn flatten_into<'a>(value: &'a Value, prefix: &mut String, out: &mut Vec<(St
     }
 }
 
+/// The leaves of `value` in [`flatten`]'s order, without their names, and its *shape*: the
+/// length of every array met on the way, in order. Two messages of one type with the same
+/// shape flatten to the same names, so a caller that has seen a shape can place the leaves
+/// by position without building the names again.
+pub fn leaves<'a>(value: &'a Value, out: &mut Vec<Leaf<'a>>, shape: &mut Vec<usize>) {
+    match value {
+        Value::Bool(x) => out.push(Leaf::Bool(*x)),
+        Value::I8(x) => out.push(Leaf::I8(*x)),
+        Value::U8(x) => out.push(Leaf::U8(*x)),
+        Value::I16(x) => out.push(Leaf::I16(*x)),
+        Value::U16(x) => out.push(Leaf::U16(*x)),
+        Value::I32(x) => out.push(Leaf::I32(*x)),
+        Value::U32(x) => out.push(Leaf::U32(*x)),
+        Value::I64(x) => out.push(Leaf::I64(*x)),
+        Value::U64(x) => out.push(Leaf::U64(*x)),
+        Value::F32(x) => out.push(Leaf::F32(*x)),
+        Value::F64(x) => out.push(Leaf::F64(*x)),
+        Value::String(s) => out.push(Leaf::Str(s)),
+        Value::Bytes(b) => out.push(Leaf::Bytes(b)),
+        Value::Time(t) => {
+            out.push(Leaf::U32(t.sec));
+            out.push(Leaf::U32(t.nanosec));
+        }
+        Value::Duration(d) => {
+            out.push(Leaf::I32(d.sec));
+            out.push(Leaf::I32(d.nanosec));
+        }
+        Value::Array(items) => {
+            shape.push(items.len());
+            for v in items {
+                leaves(v, out, shape);
+            }
+        }
+        Value::Struct(s) => {
+            for (_, v) in s.fields() {
+                leaves(v, out, shape);
+            }
+        }
+    }
+}
+
 fn child_name(prefix: &str, name: &str) -> String {
     if prefix.is_empty() {
         name.to_string()
@@ -304,6 +345,34 @@ mod tests {
                 ("after", Value::Bool(true)),
             ],
         )
+    }
+
+    #[test]
+    fn leaves_are_flattens_leaves_and_the_shape_tells_the_names() {
+        for n in [0, 2, 5] {
+            let v = joint_state(n);
+            let (mut leaves_out, mut shape) = (Vec::new(), Vec::new());
+            leaves(&v, &mut leaves_out, &mut shape);
+            let named: Vec<Leaf> = flatten(&v).into_iter().map(|(_, l)| l).collect();
+            assert_eq!(leaves_out, named);
+            assert_eq!(shape, [n]);
+        }
+        // A nested array and a time inside an array element.
+        let v = st(
+            "t/T",
+            &[(
+                "a",
+                Value::Array(vec![
+                    Value::Array(vec![Value::U8(1)]),
+                    Value::Array(vec![Value::Time(Time { sec: 4, nanosec: 5 })]),
+                ]),
+            )],
+        );
+        let (mut leaves_out, mut shape) = (Vec::new(), Vec::new());
+        leaves(&v, &mut leaves_out, &mut shape);
+        let named: Vec<Leaf> = flatten(&v).into_iter().map(|(_, l)| l).collect();
+        assert_eq!(leaves_out, named);
+        assert_eq!(shape, [2, 1, 1]);
     }
 
     #[test]

@@ -50,7 +50,7 @@ mod wire;
 
 pub use decoder::{Decoder, Encoding};
 pub use error::{BagError, BagResult, DecodeError};
-pub use flatten::{flatten, Column, ColumnType, Leaf, TopicSchema};
+pub use flatten::{flatten, leaves, Column, ColumnType, Leaf, TopicSchema};
 pub use msgdef::Dialect;
 pub use value::{Duration, Struct, StructType, Time, Value};
 

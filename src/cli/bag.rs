@@ -2,6 +2,7 @@
 //! as a table (`export`, Parquet through polars or CSV written here), one row per message
 //! with its `time_ns`, one column per leaf field (array elements in their own columns, see
 //! [`palpate::bag::flatten`]).
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -220,24 +221,42 @@ fn cell(l: &Leaf<'_>) -> Cell {
     }
 }
 
-/// The topic's columns, from a first pass over its messages (decoded and flattened, nothing
-/// kept: a column may first appear in any message).
+/// The topic's columns, from a first pass over its messages (decoded, nothing kept: a
+/// column may first appear in any message). Only messages of a shape not seen before
+/// ([`bag::leaves`]) are flattened with their names.
 fn topic_schema(b: &Bag, topic: &str) -> Result<(TopicSchema, u64), CliError> {
     let mut schema = TopicSchema::new();
+    // Shapes seen, per message type (a topic may carry more than one).
+    let mut seen: BTreeMap<String, BTreeSet<Vec<usize>>> = BTreeMap::new();
     let mut count = 0;
-    for_messages(b, topic, |_, row| {
-        schema.observe(row);
+    let mut shape = Vec::new();
+    for_values(b, topic, |_, v| {
+        let mut leaves = Vec::new();
+        shape.clear();
+        bag::leaves(v, &mut leaves, &mut shape);
+        let ty = type_name(v);
+        if !seen.get(ty).is_some_and(|s| s.contains(&shape)) {
+            schema.observe(&bag::flatten(v));
+            seen.entry(ty.to_string())
+                .or_default()
+                .insert(shape.clone());
+        }
         count += 1;
         Ok(())
     })?;
     Ok((schema, count))
 }
 
-/// Calls `f` with the time and the flattened leaves of every message of `topic`, in order.
-fn for_messages(
+/// The message type of a decoded message (empty for a value that is not a struct).
+fn type_name(v: &bag::Value) -> &str {
+    v.as_struct().map_or("", |s| s.type_name())
+}
+
+/// Calls `f` with the time and the decoded value of every message of `topic`, in order.
+fn for_values(
     b: &Bag,
     topic: &str,
-    mut f: impl FnMut(u64, &[(String, Leaf<'_>)]) -> Result<(), CliError>,
+    mut f: impl FnMut(u64, &bag::Value) -> Result<(), CliError>,
 ) -> Result<(), CliError> {
     let messages = b
         .messages(Some(&[topic]))
@@ -245,13 +264,14 @@ fn for_messages(
     for m in messages {
         let m = m.map_err(|e| CliError::from_err(&e))?;
         let v = b.decode(&m).map_err(|e| CliError::from_err(&e))?;
-        f(m.time_ns, &bag::flatten(&v))?;
+        f(m.time_ns, &v)?;
     }
     Ok(())
 }
 
 /// Second pass: the topic's rows, aligned to `schema`'s columns, handed to `sink` in groups
-/// of at most `group` (times and rows).
+/// of at most `group` (times and rows). The column of each leaf is looked up by name once
+/// per message shape.
 fn for_row_groups(
     b: &Bag,
     topic: &str,
@@ -261,14 +281,32 @@ fn for_row_groups(
 ) -> Result<(), CliError> {
     let mut times = Vec::with_capacity(group);
     let mut rows: Vec<Vec<Option<Cell>>> = Vec::with_capacity(group);
-    for_messages(b, topic, |t, row| {
-        rows.push(
-            schema
-                .align(row)
+    // Columns of the leaves, per message type and shape.
+    let mut columns: BTreeMap<String, BTreeMap<Vec<usize>, Vec<Option<usize>>>> = BTreeMap::new();
+    let mut shape = Vec::new();
+    let n = schema.columns().len();
+    for_values(b, topic, |t, v| {
+        let mut leaves = Vec::with_capacity(n);
+        shape.clear();
+        bag::leaves(v, &mut leaves, &mut shape);
+        let ty = type_name(v);
+        if !columns.get(ty).is_some_and(|c| c.contains_key(&shape)) {
+            let at = bag::flatten(v)
                 .iter()
-                .map(|l| l.as_ref().map(cell))
-                .collect(),
-        );
+                .map(|(name, _)| schema.position(name))
+                .collect();
+            columns
+                .entry(ty.to_string())
+                .or_default()
+                .insert(shape.clone(), at);
+        }
+        let mut row = vec![None; n];
+        for (leaf, at) in leaves.iter().zip(&columns[ty][&shape]) {
+            if let Some(i) = at {
+                row[*i] = Some(cell(leaf));
+            }
+        }
+        rows.push(row);
         times.push(t);
         if rows.len() == group {
             sink(&times, &rows)?;
