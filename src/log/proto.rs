@@ -833,10 +833,11 @@ mod tests {
             object_quat: [0.0, 0.0, 0.0, 1.0],
             guard: Some(GuardRecord {
                 state: "holding".into(),
-                interventions: vec!["stale_sensor".into(), "torque_clamp".into()],
+                // One name: repeated strings are not packed (one record per entry).
+                interventions: vec!["stale_sensor".into()],
                 sensor_age: 0.012,
                 deadline_missed: true,
-                tau_controller: v(11.0),
+                tau_controller: vec![11.0, -11.0],
             }),
         }
     }
