@@ -327,6 +327,67 @@ fn controller_torques_respect_the_contact_tasks() {
 }
 
 #[test]
+fn status_hysteresis_keeps_a_lost_contact_task_for_the_set_steps() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let spec = toy_spec();
+    let mut opts = ControllerOptions::default();
+    opts.control.contact_hold_steps = 2;
+    let mut ctrl = Controller::new(Structure::new(&spec), opts, explore_task()).unwrap();
+    let mut input = toy_input(&mut rng, &[3, 7]);
+    let first = ctrl.step(&input).unwrap();
+    assert_eq!(first.sets.c_and_d, vec![3]);
+    // Link 3 is no longer sensed: for two steps the controller still presses there with the
+    // last sensed contact (τ_c unchanged) and its desired point is not restarted.
+    let sensed = input.contacts.clone();
+    input.contacts = vec![sensed[1].clone()];
+    for k in 1..=2 {
+        input.t = 0.001 * k as f64;
+        let out = ctrl.step(&input).unwrap();
+        assert_eq!(out.sets.c_and_d, vec![3], "step {k}");
+        assert!((&out.tau_c - &first.tau_c).amax() < 1e-12);
+        assert_eq!(out.sets.d_minus_c, vec![4, 5]);
+    }
+    input.t = 0.003;
+    let out = ctrl.step(&input).unwrap();
+    assert!(out.sets.c_and_d.is_empty());
+    assert_eq!(out.sets.d_minus_c, vec![3, 4, 5]);
+    assert!(out.tau_c.amax() == 0.0);
+}
+
+#[test]
+fn undesired_protection_can_be_switched_off() {
+    let spec = toy_spec();
+    let mut blocked = 0;
+    for seed in 0..40 {
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+        let input = toy_input(&mut rng, &[3, 7]);
+        let mut opts = ControllerOptions::default();
+        let on = Controller::new(Structure::new(&spec), opts.clone(), explore_task())
+            .unwrap()
+            .step(&input)
+            .unwrap();
+        opts.control.protect_undesired = false;
+        let off = Controller::new(Structure::new(&spec), opts, explore_task())
+            .unwrap()
+            .step(&input)
+            .unwrap();
+        // Off: only C∩D constrains the projection, so nothing is ever blocked, and where
+        // Algorithm 1 blocked link 7 the torques differ.
+        assert!(off.blocking.is_empty());
+        if !on.blocking.is_empty() {
+            blocked += 1;
+            assert!((&on.tau_null - &off.tau_null).amax() > 1e-9);
+        } else {
+            assert!((&on.tau_null - &off.tau_null).amax() < 1e-12);
+        }
+    }
+    assert!(
+        blocked > 0,
+        "no input made Algorithm 1 block the undesired contact"
+    );
+}
+
+#[test]
 fn non_finite_and_malformed_inputs_are_rejected() {
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     let spec = toy_spec();
@@ -420,7 +481,7 @@ fn exploration_velocity_moves_towards_the_surface() {
     };
     // Contact below the point, pressing down (normal into the environment = −z).
     let c = surface(Vector3::new(0.03, 0.0, 0.0), -Vector3::z(), 0);
-    let v = exploration_velocity(&p, std::slice::from_ref(&c), 0.05, true).unwrap();
+    let v = exploration_velocity(&p, std::slice::from_ref(&c), 0.05, true, false).unwrap();
     assert!((v.norm() - 0.05).abs() < 1e-12);
     assert!(v.dot(&(c.pos - p)) > 0.0 && v.z < 0.0);
     let expect = (c.normal + (c.pos - p)).normalize() * 0.05;
@@ -428,11 +489,16 @@ fn exploration_velocity_moves_towards_the_surface() {
     // The closest valid contact wins; a contact whose surface faces away is skipped
     // (footnote 9), even if closer.
     let away = surface(Vector3::new(0.0, 0.0, 0.06), -Vector3::z(), 1);
-    let v2 = exploration_velocity(&p, &[c.clone(), away.clone()], 0.05, true).unwrap();
+    let v2 = exploration_velocity(&p, &[c.clone(), away.clone()], 0.05, true, false).unwrap();
     assert!((v2 - v).norm() < 1e-12);
-    let v3 = exploration_velocity(&p, &[c, away], 0.05, false).unwrap();
+    let v3 = exploration_velocity(&p, &[c, away], 0.05, false, false).unwrap();
     assert!(v3.z < 0.0 && (v3 - v).norm() > 1e-3);
-    assert!(exploration_velocity(&p, &[], 0.05, true).is_none());
+    assert!(exploration_velocity(&p, &[], 0.05, true, false).is_none());
+    // The authors' code weighs the normal and the unit direction to the contact equally.
+    let c = surface(Vector3::new(0.03, 0.0, 0.0), -Vector3::z(), 0);
+    let b = exploration_velocity(&p, std::slice::from_ref(&c), 0.05, true, true).unwrap();
+    let expect = (c.normal + (c.pos - p).normalize()).normalize() * 0.05;
+    assert!((b - expect).norm() < 1e-12 && (b - v).norm() > 1e-3);
 }
 
 #[test]

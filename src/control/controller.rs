@@ -7,6 +7,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::desired::{desired_torque, DesiredPoint, DesiredReference};
 use super::exploration::{exploration_step, ExplorationState, ExploreTask, Phase};
+use super::hold::{hold_contacts, HeldContact};
 use super::nullspace::{contact_projection, Inertia, Projector};
 use super::{ContactSets, ControlError, ControlInput, ControllerOptions, DesiredMotion, Structure};
 
@@ -31,6 +32,8 @@ pub struct ControllerState {
     pub references: Vec<Option<DesiredReference>>,
     /// Exploration state.
     pub exploration: ExplorationState,
+    /// Contacts held by the status hysteresis (`control.contact_hold_steps`), by link.
+    pub held: Vec<HeldContact>,
 }
 
 /// Everything the controller computed in one step.
@@ -241,6 +244,14 @@ impl Controller {
             c.dedup_by_key(|c| c.link);
             std::borrow::Cow::Owned(c)
         };
+        // Status hysteresis: links sensed within the last steps stay in C (the controller's
+        // view only; the sensed contacts are what is logged and counted).
+        let contacts = if opts.contact_hold_steps > 0 || !self.state.held.is_empty() {
+            let held = hold_contacts(&mut self.state.held, &contacts, opts.contact_hold_steps);
+            std::borrow::Cow::Owned(held)
+        } else {
+            contacts
+        };
         let contact_links: Vec<usize> = contacts.iter().map(|c| c.link).collect();
         let mut desired = input.desired.clone();
         desired.sort_unstable();
@@ -313,9 +324,15 @@ impl Controller {
 
         // Algorithm 1 and Eq. 12.
         let tau0 = &tau_d + &tau_r + &tau_e;
+        // Algorithm 1's undesired rows, unless its protection is off.
+        let protected: &[DVector<f64>] = if opts.protect_undesired {
+            &rows_cnd
+        } else {
+            &[]
+        };
         let proj = contact_projection(
             &rows_cd,
-            &rows_cnd,
+            protected,
             &tau0,
             &inertia,
             opts.pinv_tolerance,

@@ -32,12 +32,15 @@ pub struct DesiredPoint {
 /// v^j of Eq. 18: towards the closest contact i*, mixing its normal with the direction to
 /// it. The normal points into the environment, so both terms move p^j towards the surface.
 /// With `validity`, contacts whose surface faces away from p^j are skipped (footnote 9:
-/// with our sign, valid when nᵢ·(p_cⁱ − p^j) > 0). `None` when no contact is usable.
+/// with our sign, valid when nᵢ·(p_cⁱ − p^j) > 0). With `balanced`, the direction is
+/// 0.5 n + 0.5 unit(p_c − p) (the authors' code) instead of n + (p_c − p) (the paper's
+/// text). `None` when no contact is usable.
 pub fn exploration_velocity(
     p: &Vector3<f64>,
     contacts: &[Contact],
     speed: f64,
     validity: bool,
+    balanced: bool,
 ) -> Option<Vector3<f64>> {
     let closest = contacts
         .iter()
@@ -47,7 +50,14 @@ pub fn exploration_velocity(
             let db = (b.pos - p).norm_squared();
             da.total_cmp(&db).then(a.link.cmp(&b.link))
         })?;
-    let w = closest.normal + (closest.pos - p);
+    let to = closest.pos - p;
+    let w = if balanced {
+        let d = to.norm();
+        let unit = if d > 1e-12 { to / d } else { Vector3::zeros() };
+        (closest.normal + unit) * 0.5
+    } else {
+        closest.normal + to
+    };
     let norm = w.norm();
     if norm > 1e-12 {
         Some(w * (speed / norm))
@@ -99,14 +109,7 @@ pub fn desired_torque(
             *r = fresh;
         }
         let dt = if created { 0.0 } else { dt };
-        let v = motion.velocity(
-            j,
-            &pk.pos,
-            contacts,
-            points,
-            opts.desired_speed,
-            opts.validity_check,
-        );
+        let v = motion.velocity(j, &pk.pos, contacts, points, opts);
         let velocity = match v {
             Some(v) => {
                 r.reference += v * dt;

@@ -229,7 +229,14 @@ pub fn exploration_step(
                 (ee.pos, 0.0)
             } else {
                 let p_f = task.waypoints[state.waypoint % task.waypoints.len()];
-                tangential_reference(&ee.pos, &p_f, &n, opts.gain, opts.saturation)
+                let (p_r, tangential) =
+                    tangential_reference(&ee.pos, &p_f, &n, opts.gain, opts.saturation);
+                let pull = if tangential > opts.saturation {
+                    n * opts.normal_pull
+                } else {
+                    Vector3::zeros()
+                };
+                (p_r + pull, tangential)
             };
             let since = *state.waypoint_since.get_or_insert(t);
             let reached = tangential < opts.waypoint_tolerance;
@@ -240,8 +247,8 @@ pub fn exploration_step(
             }
             state.last_normal = Some(n);
             state.last_rot = Some(rot);
-            let stiff = Vector3::new(0.0, 1.0, 1.0);
-            (ref_pos, rot, stiff * opts.kp, stiff * opts.kr)
+            let kp = Vector3::new(opts.kp_normal, opts.kp, opts.kp);
+            (ref_pos, rot, kp, Vector3::new(0.0, 1.0, 1.0) * opts.kr)
         }
         Phase::Recover => {
             let n = state.last_normal.unwrap_or_else(Vector3::x);

@@ -14,6 +14,7 @@ mod desired;
 mod enclose;
 mod error;
 mod exploration;
+mod hold;
 mod input;
 pub mod linalg;
 mod motion;
@@ -32,6 +33,7 @@ pub use exploration::{
     angle_axis, exploration_step, hand_frame, median_normal, rotate_towards, tangential_reference,
     ExplorationState, ExploreTask, Phase,
 };
+pub use hold::{hold_contacts, HeldContact};
 pub use input::{Contact, ControlInput, EndEffector, PointKinematics};
 pub use motion::{DesiredMotion, Opposition};
 pub use options::{ContactOptions, ControllerOptions, ExplorationOptions};

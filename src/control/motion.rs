@@ -10,7 +10,7 @@
 //!   posture (Eq. 13 without its "C = ∅" clause).
 use nalgebra::Vector3;
 
-use super::{exploration_velocity, Contact, PointKinematics};
+use super::{exploration_velocity, Contact, ContactOptions, PointKinematics};
 
 /// A grasp opposition: two dominant patches (links) and the links on each side.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,18 +42,24 @@ impl DesiredMotion {
         matches!(self, DesiredMotion::Oppose(_))
     }
 
-    /// v^j of the desired point of `link` at `p`; `None` when nothing guides it.
+    /// v^j of the desired point of `link` at `p`; `None` when nothing guides it. Eq. 18
+    /// takes its speed λ and its variants from `opts`.
     pub fn velocity(
         &self,
         link: usize,
         p: &Vector3<f64>,
         contacts: &[Contact],
         points: &[Option<PointKinematics>],
-        explore_speed: f64,
-        validity: bool,
+        opts: &ContactOptions,
     ) -> Option<Vector3<f64>> {
         match self {
-            DesiredMotion::Explore => exploration_velocity(p, contacts, explore_speed, validity),
+            DesiredMotion::Explore => exploration_velocity(
+                p,
+                contacts,
+                opts.desired_speed,
+                opts.validity_check,
+                opts.balanced_direction,
+            ),
             DesiredMotion::Oppose(o) => {
                 let at = |l: usize| points.get(l).and_then(|k| k.as_ref()).map(|k| k.pos);
                 let (a, b) = (at(o.dominant_a)?, at(o.dominant_b)?);
@@ -92,20 +98,19 @@ mod tests {
         });
         // Side A moves towards B's dominant patch, side B towards A's, both at 5 cm/s,
         // whatever the point's own position.
-        let va = m.velocity(2, &Vector3::new(0.05, 0.0, 0.0), &[], &points, 0.1, false);
-        let vb = m.velocity(1, &Vector3::new(0.0, 0.1, 0.0), &[], &points, 0.1, false);
+        let o = ContactOptions::default();
+        let va = m.velocity(2, &Vector3::new(0.05, 0.0, 0.0), &[], &points, &o);
+        let vb = m.velocity(1, &Vector3::new(0.0, 0.1, 0.0), &[], &points, &o);
         assert!((va.unwrap() - Vector3::new(0.0, 0.05, 0.0)).norm() < 1e-15);
         assert!((vb.unwrap() - Vector3::new(0.0, -0.05, 0.0)).norm() < 1e-15);
         assert!(m.guides_without_contact());
         assert!(!DesiredMotion::Explore.guides_without_contact());
         // Coincident patches: no direction.
         let same = vec![pk(0.0, 0.0, 0.0), pk(0.0, 0.0, 0.0)];
-        assert!(m
-            .velocity(0, &Vector3::zeros(), &[], &same, 0.1, false)
-            .is_none());
+        assert!(m.velocity(0, &Vector3::zeros(), &[], &same, &o).is_none());
         // Explore without contacts: nothing guides.
         assert!(DesiredMotion::Explore
-            .velocity(0, &Vector3::zeros(), &[], &points, 0.1, false)
+            .velocity(0, &Vector3::zeros(), &[], &points, &o)
             .is_none());
     }
 }

@@ -48,6 +48,21 @@ pub struct ContactOptions {
     /// it only to hold two objects at once; for exploring one object it rejects the
     /// contacts at the tips that should guide the proximal links, so it is off by default.
     pub validity_check: bool,
+    /// Status hysteresis: a link stays in C for this many control steps after the skin last
+    /// sensed it, with its last contact (point, normal, Jacobian), so a contact that
+    /// flickers around the skin's threshold keeps its task instead of restarting its desired
+    /// point with a fresh reference. The paper's text has none (0); the authors' code keeps
+    /// a contact 20 cycles (`CONTACT_COUNTER_RESET`). Only the controller sees the held
+    /// contacts: logs and tables count what the skin senses.
+    pub contact_hold_steps: u32,
+    /// Algorithm 1: keep N_τ0 τ_0 from pushing undesired contacts (C\D). Paper: on. The
+    /// authors' cup settings switch it off (`b_protect_undesired_contacts: false`).
+    pub protect_undesired: bool,
+    /// Direction of Eq. 18: `false` mixes the normal with the raw vector to the closest
+    /// contact, n + (p_c − p), the paper's text (the normal dominates when the contact is a
+    /// few centimetres away); `true` weighs both equally, 0.5 n + 0.5 unit(p_c − p), the
+    /// authors' code.
+    pub balanced_direction: bool,
 }
 
 impl Default for ContactOptions {
@@ -68,6 +83,9 @@ impl Default for ContactOptions {
             pinv_tolerance: 1e-9,
             iterate_undesired: true,
             validity_check: false,
+            contact_hold_steps: 0,
+            protect_undesired: true,
+            balanced_direction: false,
         }
     }
 }
@@ -104,6 +122,16 @@ pub struct ExplorationOptions {
     pub approach_kp: f64,
     /// After contact was lost: length of the reference step along the last median normal (m).
     pub recover_gain: f64,
+    /// Approach pull: while the tangential error is above the saturation distance d, the
+    /// position reference is also moved this far along the median normal (into the
+    /// surface), which draws the palm onto it (m). Paper (Eq. A.6): 0. The authors' code
+    /// adds half its tracking gain (0.03 m).
+    pub normal_pull: f64,
+    /// Stiffness along the dorso-palmar axis while exploring (N/m). Paper (Eq. A.10): 0,
+    /// nothing holds the palm at a distance. The authors' code uses the isotropic stiffness
+    /// (the zero-stiffness line is commented out), which with `normal_pull` pulls the palm
+    /// onto the surface.
+    pub kp_normal: f64,
 }
 
 impl Default for ExplorationOptions {
@@ -121,6 +149,8 @@ impl Default for ExplorationOptions {
             approach_gain: 0.03,
             approach_kp: 300.0,
             recover_gain: 0.01,
+            normal_pull: 0.0,
+            kp_normal: 0.0,
         }
     }
 }
@@ -160,6 +190,8 @@ impl ControllerOptions {
             ("exploration.approach_gain", e.approach_gain),
             ("exploration.approach_kp", e.approach_kp),
             ("exploration.recover_gain", e.recover_gain),
+            ("exploration.normal_pull", e.normal_pull),
+            ("exploration.kp_normal", e.kp_normal),
         ];
         for (key, v) in nonneg {
             if !v.is_finite() || v < 0.0 {

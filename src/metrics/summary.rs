@@ -93,7 +93,8 @@ impl SummaryBuilder {
 
     /// Adds one step.
     pub fn push(&mut self, f: &StepFrame) {
-        self.push_parts(&f.contacts, f.c_and_d.len());
+        let desired = f.contacts.iter().filter(|c| c.desired).count();
+        self.push_parts(&f.contacts, desired);
     }
 
     /// Adds one step decoded without its joint-space vectors; its desired contacts are the

@@ -141,6 +141,14 @@ pub struct Exp2Options {
     /// the fingertips brush the wall whatever the controller, and every method makes about
     /// the same number of contacts (see the book's Exp 2 section).
     pub rest_flexion: f64,
+    /// Rest flexion of the middle and distal joints (j2, j3; rad). The authors' cup posture
+    /// (`finger_pos_cup.yaml`) bends j1 by 55° and j2, j3 by 15° only: the fingers reach out
+    /// to the wall instead of curling in.
+    pub distal_flexion: f64,
+    /// Rest posture of the thumb (j0..j3, rad, clamped to the limits); empty: j0 at the
+    /// middle of its range and j1–j3 at `rest_flexion`. The authors' cup posture:
+    /// 90°, 0°, 25°, 15°.
+    pub thumb_rest: Vec<f64>,
     /// Rest angle of the index's first joint, opposite for the ring finger (rad). At −0.3 the
     /// outer fingers enter the cup clear of its rim; at 0 the ring finger's proximal link
     /// rides on the rim during the rotation and every method presses with 10 N and more.
@@ -166,6 +174,8 @@ impl Default for Exp2Options {
             lift_speed: 0.02,
             jitter: 0.005,
             rest_flexion: 0.5,
+            distal_flexion: 0.5,
+            thumb_rest: Vec::new(),
             adduction: -0.3,
             arm: crate::control::ArmPoseOptions::default(),
             low_compliance: [0.05, 0.01],
@@ -194,11 +204,20 @@ impl Exp2Options {
                 self.insertion,
                 self.rotate_deg,
                 self.rest_flexion,
+                self.distal_flexion,
             ]
             .iter()
             .all(|x| x.is_finite());
         if !finite || !(self.jitter >= 0.0) {
             return Err("exp2 options must be finite and exp2.jitter >= 0".into());
+        }
+        if !(self.thumb_rest.is_empty() || self.thumb_rest.len() == 4)
+            || !self.thumb_rest.iter().all(|x| x.is_finite())
+        {
+            return Err(format!(
+                "exp2.thumb_rest must be empty or 4 finite angles (j0..j3), got {:?}",
+                self.thumb_rest
+            ));
         }
         let gains = self.low_compliance.iter().chain(&self.high_compliance);
         let arm = &self.arm;

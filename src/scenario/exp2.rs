@@ -174,23 +174,30 @@ impl CupDriver {
     }
 }
 
-/// Sets every flexion joint of the hand (j1–j3) to `flexion` as rest and initial posture,
-/// the first joint of the index to `adduction` and of the ring (and little) finger to
-/// `−adduction` (the middle finger's to 0); the thumb's j0 goes to the middle of its range.
-pub fn set_hand_rest(robot: &mut RobotSpec, flexion: f64, adduction: f64) {
+/// Sets the hand's rest and initial posture for the cup: j1 of every finger to `o.rest_flexion`,
+/// j2 and j3 to `o.distal_flexion`, the first joint of the index to `o.adduction` and of the
+/// ring (and little) finger to `−o.adduction` (the middle finger's to 0); the thumb to
+/// `o.thumb_rest`, or when that is empty j0 to the middle of its range and j1–j3 to
+/// `o.rest_flexion`.
+pub fn set_hand_rest(robot: &mut RobotSpec, o: &Exp2Options) {
     for j in robot.joints.iter_mut().skip(robot.n_arm) {
-        let v = if j.name.ends_with("_j0") {
-            if j.name.starts_with("thumb") {
-                0.5 * (j.lower + j.upper)
-            } else if j.name.starts_with("index") {
-                adduction
-            } else if j.name.starts_with("ring") || j.name.starts_with("little") {
-                -adduction
-            } else {
-                0.0
+        let k = j
+            .name
+            .rsplit("_j")
+            .next()
+            .and_then(|d| d.parse::<usize>().ok());
+        let thumb = j.name.starts_with("thumb");
+        let v = match (thumb, k) {
+            (true, Some(k)) if o.thumb_rest.len() == 4 && k < 4 => o.thumb_rest[k],
+            (true, Some(0)) => 0.5 * (j.lower + j.upper),
+            (true, _) => o.rest_flexion,
+            (false, Some(0)) if j.name.starts_with("index") => o.adduction,
+            (false, Some(0)) if j.name.starts_with("ring") || j.name.starts_with("little") => {
+                -o.adduction
             }
-        } else {
-            flexion
+            (false, Some(0)) => 0.0,
+            (false, Some(1)) => o.rest_flexion,
+            _ => o.distal_flexion,
         };
         j.set_rest_and_initial(v);
     }
@@ -211,7 +218,7 @@ pub fn setup(
         pos[1] += rng.gen_range(-o.jitter..=o.jitter);
     }
     let mut world = World::new(hand, spec, pos, [1.0, 0.0, 0.0, 0.0]);
-    set_hand_rest(&mut world.robot, o.rest_flexion, o.adduction);
+    set_hand_rest(&mut world.robot, o);
     let (lo, hi) = world.object_aabb();
     // Rim and inner floor from the cup's description (bounding box for other objects).
     let rim_z = world.object.rim_height().map_or(hi[2], |h| pos[2] + h);
