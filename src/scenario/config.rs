@@ -58,6 +58,11 @@ pub struct Exp1Options {
     /// Posture of the unused thumb (j0..j3, rad): rotated under the palm and curled, so it
     /// stays behind the fingers' bases instead of sticking out sideways.
     pub thumb_posture: [f64; 4],
+    /// Also put a desired contact point on the palm (at its centre), so that Eq. 18 draws
+    /// the palm onto the surface the fingers touch. The paper's text only says the thumb is
+    /// not used; its Exp 1 reaches 11 simultaneous contacts, more than the nine phalanxes
+    /// of three fingers.
+    pub desired_palm: bool,
 }
 
 impl Default for Exp1Options {
@@ -73,6 +78,7 @@ impl Default for Exp1Options {
             jitter: 0.02,
             azimuth_jitter_deg: 11.5,
             thumb_posture: [1.3, -0.05, 1.5, 1.5],
+            desired_palm: false,
         }
     }
 }
@@ -153,7 +159,13 @@ pub struct Exp2Options {
     /// outer fingers enter the cup clear of its rim; at 0 the ring finger's proximal link
     /// rides on the rim during the rotation and every method presses with 10 N and more.
     pub adduction: f64,
-    /// Arm pose control.
+    /// Arm pose control. Default: the soft Cartesian impedance of the authors' cup settings
+    /// (30 N/m, 25 N·s/m, 3 N·m/rad, 0.3 N·m·s/rad), under which unbalanced finger forces
+    /// move the hand off the cup's axis towards a wall. The stiff [`ArmPoseOptions`]
+    /// defaults (2000 N/m) hold it on the axis: fewer contacts for every method, and links
+    /// the arm presses on the rim reach 10–20 N.
+    ///
+    /// [`ArmPoseOptions`]: crate::control::ArmPoseOptions
     pub arm: crate::control::ArmPoseOptions,
     /// PD gains (kp, kd) of the low-compliance baseline (Table 2).
     pub low_compliance: [f64; 2],
@@ -177,7 +189,13 @@ impl Default for Exp2Options {
             distal_flexion: 0.5,
             thumb_rest: Vec::new(),
             adduction: -0.3,
-            arm: crate::control::ArmPoseOptions::default(),
+            arm: crate::control::ArmPoseOptions {
+                kp: 30.0,
+                dp: 25.0,
+                kr: 3.0,
+                dr: 0.3,
+                ..Default::default()
+            },
             low_compliance: [0.05, 0.01],
             high_compliance: [0.005, 0.01],
         }
@@ -352,11 +370,17 @@ pub enum ConfigError {
 impl RunConfig {
     /// The configuration a scenario starts from.
     ///
-    /// Exp 1 uses the exploration gains of the authors' sphere-experiment parameter files
-    /// (translational 40 N/m and 30 N·s/m, rotational 3 N·m/rad and 0.3 N·m·s/rad) with a
-    /// 3 cm tangential step; with the paper's footnote-10 gains (300/300, 10/3, the
-    /// struct defaults) the hand presses harder (average contact force ≈ 1 N instead of
-    /// ≈ 0.7 N).
+    /// Exp 1 (and Exp 3) use the exploration gains of the authors' sphere-experiment
+    /// parameter files (translational 40 N/m and 30 N·s/m, rotational 3 N·m/rad and
+    /// 0.3 N·m·s/rad) with the default 1 cm tangential step; with the paper's footnote-10
+    /// gains (300/300, 10/3, the struct defaults) the hand presses harder (average contact
+    /// force ≈ 1 N instead of ≈ 0.7 N). They also move the desired points at λ = 0.05 m/s,
+    /// keep a lost contact 50 steps (`control.contact_hold_steps`) and put the joint-limit
+    /// task within 0.02 rad of a limit: on Exp 1 (10 seeds × 50 s) these take the contacts
+    /// per step from 3.56 to 4.79 with the maximum force from 1.23 to 0.91 N (the book's
+    /// chapter "Where we differ from the paper's text").
+    ///
+    /// Exp 2's arm is soft (the `[exp2.arm]` defaults, see [`Exp2Options::arm`]).
     ///
     /// Exp 2 moves the desired points at λ = 0.05 m/s (Eq. 18; the paper gives no value
     /// for exploration, 0.05 m/s is its grasping speed): the fingers reach a wall a few
@@ -370,7 +394,9 @@ impl RunConfig {
             cfg.exploration.dp = 30.0;
             cfg.exploration.kr = 3.0;
             cfg.exploration.dr = 0.3;
-            cfg.exploration.gain = 0.03;
+            cfg.control.desired_speed = 0.05;
+            cfg.control.contact_hold_steps = 50;
+            cfg.control.limit_margin = 0.02;
         }
         if scenario == "exp2" {
             cfg.control.desired_speed = 0.05;

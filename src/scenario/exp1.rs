@@ -83,11 +83,13 @@ pub fn explore_setup(
     let start = Vector3::new(c.x - o.start_setback + jx, c.y + jy, top + o.start_height);
     let waypoints = waypoints(&c, o, rng);
     let robot = &world.robot;
-    // Exp 1 does not use the thumb: desired points on the non-thumb finger links only.
+    // Exp 1 does not use the thumb: desired points on the non-thumb finger links (and, as
+    // an option, the palm).
     let desired = (0..robot.links.len())
-        .filter(|&i| {
-            robot.links[i].desired
-                && matches!(robot.links[i].part, LinkPart::Finger { thumb: false, .. })
+        .filter(|&i| match robot.links[i].part {
+            LinkPart::Finger { thumb: false, .. } => robot.links[i].desired,
+            LinkPart::Palm => o.desired_palm,
+            _ => false,
         })
         .collect();
     Ok(Setup {
