@@ -58,6 +58,11 @@ pub struct Exp1Options {
     /// Posture of the unused thumb (j0..j3, rad): rotated under the palm and curled, so it
     /// stays behind the fingers' bases instead of sticking out sideways.
     pub thumb_posture: [f64; 4],
+    /// Also put a desired contact point on the palm (at its centre), so that Eq. 18 draws
+    /// the palm onto the surface the fingers touch. The paper's text only says the thumb is
+    /// not used; its Exp 1 reaches 11 simultaneous contacts, more than the nine phalanxes
+    /// of three fingers.
+    pub desired_palm: bool,
 }
 
 impl Default for Exp1Options {
@@ -73,6 +78,7 @@ impl Default for Exp1Options {
             jitter: 0.02,
             azimuth_jitter_deg: 11.5,
             thumb_posture: [1.3, -0.05, 1.5, 1.5],
+            desired_palm: false,
         }
     }
 }
@@ -141,11 +147,25 @@ pub struct Exp2Options {
     /// the fingertips brush the wall whatever the controller, and every method makes about
     /// the same number of contacts (see the book's Exp 2 section).
     pub rest_flexion: f64,
+    /// Rest flexion of the middle and distal joints (j2, j3; rad). The authors' cup posture
+    /// (`finger_pos_cup.yaml`) bends j1 by 55° and j2, j3 by 15° only: the fingers reach out
+    /// to the wall instead of curling in.
+    pub distal_flexion: f64,
+    /// Rest posture of the thumb (j0..j3, rad, clamped to the limits); empty: j0 at the
+    /// middle of its range and j1–j3 at `rest_flexion`. The authors' cup posture:
+    /// 90°, 0°, 25°, 15°.
+    pub thumb_rest: Vec<f64>,
     /// Rest angle of the index's first joint, opposite for the ring finger (rad). At −0.3 the
     /// outer fingers enter the cup clear of its rim; at 0 the ring finger's proximal link
     /// rides on the rim during the rotation and every method presses with 10 N and more.
     pub adduction: f64,
-    /// Arm pose control.
+    /// Arm pose control. Default: the soft Cartesian impedance of the authors' cup settings
+    /// (30 N/m, 25 N·s/m, 3 N·m/rad, 0.3 N·m·s/rad), under which unbalanced finger forces
+    /// move the hand off the cup's axis towards a wall. The stiff [`ArmPoseOptions`]
+    /// defaults (2000 N/m) hold it on the axis: fewer contacts for every method, and links
+    /// the arm presses on the rim reach 10–20 N.
+    ///
+    /// [`ArmPoseOptions`]: crate::control::ArmPoseOptions
     pub arm: crate::control::ArmPoseOptions,
     /// PD gains (kp, kd) of the low-compliance baseline (Table 2).
     pub low_compliance: [f64; 2],
@@ -166,8 +186,16 @@ impl Default for Exp2Options {
             lift_speed: 0.02,
             jitter: 0.005,
             rest_flexion: 0.5,
+            distal_flexion: 0.5,
+            thumb_rest: Vec::new(),
             adduction: -0.3,
-            arm: crate::control::ArmPoseOptions::default(),
+            arm: crate::control::ArmPoseOptions {
+                kp: 30.0,
+                dp: 25.0,
+                kr: 3.0,
+                dr: 0.3,
+                ..Default::default()
+            },
             low_compliance: [0.05, 0.01],
             high_compliance: [0.005, 0.01],
         }
@@ -194,11 +222,20 @@ impl Exp2Options {
                 self.insertion,
                 self.rotate_deg,
                 self.rest_flexion,
+                self.distal_flexion,
             ]
             .iter()
             .all(|x| x.is_finite());
         if !finite || !(self.jitter >= 0.0) {
             return Err("exp2 options must be finite and exp2.jitter >= 0".into());
+        }
+        if !(self.thumb_rest.is_empty() || self.thumb_rest.len() == 4)
+            || !self.thumb_rest.iter().all(|x| x.is_finite())
+        {
+            return Err(format!(
+                "exp2.thumb_rest must be empty or 4 finite angles (j0..j3), got {:?}",
+                self.thumb_rest
+            ));
         }
         let gains = self.low_compliance.iter().chain(&self.high_compliance);
         let arm = &self.arm;
@@ -336,11 +373,17 @@ pub enum ConfigError {
 impl RunConfig {
     /// The configuration a scenario starts from.
     ///
-    /// Exp 1 uses the exploration gains of the authors' sphere-experiment parameter files
-    /// (translational 40 N/m and 30 N·s/m, rotational 3 N·m/rad and 0.3 N·m·s/rad) with a
-    /// 3 cm tangential step; with the paper's footnote-10 gains (300/300, 10/3, the
-    /// struct defaults) the hand presses harder (average contact force ≈ 1 N instead of
-    /// ≈ 0.7 N).
+    /// Exp 1 (and Exp 3) use the exploration gains of the authors' sphere-experiment
+    /// parameter files (translational 40 N/m and 30 N·s/m, rotational 3 N·m/rad and
+    /// 0.3 N·m·s/rad) with the default 1 cm tangential step; with the paper's footnote-10
+    /// gains (300/300, 10/3, the struct defaults) the hand presses harder (average contact
+    /// force ≈ 1 N instead of ≈ 0.7 N). They also move the desired points at λ = 0.05 m/s,
+    /// keep a lost contact 50 steps (`control.contact_hold_steps`) and put the joint-limit
+    /// task within 0.02 rad of a limit: on Exp 1 (10 seeds × 50 s) these take the contacts
+    /// per step from 3.56 to 4.79 with the maximum force from 1.23 to 0.91 N (the book's
+    /// chapter "Where we differ from the paper's text").
+    ///
+    /// Exp 2's arm is soft (the `[exp2.arm]` defaults, see [`Exp2Options::arm`]).
     ///
     /// Exp 2 moves the desired points at λ = 0.05 m/s (Eq. 18; the paper gives no value
     /// for exploration, 0.05 m/s is its grasping speed): the fingers reach a wall a few
@@ -354,7 +397,9 @@ impl RunConfig {
             cfg.exploration.dp = 30.0;
             cfg.exploration.kr = 3.0;
             cfg.exploration.dr = 0.3;
-            cfg.exploration.gain = 0.03;
+            cfg.control.desired_speed = 0.05;
+            cfg.control.contact_hold_steps = 50;
+            cfg.control.limit_margin = 0.02;
         }
         if scenario == "exp2" {
             cfg.control.desired_speed = 0.05;
