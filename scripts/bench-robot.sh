@@ -12,7 +12,8 @@ DOMAIN=${2:-97}
 BIN=target/debug/palpate
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
-"$BIN" simhw --loopback --domain-id "$DOMAIN" --duration "$SECS" --json > "$TMP/simhw.json" &
+# The robot runs 5 s longer than the bridge, so the bridge never waits for a robot that is gone.
+"$BIN" simhw --loopback --domain-id "$DOMAIN" --duration "$((SECS + 5))" --json > "$TMP/simhw.json" &
 sim=$!
 # The guard's deadline fault is lifted so that a loaded machine's misses are counted, not
 # acted on.

@@ -3,8 +3,8 @@
 //! and publishes each device's torque command (`Float64MultiArray` or `JointState.effort`).
 //!
 //! **Real time** (default): a cycle runs when the fastest device sends a new state, or, when
-//! none comes, one period after the last cycle with the data it has (the guard then sees the
-//! data age and holds). A message whose stamp does not advance (a frozen driver) does not
+//! none comes, two periods after the last cycle with the data it has (the guard sees the
+//! data age and holds once it passes `safety.stale_after`). A message whose stamp does not advance (a frozen driver) does not
 //! count as fresh. **Lockstep** (`--lockstep`, against `palpate simhw --lockstep`): a cycle
 //! takes exactly the next message of every topic, so the run is reproducible.
 use std::collections::VecDeque;
@@ -101,8 +101,9 @@ pub struct Ros2Robot {
     period: Duration,
     channels: Vec<ExtraChannel>,
     t0: Option<i64>,
-    /// Stamp and receipt of the primary state the last cycle used.
+    /// Stamp and receipt of the primary state the last cycle used, and whether it was new.
     cycle_stamp: Option<i64>,
+    cycle_fresh: bool,
     cycle_received: Option<Instant>,
     last_cycle: Option<Instant>,
     missed: bool,
@@ -191,6 +192,7 @@ impl Ros2Robot {
             channels,
             t0: None,
             cycle_stamp: None,
+            cycle_fresh: false,
             cycle_received: None,
             last_cycle: None,
             missed: false,
@@ -392,7 +394,10 @@ impl Ros2Robot {
                     if primary_fresh || newer {
                         return Ok(());
                     }
-                    let due = last + self.period;
+                    // Two periods: a state that comes a little late is still waited for
+                    // (one period would race the robot's own clock); after that the cycle
+                    // runs on the data it has, and the guard sees its age.
+                    let due = last + 2 * self.period;
                     if now >= due {
                         return Ok(());
                     }
@@ -460,6 +465,7 @@ impl Ros2Robot {
         let stamp = primary.stamp;
         let t0 = *self.t0.get_or_insert(stamp);
         let t = (stamp - t0) as f64 * 1e-9;
+        self.cycle_fresh = self.cycle_stamp != Some(stamp);
         self.cycle_stamp = Some(stamp);
         self.cycle_received = Some(primary.received);
         self.t_frame = t;
@@ -557,8 +563,11 @@ impl Hardware for Ros2Robot {
             };
             self.dropped += u64::from(!sent);
         }
+        // A deadline is missed when our own work (model, controller, guard, sending) took
+        // longer than a period after the state arrived; a cycle without a new state has no
+        // deadline of its own.
         if let Some(received) = self.cycle_received {
-            self.missed = received.elapsed() > self.period;
+            self.missed = self.cycle_fresh && received.elapsed() > self.period;
         }
         Ok(())
     }
