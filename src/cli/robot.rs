@@ -18,16 +18,33 @@ pub struct RobotArgs {
     /// the book's "Running on a robot") or `builtin:allegro-kuka`.
     #[arg(long, value_name = "ROBOT")]
     pub robot: Option<String>,
-    /// ROS 2 domain id (default: $ROS_DOMAIN_ID, else 0).
-    #[arg(long, value_name = "N")]
-    pub domain_id: Option<u16>,
     /// Take exactly one message of every topic per cycle, against `palpate simhw --lockstep`
     /// (reproducible runs).
     #[arg(long)]
     pub lockstep: bool,
-    /// Use the loopback interface only (a simulated robot on this machine).
+    #[command(flatten)]
+    pub dds: DdsArgs,
+}
+
+/// Where on ROS 2: `--domain-id`, `--loopback`.
+#[derive(Debug, Clone, Args)]
+pub struct DdsArgs {
+    /// ROS 2 domain id (default: $ROS_DOMAIN_ID, else 0).
+    #[arg(long, value_name = "N")]
+    pub domain_id: Option<u16>,
+    /// Use the loopback interface only (a robot, real or simulated, on this machine).
     #[arg(long)]
     pub loopback: bool,
+}
+
+impl DdsArgs {
+    /// The node options these flags ask for.
+    pub fn node(&self) -> Result<NodeOptionsPalpate, CliError> {
+        Ok(NodeOptionsPalpate {
+            domain_id: domain_id(self.domain_id)?,
+            loopback_only: self.loopback,
+        })
+    }
 }
 
 /// The domain id asked for, else `$ROS_DOMAIN_ID`, else 0.
@@ -65,10 +82,7 @@ pub fn run_on_robot(
 ) -> Result<(), CliError> {
     let robot = Robot::load(spec).map_err(robot_err)?;
     let opts = BridgeOptions {
-        node: NodeOptionsPalpate {
-            domain_id: domain_id(args.domain_id)?,
-            loopback_only: args.loopback,
-        },
+        node: args.dds.node()?,
         lockstep: args.lockstep,
         ..BridgeOptions::default()
     };
@@ -148,12 +162,8 @@ pub struct SimHwArgs {
     /// Write every received command and watchdog event to this file (JSON lines).
     #[arg(long)]
     pub record: Option<PathBuf>,
-    /// ROS 2 domain id (default: $ROS_DOMAIN_ID, else 0).
-    #[arg(long, value_name = "N")]
-    pub domain_id: Option<u16>,
-    /// Use the loopback interface only.
-    #[arg(long)]
-    pub loopback: bool,
+    #[command(flatten)]
+    pub dds: DdsArgs,
     /// TOML file with skin and scenario options.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -188,10 +198,7 @@ pub fn simhw_cmd(a: SimHwArgs) -> Result<(), CliError> {
         config,
         robot,
         opts: simhw::SimHwOptions {
-            node: NodeOptionsPalpate {
-                domain_id: domain_id(a.domain_id)?,
-                loopback_only: a.loopback,
-            },
+            node: a.dds.node()?,
             lockstep: a.lockstep,
             duration: a.duration,
             watchdog: a.watchdog,

@@ -58,7 +58,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         drop(server);
         return r;
     }
-    if a.robot.lockstep || a.robot.loopback || a.robot.domain_id.is_some() {
+    if a.robot.lockstep || a.robot.dds.loopback || a.robot.dds.domain_id.is_some() {
         return Err(CliError(
             "--lockstep, --loopback and --domain-id need --robot".into(),
         ));

@@ -10,7 +10,7 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::dds::rustdds::mio1::{Events, Poll};
 use ros2_client::{Publisher, Subscription};
 
 use super::file::CommandType;
@@ -128,11 +128,12 @@ impl Ros2Robot {
         let mut channels = Vec::new();
         let mut devices = Vec::new();
         for (k, d) in robot.devices.iter().enumerate() {
-            let mut sub =
-                node.subscription::<JointState>(&d.spec.state_topic, joint_state_type())?;
-            poll.registry()
-                .register(&mut sub, Token(k), Interest::READABLE)
-                .map_err(|e| RobotError::dds("poll", e))?;
+            let sub = node.polled_subscription::<JointState>(
+                &d.spec.state_topic,
+                joint_state_type(),
+                &poll,
+                k,
+            )?;
             let command = match d.spec.command_type {
                 CommandType::Float64MultiArray => {
                     CommandPub::Array(node.publisher(&d.spec.command_topic, float64_array_type())?)
@@ -155,10 +156,12 @@ impl Ros2Robot {
         }
         let mut tactile = Vec::new();
         for (k, t) in robot.file.tactile.iter().enumerate() {
-            let mut sub = node.subscription::<Float32MultiArray>(&t.topic, float32_array_type())?;
-            poll.registry()
-                .register(&mut sub, Token(1000 + k), Interest::READABLE)
-                .map_err(|e| RobotError::dds("poll", e))?;
+            let sub = node.polled_subscription::<Float32MultiArray>(
+                &t.topic,
+                float32_array_type(),
+                &poll,
+                1000 + k,
+            )?;
             channels.push(raw_channel(&t.topic, "std_msgs/Float32MultiArray"));
             tactile.push(TactileIo {
                 sub,

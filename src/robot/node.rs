@@ -121,6 +121,23 @@ impl RosNode {
             .map_err(|e| RobotError::dds(format!("subscription to {topic}"), e))
     }
 
+    /// [`Self::subscription`], registered with `poll` under `token` (a new message wakes
+    /// the poll).
+    pub fn polled_subscription<M: DeserializeOwned + 'static>(
+        &mut self,
+        topic: &str,
+        ty: MessageTypeName,
+        poll: &ros2_client::dds::rustdds::mio1::Poll,
+        token: usize,
+    ) -> Result<Subscription<M>, RobotError> {
+        use ros2_client::dds::rustdds::mio1::{Interest, Token};
+        let mut sub = self.subscription(topic, ty)?;
+        poll.registry()
+            .register(&mut sub, Token(token), Interest::READABLE)
+            .map_err(|e| RobotError::dds(format!("polling {topic}"), e))?;
+        Ok(sub)
+    }
+
     /// How many subscribers match `publisher` now.
     pub fn subscribers<M: Serialize>(&self, publisher: &Publisher<M>) -> usize {
         publisher.get_subscription_count(&self.node)

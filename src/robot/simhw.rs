@@ -14,7 +14,7 @@ use std::path::PathBuf;
 use std::str::FromStr;
 use std::time::{Duration, Instant};
 
-use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::dds::rustdds::mio1::{Events, Poll};
 use ros2_client::{Publisher, Subscription};
 use serde::Serialize;
 
@@ -271,20 +271,13 @@ pub fn simhw(req: &SimHwRequest) -> Result<SimHwReport, RobotError> {
     let mut devices = Vec::new();
     for (k, d) in robot.devices.iter().enumerate() {
         let state = node.publisher::<JointState>(&d.spec.state_topic, joint_state_type())?;
+        let topic = &d.spec.command_topic;
         let command = match d.spec.command_type {
             CommandType::Float64MultiArray => {
-                let mut s = node.subscription(&d.spec.command_topic, float64_array_type())?;
-                poll.registry()
-                    .register(&mut s, Token(k), Interest::READABLE)
-                    .map_err(|e| RobotError::dds("poll", e))?;
-                CmdSub::Array(s)
+                CmdSub::Array(node.polled_subscription(topic, float64_array_type(), &poll, k)?)
             }
             CommandType::JointStateEffort => {
-                let mut s = node.subscription(&d.spec.command_topic, joint_state_type())?;
-                poll.registry()
-                    .register(&mut s, Token(k), Interest::READABLE)
-                    .map_err(|e| RobotError::dds("poll", e))?;
-                CmdSub::Effort(s)
+                CmdSub::Effort(node.polled_subscription(topic, joint_state_type(), &poll, k)?)
             }
         };
         let every = if opts.lockstep {
