@@ -3,9 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 /// Options of the safety guard. Defaults are chosen so that the nominal simulated runs change
-/// only by the start gating (and the torque clamp the simulated actuators apply anyway; the
-/// book's "Running on a robot" chapter gives the counts), while a fault is caught within a
-/// few control cycles.
+/// only by the start gating (the book's "Running on a robot" chapter gives the counts), while
+/// a fault is caught within a few control cycles.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GuardOptions {
