@@ -108,7 +108,6 @@ pub struct Ros2Robot {
     last_cycle: Option<Instant>,
     missed: bool,
     raw: Vec<RawMessage>,
-    t_frame: f64,
     dropped: u64,
 }
 
@@ -200,7 +199,6 @@ impl Ros2Robot {
             last_cycle: None,
             missed: false,
             raw: Vec::new(),
-            t_frame: 0.0,
             dropped: 0,
         })
     }
@@ -471,7 +469,6 @@ impl Ros2Robot {
         self.cycle_fresh = self.cycle_stamp != Some(stamp);
         self.cycle_stamp = Some(stamp);
         self.cycle_received = Some(primary.received);
-        self.t_frame = t;
         let skin = Skin::Taxels(self.tactile.iter().map(|x| x.latest.clone()).collect());
         let mut raw = std::mem::take(&mut self.raw);
         for r in &mut raw {
