@@ -218,7 +218,6 @@ pub fn replay<R: Read>(
             }
         }
         prev_step = Some(frame.step);
-        let skin = skin_of(&frame);
         // The guard is fed the sensor facts the log recorded (fresh data when it recorded
         // none: a simulated step it did not intervene in).
         let (sensor_age, deadline_missed) = frame
@@ -229,7 +228,6 @@ pub fn replay<R: Read>(
             t: frame.t,
             q: &frame.q,
             qd: &frame.qd,
-            skin: &skin,
             sensor_age,
             deadline_missed,
         };
@@ -239,6 +237,7 @@ pub fn replay<R: Read>(
             &mut guard,
             &ctx.setup.desired,
             &measured,
+            |_| skin_of(&frame),
         )
         .map_err(|e| match e {
             CycleError::Kinematics { source, .. } => ReplayError::Sim {

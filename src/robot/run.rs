@@ -249,7 +249,6 @@ pub fn run_robot(
     let started = Instant::now();
     let mut frame = first;
     let mut gravity = kin.gravity_torques();
-    let mut last_bias: Option<Vec<f64>> = None;
     let (mut held, mut misses) = (0u64, 0u64);
     let mut done = 0u64;
     let mut failure: Option<String> = None;
@@ -267,48 +266,48 @@ pub fn run_robot(
             writer.write_extra(raw.channel, raw.t, &raw.json)?;
         }
         let finite = frame.q.iter().chain(&frame.qd).all(|x| x.is_finite());
-        if finite {
-            kin.set_state(frame.t, &frame.q, &frame.qd)?;
-        }
-        let skin = if finite {
-            contacts_of(&frame, robot, &kin)
-        } else {
-            Vec::new()
-        };
         let measured = Measured {
             t: frame.t,
             q: &frame.q,
             qd: &frame.qd,
-            skin: &skin,
             sensor_age: frame.sensor_age,
             deadline_missed: frame.deadline_missed,
         };
-        let cycle =
-            match guarded_cycle(&mut kin, &mut policy, &mut guard, &setup.desired, &measured) {
-                Ok(c) => Some(c),
-                Err(e @ CycleError::Control { .. }) => {
-                    // A controller that fails faults the guard: the robot is held from here on.
-                    writer.write_log(frame.t, LogLevel::Error, "palpate.robot", e.to_string())?;
-                    let nan = vec![f64::NAN; n];
-                    let bias = last_bias.clone().unwrap_or_else(|| vec![f64::NAN; n]);
-                    guard.step(&GuardInput {
-                        t: frame.t,
-                        q: &frame.q,
-                        qd: &frame.qd,
-                        bias: &bias,
-                        tau: &nan,
-                        sensor_age: frame.sensor_age,
-                        deadline_missed: frame.deadline_missed,
-                    });
-                    None
-                }
-                Err(e) => {
-                    return Err(RobotError::Message {
-                        topic: "joint states".into(),
-                        message: e.to_string(),
-                    })
-                }
-            };
+        let skin = |kin: &Sim| contacts_of(&frame, robot, kin);
+        let cycle = match guarded_cycle(
+            &mut kin,
+            &mut policy,
+            &mut guard,
+            &setup.desired,
+            &measured,
+            skin,
+        ) {
+            Ok(c) => Some(c),
+            Err(e @ CycleError::Control { .. }) => {
+                // A controller that fails faults the guard: the robot is held from here on.
+                writer.write_log(frame.t, LogLevel::Error, "palpate.robot", e.to_string())?;
+                let nan = vec![f64::NAN; n];
+                let bias = guard
+                    .last_bias()
+                    .map_or_else(|| vec![f64::NAN; n], <[f64]>::to_vec);
+                guard.step(&GuardInput {
+                    t: frame.t,
+                    q: &frame.q,
+                    qd: &frame.qd,
+                    bias: &bias,
+                    tau: &nan,
+                    sensor_age: frame.sensor_age,
+                    deadline_missed: frame.deadline_missed,
+                });
+                None
+            }
+            Err(e) => {
+                return Err(RobotError::Message {
+                    topic: "joint states".into(),
+                    message: e.to_string(),
+                })
+            }
+        };
         if finite {
             gravity = kin.gravity_torques();
         }
@@ -325,7 +324,6 @@ pub fn run_robot(
         };
         let mut record = match cycle.as_ref().and_then(|c| c.control.as_ref()) {
             Some((input, out, phase)) => {
-                last_bias = Some(input.bias.as_slice().to_vec());
                 let mut f = step_frame(step, &robot.spec, input, out, &snap);
                 f.phase.clone_from(phase);
                 f
@@ -379,9 +377,9 @@ pub fn run_robot(
     let mut last = vec![0.0; n];
     hold_torque(
         guard.options(),
-        &JointLimits::of_robot(&robot.spec),
+        guard.limits(),
         None,
-        last_bias.as_deref(),
+        guard.last_bias(),
         &mut last,
     );
     let final_command = hw.command(&last, &gravity);

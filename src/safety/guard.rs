@@ -190,6 +190,17 @@ impl Guard {
         &self.opts
     }
 
+    /// The limits it enforces.
+    pub fn limits(&self) -> &JointLimits {
+        &self.limits
+    }
+
+    /// The model's bias torques of the last cycle with a finite state (what a hold
+    /// compensates), `None` before the first.
+    pub fn last_bias(&self) -> Option<&[f64]> {
+        self.last_bias.as_deref()
+    }
+
     /// The command of the last cycle (zero before the first).
     pub fn command(&self) -> &[f64] {
         &self.command

@@ -16,8 +16,6 @@ pub struct Measured<'a> {
     pub q: &'a [f64],
     /// Joint velocities (rad/s).
     pub qd: &'a [f64],
-    /// Contacts in the world frame.
-    pub skin: &'a [SkinContact],
     /// Age of the oldest sensor data (s).
     pub sensor_age: f64,
     /// Whether the previous cycle missed its deadline.
@@ -58,19 +56,23 @@ pub enum CycleError {
 }
 
 /// Runs the controller on `kin` (palpate's model, set to the measured state) and the guard.
+/// `skin` gives the cycle's contacts in the world frame, from the model at the measured state
+/// (a robot's taxels need the link poses); it is only called when the state is finite.
 pub fn guarded_cycle(
     kin: &mut Sim,
     policy: &mut Policy,
     guard: &mut Guard,
     desired: &[usize],
     m: &Measured,
+    skin: impl FnOnce(&Sim) -> Vec<SkinContact>,
 ) -> Result<Cycle, CycleError> {
     let finite = m.q.iter().chain(m.qd).all(|x| x.is_finite());
     let n = m.q.len();
     let (control, tau, bias) = if finite {
         kin.set_state(m.t, m.q, m.qd)
             .map_err(|source| CycleError::Kinematics { t: m.t, source })?;
-        let input = kin.control_input(m.skin, desired);
+        let contacts = skin(kin);
+        let input = kin.control_input(&contacts, desired);
         let (out, phase) = policy
             .step(&input)
             .map_err(|source| CycleError::Control { t: m.t, source })?;
