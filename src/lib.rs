@@ -33,6 +33,7 @@ pub mod metrics;
 pub mod model;
 pub mod par;
 pub mod plot;
+pub mod progress;
 pub mod recon;
 pub mod replay;
 pub mod robot;

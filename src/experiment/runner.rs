@@ -4,7 +4,7 @@
 //! job) from the logs in its folder.
 use std::path::{Path, PathBuf};
 
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 
 use super::{apply_point, check_sweep, grid_with_sweep, results_table, GridRun, GroupRow};
 use super::{SweepAxis, SweepError};
@@ -176,17 +176,7 @@ pub fn log_status(path: &Path, req: &RunRequest) -> Result<Summary, String> {
 }
 
 fn bar(opts: &ExperimentOptions, len: usize, what: &str) -> ProgressBar {
-    if !opts.progress {
-        return ProgressBar::hidden();
-    }
-    let b = ProgressBar::new(len as u64);
-    b.set_style(
-        ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} runs ({eta})")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    b.set_message(what.to_string());
-    b
+    crate::progress::bar(opts.progress, len as u64, "runs", what)
 }
 
 /// Runs the experiment's grid, or the runs of [`ExperimentOptions::shard`]; the report has

@@ -3,7 +3,6 @@ use std::fs::File;
 use std::io::{BufWriter, Read};
 use std::path::{Path, PathBuf};
 
-use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -175,17 +174,7 @@ pub fn replay<R: Read>(
     } else {
         0
     };
-    let bar = if opts.progress {
-        let b = ProgressBar::new(expected);
-        b.set_style(
-            ProgressStyle::with_template("{spinner} replay [{bar:40}] {pos}/{len} steps ({eta})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = crate::progress::bar(opts.progress, expected, "steps", "replay");
 
     let mut stopped = None;
     let mut next = Some(Ok(first));

@@ -5,8 +5,6 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressStyle};
-
 use super::hardware::{Hardware, SensorFrame, Skin};
 use super::tactile::contacts_from_taxels;
 use super::{Robot, RobotError};
@@ -232,18 +230,12 @@ pub fn run_robot(
 
     let steps = (req.duration / dt).round().max(1.0) as u64;
     let viz_every = ((1.0 / req.config.log.viz_rate_hz) / dt).round().max(1.0) as u64;
-    let bar = if req.progress {
-        let b = ProgressBar::new(steps);
-        b.set_style(
-            ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} cycles ({eta})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b.set_message(format!("{} on {}", req.scenario.name(), robot.file.name));
-        b
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = crate::progress::bar(
+        req.progress,
+        steps,
+        "cycles",
+        format!("{} on {}", req.scenario.name(), robot.file.name),
+    );
     let mut summary = SummaryBuilder::new();
     let mut events = RunEvents::new(&kin);
     let started = Instant::now();

@@ -3,7 +3,6 @@ use std::path::PathBuf;
 use std::str::FromStr;
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -711,18 +710,12 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
 
     let steps = (req.duration / dt).round() as u64;
     let viz_every = ((1.0 / req.config.log.viz_rate_hz) / dt).round().max(1.0) as u64;
-    let bar = if req.progress {
-        let b = ProgressBar::new(steps);
-        b.set_style(
-            ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} steps ({eta})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b.set_message(format!("{} seed {}", req.scenario.name(), req.seed));
-        b
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = crate::progress::bar(
+        req.progress,
+        steps,
+        "steps",
+        format!("{} seed {}", req.scenario.name(), req.seed),
+    );
     let mut summary = SummaryBuilder::new();
     let started = Instant::now();
     let mut done = 0u64;
