@@ -101,6 +101,7 @@ pub fn recon(a: ReconArgs) -> Result<(), CliError> {
         &rec.mesh,
         log.frame,
         truth.as_ref(),
+        log.header.duration,
         &cov,
         &DistanceOptions::default(),
     )
@@ -139,6 +140,15 @@ fn text_report(a: &ReconArgs, r: &ReconReport) -> String {
                 opt(r.truth_to_mesh_mm, 2),
                 opt(r.hausdorff_mm, 2),
             ));
+            let m = r.milestones.values();
+            if m.iter().any(Option::is_some) {
+                s.push_str(&format!(
+                    "\ncoverage after 10 / 25 / 50 s: {} / {} / {}",
+                    opt(m[0], 4),
+                    opt(m[1], 4),
+                    opt(m[2], 4)
+                ));
+            }
         }
     }
     s

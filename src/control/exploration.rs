@@ -6,6 +6,7 @@
 //! was lost.
 use nalgebra::{DVector, Matrix3, Rotation3, Vector3, Vector6};
 
+use super::coverage::{CoverageCommand, CoverageState, EscapeStage, Strategy};
 use super::{Contact, EndEffector, ExplorationOptions};
 
 /// Phase of the higher-level exploration controller.
@@ -17,6 +18,9 @@ pub enum Phase {
     Explore,
     /// Contact lost: move along the last median normal.
     Recover,
+    /// The coverage strategy's escape from a local minimum: lift off, move clear, approach
+    /// again ([`EscapeStage`]).
+    Escape,
 }
 
 impl Phase {
@@ -26,6 +30,7 @@ impl Phase {
             Phase::Approach => "approach",
             Phase::Explore => "explore",
             Phase::Recover => "recover",
+            Phase::Escape => "escape",
         }
     }
 }
@@ -52,6 +57,8 @@ pub struct ExplorationState {
     pub last_normal: Option<Vector3<f64>>,
     /// Last orientation reference.
     pub last_rot: Option<Matrix3<f64>>,
+    /// The coverage strategy's planner (unused by the waypoint strategy).
+    pub coverage: CoverageState,
 }
 
 impl Default for ExplorationState {
@@ -62,6 +69,7 @@ impl Default for ExplorationState {
             waypoint_since: None,
             last_normal: None,
             last_rot: None,
+            coverage: CoverageState::default(),
         }
     }
 }
@@ -158,6 +166,39 @@ pub fn rotate_towards(from: &Matrix3<f64>, to: &Matrix3<f64>, max_angle: f64) ->
     from * step.matrix()
 }
 
+/// The escape's reference step from `p` towards `to` around the sphere about `centre`
+/// through `to`: along the great circle, and radially back onto the sphere, so that the
+/// hand goes round the felt surface instead of through the object; at most `gain` long.
+pub fn transit_step(
+    centre: &Vector3<f64>,
+    p: &Vector3<f64>,
+    to: &Vector3<f64>,
+    gain: f64,
+) -> Vector3<f64> {
+    let r = p - centre;
+    let (rn, radius) = (r.norm(), (to - centre).norm());
+    let direct = to - p;
+    if rn < 1e-9 || radius < 1e-9 {
+        return direct * (gain / direct.norm().max(gain));
+    }
+    let e_r = r / rn;
+    let d = (to - centre) / radius;
+    let tangent = d - e_r * e_r.dot(&d);
+    let arc = e_r.dot(&d).clamp(-1.0, 1.0).acos() * rn;
+    let along = if tangent.norm() > 1e-9 {
+        tangent.normalize() * arc
+    } else if e_r.dot(&d) < 0.0 {
+        // Exactly opposite: go over the top (or sideways when at a pole).
+        let up = Vector3::z() - e_r * e_r.z;
+        let side = if up.norm() > 1e-6 { up } else { Vector3::x() };
+        side.normalize() * arc
+    } else {
+        Vector3::zeros()
+    };
+    let step = along + e_r * (radius - rn);
+    step * (gain / step.norm().max(gain))
+}
+
 /// Cartesian impedance wrench (Eqs. A.7–A.9): stiffness given in the end-effector frame by
 /// its diagonal, isotropic damping, zero reference velocity.
 #[allow(clippy::too_many_arguments)]
@@ -200,10 +241,30 @@ pub fn exploration_step(
     if state.last_rot.is_none() {
         state.last_rot = Some(ee.rot);
     }
-    state.phase = match (n_m.is_some(), state.phase) {
-        (true, _) => Phase::Explore,
-        (false, Phase::Approach) => Phase::Approach,
-        (false, _) => Phase::Recover,
+    let plan = match opts.strategy {
+        Strategy::Waypoints => None,
+        Strategy::Coverage => {
+            let skin = if contacts.is_empty() {
+                ee.pos
+            } else {
+                contacts.iter().map(|c| c.pos).sum::<Vector3<f64>>() / contacts.len() as f64
+            };
+            Some(state.coverage.step(
+                t,
+                &task.approach_target,
+                &skin,
+                contacts,
+                n_m.as_ref(),
+                opts.waypoint_timeout,
+                &opts.coverage,
+            ))
+        }
+    };
+    state.phase = match (plan, n_m.is_some(), state.phase) {
+        (Some(CoverageCommand::Escape(_)), _, _) => Phase::Escape,
+        (_, true, _) => Phase::Explore,
+        (_, false, Phase::Approach) => Phase::Approach,
+        (_, false, _) => Phase::Recover,
     };
     let full = Vector3::repeat(1.0);
     let (ref_pos, ref_rot, kp_local, kr_local) = match state.phase {
@@ -225,10 +286,12 @@ pub fn exploration_step(
                 Some(prev) => rotate_towards(&prev, &target, opts.max_rot_rate * dt),
                 None => target,
             };
-            let (ref_pos, tangential) = if task.waypoints.is_empty() {
-                (ee.pos, 0.0)
-            } else {
-                let p_f = task.waypoints[state.waypoint % task.waypoints.len()];
+            let p_f = match plan {
+                Some(CoverageCommand::Track(p)) => Some(p),
+                _ if task.waypoints.is_empty() => None,
+                _ => Some(task.waypoints[state.waypoint % task.waypoints.len()]),
+            };
+            let (ref_pos, tangential) = if let Some(p_f) = p_f {
                 let (p_r, tangential) =
                     tangential_reference(&ee.pos, &p_f, &n, opts.gain, opts.saturation);
                 let pull = if tangential > opts.saturation {
@@ -237,18 +300,57 @@ pub fn exploration_step(
                     Vector3::zeros()
                 };
                 (p_r + pull, tangential)
+            } else {
+                (ee.pos, 0.0)
             };
-            let since = *state.waypoint_since.get_or_insert(t);
-            let reached = tangential < opts.waypoint_tolerance;
-            let timed_out = t - since > opts.waypoint_timeout;
-            if !task.waypoints.is_empty() && (reached || timed_out) {
-                state.waypoint = (state.waypoint + 1) % task.waypoints.len();
-                state.waypoint_since = Some(t);
+            if plan.is_some() {
+                // The planner keeps its own targets (and their timeouts).
+                state.waypoint = state.coverage.target().unwrap_or(0);
+            } else {
+                let since = *state.waypoint_since.get_or_insert(t);
+                let reached = tangential < opts.waypoint_tolerance;
+                let timed_out = t - since > opts.waypoint_timeout;
+                if !task.waypoints.is_empty() && (reached || timed_out) {
+                    state.waypoint = (state.waypoint + 1) % task.waypoints.len();
+                    state.waypoint_since = Some(t);
+                }
             }
             state.last_normal = Some(n);
             state.last_rot = Some(rot);
             let kp = Vector3::new(opts.kp_normal, opts.kp, opts.kp);
             (ref_pos, rot, kp, Vector3::new(0.0, 1.0, 1.0) * opts.kr)
+        }
+        Phase::Escape => {
+            let Some(CoverageCommand::Escape(stage)) = plan else {
+                unreachable!("the escape phase comes from an escape command")
+            };
+            let prev = state.last_rot.unwrap_or(ee.rot);
+            let o = &opts.coverage;
+            let (ref_pos, facing) = match stage {
+                EscapeStage::Lift { normal } => (ee.pos - normal * o.escape_gain, None),
+                EscapeStage::Transit { to } => {
+                    if (to - ee.pos).norm() < opts.waypoint_tolerance {
+                        state.coverage.transit_arrived(t);
+                    }
+                    let step = transit_step(&task.approach_target, &ee.pos, &to, o.escape_gain);
+                    (ee.pos + step, Some(task.approach_target - to))
+                }
+                EscapeStage::Approach => {
+                    let d = task.approach_target - ee.pos;
+                    let step = d * (o.landing_gain / d.norm().max(o.landing_gain));
+                    (ee.pos + step, Some(d))
+                }
+            };
+            // Turn the palm towards the object while moving clear and approaching.
+            let rot = match facing {
+                Some(f) if f.norm() > 1e-9 => {
+                    rotate_towards(&prev, &hand_frame(&f.normalize(), &prev), opts.max_rot_rate * dt)
+                }
+                _ => prev,
+            };
+            state.last_rot = Some(rot);
+            state.waypoint = state.coverage.target().unwrap_or(0);
+            (ref_pos, rot, full * opts.approach_kp, full * opts.kr)
         }
         Phase::Recover => {
             let n = state.last_normal.unwrap_or_else(Vector3::x);

@@ -10,6 +10,7 @@
 //! torques never push an undesired contact further into the surface.
 mod arm_pose;
 mod controller;
+pub mod coverage;
 mod desired;
 mod enclose;
 mod error;
@@ -26,6 +27,7 @@ mod subchain;
 
 pub use arm_pose::{arm_pose_torque, joint_pd, ArmPoseOptions};
 pub use controller::{ArmTask, ControlOutput, Controller, ControllerState};
+pub use coverage::{CoverageStrategyOptions, Strategy};
 pub use desired::{exploration_velocity, DesiredPoint, DesiredReference};
 pub use enclose::{Enclose, EncloseMode, EncloseOptions};
 pub use error::ControlError;

@@ -4,6 +4,7 @@
 //! the format `palpate run --config FILE` reads and every log stores.
 use serde::{Deserialize, Serialize};
 
+use super::coverage::{CoverageStrategyOptions, Strategy};
 use super::ControlError;
 
 /// Options of the multi-contact controller (sections 3 and 4 of the paper).
@@ -132,6 +133,13 @@ pub struct ExplorationOptions {
     /// (the zero-stiffness line is commented out), which with `normal_pull` pulls the palm
     /// onto the surface.
     pub kp_normal: f64,
+    /// How the hand's targets are chosen: `waypoints` (the paper's, default) or
+    /// `coverage` (seek what the skin has not felt, [`super::coverage`]).
+    #[serde(skip_serializing_if = "Strategy::is_default")]
+    pub strategy: Strategy,
+    /// The coverage strategy's options (`[exploration.coverage]`).
+    #[serde(skip_serializing_if = "CoverageStrategyOptions::is_default")]
+    pub coverage: CoverageStrategyOptions,
 }
 
 impl Default for ExplorationOptions {
@@ -151,6 +159,8 @@ impl Default for ExplorationOptions {
             recover_gain: 0.01,
             normal_pull: 0.0,
             kp_normal: 0.0,
+            strategy: Strategy::default(),
+            coverage: CoverageStrategyOptions::default(),
         }
     }
 }
@@ -193,7 +203,7 @@ impl ControllerOptions {
             ("exploration.normal_pull", e.normal_pull),
             ("exploration.kp_normal", e.kp_normal),
         ];
-        for (key, v) in nonneg {
+        for (key, v) in nonneg.into_iter().chain(e.coverage.nonneg()) {
             if !v.is_finite() || v < 0.0 {
                 return Err(ControlError::InvalidOption {
                     key: key.into(),
@@ -209,7 +219,7 @@ impl ControllerOptions {
             ("exploration.waypoint_timeout", e.waypoint_timeout),
             ("exploration.max_rot_rate", e.max_rot_rate),
         ];
-        for (key, v) in positive {
+        for (key, v) in positive.into_iter().chain(e.coverage.positive()) {
             if !v.is_finite() || v <= 0.0 {
                 return Err(ControlError::InvalidOption {
                     key: key.into(),

@@ -175,6 +175,26 @@ pub fn log_status(path: &Path, req: &RunRequest) -> Result<Summary, String> {
     Ok(summary)
 }
 
+/// The exploration experiments' outcomes with their coverage milestones, from the log (a
+/// log whose coverage cannot be measured keeps its summary without it, and says why).
+fn with_coverage(opts: &ExperimentOptions, r: &GridRun, outcome: RunOutcome) -> RunOutcome {
+    if !matches!(opts.scenario, Scenario::Exp1 | Scenario::Exp3) {
+        return outcome;
+    }
+    let with = |mut s: Summary| {
+        match crate::recon::log_coverage_milestones(&r.log_path(&opts.out_dir)) {
+            Ok(m) => s.coverage = m,
+            Err(e) => eprintln!("warning: no coverage for {}: {e}", r.label()),
+        }
+        s
+    };
+    match outcome {
+        RunOutcome::Ran(s) => RunOutcome::Ran(with(s)),
+        RunOutcome::Skipped(s) => RunOutcome::Skipped(with(s)),
+        failed => failed,
+    }
+}
+
 fn bar(opts: &ExperimentOptions, len: usize, what: &str) -> ProgressBar {
     crate::progress::bar(opts.progress, len as u64, "runs", what)
 }
@@ -209,7 +229,7 @@ pub fn run_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, Expe
             },
         };
         bar.inc(1);
-        outcome
+        with_coverage(opts, r, outcome)
     });
     bar.finish_and_clear();
     let runs: Vec<(GridRun, RunOutcome)> = runs.into_iter().zip(outcomes).collect();
@@ -244,7 +264,7 @@ pub fn collect_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, 
             },
         };
         bar.inc(1);
-        outcome
+        with_coverage(opts, r, outcome)
     });
     bar.finish_and_clear();
     let runs: Vec<(GridRun, RunOutcome)> = runs.into_iter().zip(outcomes).collect();

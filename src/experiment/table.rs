@@ -65,6 +65,28 @@ pub struct GroupRow {
     pub max_force_n: PooledStats,
     /// Average contact force per step (N), steps with a contact.
     pub avg_force_n: PooledStats,
+    /// Coverage after 10, 25 and 50 s (mean and std over the runs; `n` is the number of
+    /// runs): exploration experiments only, left out of the JSON elsewhere.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coverage: Option<[PooledStats; 3]>,
+}
+
+/// Mean and std over the runs of each coverage milestone (`None` when no run has one).
+fn pooled_coverage(summaries: &[&crate::metrics::Summary]) -> Option<[PooledStats; 3]> {
+    let per_run: Vec<[Option<f64>; 3]> = summaries
+        .iter()
+        .filter_map(|s| s.coverage.map(|c| c.values()))
+        .collect();
+    if per_run.is_empty() {
+        return None;
+    }
+    Some(std::array::from_fn(|k| {
+        let parts: Vec<(u64, f64, f64)> = per_run
+            .iter()
+            .filter_map(|v| v[k].map(|x| (1, x, 0.0)))
+            .collect();
+        PooledStats::pool(&parts)
+    }))
 }
 
 type GroupKey = (String, String, String, Vec<(String, String)>);
@@ -124,6 +146,7 @@ pub fn results_table(runs: &[(GridRun, RunOutcome)]) -> Vec<GroupRow> {
                 contacts: PooledStats::pool(&contacts),
                 max_force_n: PooledStats::pool(&maxf),
                 avg_force_n: PooledStats::pool(&avgf),
+                coverage: pooled_coverage(&summaries),
             }
         })
         .collect()
@@ -152,6 +175,12 @@ pub fn to_csv(rows: &[GroupRow]) -> String {
     let mut s = String::from(
         "object,controller,hand,runs,failed,contacts_mean,contacts_std,max_force_mean_n,max_force_std_n,avg_force_mean_n,avg_force_std_n",
     );
+    let with_coverage = rows.iter().any(|r| r.coverage.is_some());
+    if with_coverage {
+        for t in crate::recon::COVERAGE_MILESTONES {
+            let _ = write!(s, ",coverage_{t}s_mean,coverage_{t}s_std");
+        }
+    }
     for k in &keys {
         let _ = write!(s, ",{}", csv_field(k));
     }
@@ -172,12 +201,28 @@ pub fn to_csv(rows: &[GroupRow]) -> String {
             r.avg_force_n.mean,
             r.avg_force_n.std
         );
+        if with_coverage {
+            for c in coverage_cells(r) {
+                match c {
+                    Some(c) => {
+                        let _ = write!(s, ",{:.4},{:.4}", c.mean, c.std);
+                    }
+                    None => s.push_str(",,"),
+                }
+            }
+        }
         for k in &keys {
             let _ = write!(s, ",{}", csv_field(r.sweep.get(k).map_or("", |v| v)));
         }
         s.push('\n');
     }
     s
+}
+
+/// A row's coverage milestones (`None` where no run reached the time).
+fn coverage_cells(r: &GroupRow) -> [Option<PooledStats>; 3] {
+    r.coverage
+        .map_or([None; 3], |c| c.map(|p| (p.n > 0).then_some(p)))
 }
 
 /// The table as Markdown, in the layout of the paper's Table 3; a swept table has one
@@ -188,17 +233,26 @@ pub fn to_markdown(rows: &[GroupRow]) -> String {
     for k in &keys {
         let _ = write!(s, " {k} |");
     }
-    s.push_str(" Runs | Contacts per step | Max force per step (N) | Avg force per step (N) |\n|---|---|---|");
+    s.push_str(" Runs | Contacts per step | Max force per step (N) | Avg force per step (N) |");
+    let with_coverage = rows.iter().any(|r| r.coverage.is_some());
+    if with_coverage {
+        s.push_str(" Coverage 10 s | Coverage 25 s | Coverage 50 s |");
+    }
+    s.push_str("\n|---|---|---|");
     for _ in &keys {
         s.push_str("---|");
     }
-    s.push_str("---|---|---|---|\n");
+    s.push_str("---|---|---|---|");
+    if with_coverage {
+        s.push_str("---|---|---|");
+    }
+    s.push('\n');
     for r in rows {
         let mut swept = String::new();
         for k in &keys {
             let _ = write!(swept, " {} |", r.sweep.get(k).map_or("", |v| v));
         }
-        let _ = writeln!(
+        let _ = write!(
             s,
             "| {} | {} | {} |{swept} {}{} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} |",
             r.object,
@@ -217,6 +271,17 @@ pub fn to_markdown(rows: &[GroupRow]) -> String {
             r.avg_force_n.mean,
             r.avg_force_n.std
         );
+        if with_coverage {
+            for c in coverage_cells(r) {
+                match c {
+                    Some(c) => {
+                        let _ = write!(s, " {:.1} ± {:.1} % |", 100.0 * c.mean, 100.0 * c.std);
+                    }
+                    None => s.push_str(" – |"),
+                }
+            }
+        }
+        s.push('\n');
     }
     s
 }

@@ -86,6 +86,10 @@ pub struct Summary {
     /// What the safety guard did.
     #[serde(default)]
     pub guard: GuardStats,
+    /// Coverage of the object after 10, 25 and 50 s, for the exploration experiments'
+    /// tables (filled by `palpate experiment` from the log; `None` elsewhere).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coverage: Option<crate::recon::CoverageMilestones>,
 }
 
 /// Accumulates a summary step by step.
@@ -186,6 +190,7 @@ impl SummaryBuilder {
             version: header.version.clone(),
             truncated,
             guard: self.guard.clone(),
+            coverage: None,
         }
     }
 }

@@ -3,7 +3,7 @@
 //!
 //! | figure     | runs                         | panels                                                     |
 //! |------------|------------------------------|------------------------------------------------------------|
-//! | `coverage` | any number, built-in objects | coverage (5 mm) over time, one line per run and the mean of each group (scenario, object, controller, hand) |
+//! | `coverage` | any number, built-in objects | coverage (5 mm) over time, one line per run and the mean of each group (scenario, object, controller, hand, exploration strategy) |
 //! | `fig11`    | exactly one                  | the cloud from the top (x–y), the front (x–z) and the side (y–z), coloured by height z |
 //! | `fig4`     | exactly one                  | the growing cloud at ¼, ½, ¾ and all of the run, front view (x–z), coloured by y |
 //!
@@ -55,6 +55,13 @@ fn subject(c: &LogCloud) -> String {
     format!("{} {} seed {}", h.scenario, h.object, h.seed)
 }
 
+/// The exploration strategy of a run (`waypoints` for logs whose options do not parse or
+/// predate the choice).
+fn strategy_of(c: &LogCloud) -> &'static str {
+    crate::scenario::RunConfig::from_log_toml(&c.header.options_toml)
+        .map_or("waypoints", |cfg| cfg.exploration.strategy.name())
+}
+
 /// Coverage over time per run, and the mean per group.
 pub fn coverage_figure(clouds: &[LogCloud]) -> PlotResult<Figure> {
     const FIG: &str = "coverage";
@@ -92,12 +99,13 @@ pub fn coverage_figure(clouds: &[LogCloud]) -> PlotResult<Figure> {
     }
     let mut series: Vec<TimeSeries> = Vec::new();
     let mut groups: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    let strategies: Vec<&str> = clouds.iter().map(strategy_of).collect();
     for (i, c) in clouds.iter().enumerate() {
         let h = &c.header;
         groups
             .entry(format!(
-                "{} {} {} {}",
-                h.scenario, h.object, h.controller, h.hand
+                "{} {} {} {} {}",
+                h.scenario, h.object, h.controller, h.hand, strategies[i]
             ))
             .or_default()
             .push(i);
@@ -115,9 +123,14 @@ pub fn coverage_figure(clouds: &[LogCloud]) -> PlotResult<Figure> {
             });
         }
     }
-    for (c, cov) in clouds.iter().zip(&runs) {
+    let mixed = strategies.iter().any(|s| *s != strategies[0]);
+    for ((c, cov), strategy) in clouds.iter().zip(&runs).zip(&strategies) {
         series.push(TimeSeries {
-            name: format!("seed {}", c.header.seed),
+            name: if mixed {
+                format!("{strategy} seed {}", c.header.seed)
+            } else {
+                format!("seed {}", c.header.seed)
+            },
             values: cov.iter().map(|&v| Some(v)).collect(),
         });
     }

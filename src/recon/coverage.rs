@@ -125,6 +125,48 @@ pub fn coverage_over_time(
         .collect())
 }
 
+/// The times at which runs report their coverage (s): the `coverage_10s`, `coverage_25s`
+/// and `coverage_50s` of `palpate recon --json` and of the experiment tables.
+pub const COVERAGE_MILESTONES: [f64; 3] = [10.0, 25.0, 50.0];
+
+/// Coverage by the points felt up to each of [`COVERAGE_MILESTONES`]; `None` for a time
+/// after the end of the run. Its JSON keys are a public interface.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CoverageMilestones {
+    /// Coverage after 10 s.
+    pub coverage_10s: Option<f64>,
+    /// Coverage after 25 s.
+    pub coverage_25s: Option<f64>,
+    /// Coverage after 50 s.
+    pub coverage_50s: Option<f64>,
+}
+
+impl CoverageMilestones {
+    /// The milestones of a run that lasted `run_end` seconds, whose tactile `points` were
+    /// felt at `times`.
+    pub fn compute(
+        ground_truth: &TriMesh,
+        points: &[[f64; 3]],
+        times: &[f64],
+        run_end: f64,
+        opts: &CoverageOptions,
+    ) -> Result<Self, ReconError> {
+        let v = coverage_over_time(ground_truth, points, times, &COVERAGE_MILESTONES, opts)?;
+        // A little slack: a 50 s run's last step is at 50 s minus one time step.
+        let at = |k: usize| (COVERAGE_MILESTONES[k] <= run_end + 0.01).then_some(v[k]);
+        Ok(CoverageMilestones {
+            coverage_10s: at(0),
+            coverage_25s: at(1),
+            coverage_50s: at(2),
+        })
+    }
+
+    /// The values in the order of [`COVERAGE_MILESTONES`].
+    pub fn values(&self) -> [Option<f64>; 3] {
+        [self.coverage_10s, self.coverage_25s, self.coverage_50s]
+    }
+}
+
 /// Online coverage: feed tactile points as they arrive, read the covered fraction at any
 /// time. Each sample is marked once; a point costs one radius query over the samples.
 #[derive(Debug)]

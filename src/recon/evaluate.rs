@@ -14,7 +14,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::cloud::PointCloud;
-use super::coverage::{coverage, CoverageOptions};
+use super::coverage::{coverage, CoverageMilestones, CoverageOptions};
 use super::distance::{mesh_distance, DistanceOptions};
 use super::error::ReconError;
 use super::io::read_mesh_file;
@@ -130,14 +130,20 @@ pub struct ReconReport {
     pub frame: CloudFrame,
     /// The truth's source, if any.
     pub truth: Option<TruthSource>,
+    /// Coverage after 10, 25 and 50 s (`coverage_10s`, ...; `null` without ground truth,
+    /// without contact times, or after the end of the run).
+    #[serde(flatten)]
+    pub milestones: CoverageMilestones,
 }
 
-/// The report of `mesh`, reconstructed from `cloud`, against `truth`.
+/// The report of `mesh`, reconstructed from `cloud` of a run that lasted `run_end`
+/// seconds, against `truth`.
 pub fn evaluate(
     cloud: &PointCloud,
     mesh: &TriMesh,
     frame: CloudFrame,
     truth: Option<&Truth>,
+    run_end: f64,
     cov: &CoverageOptions,
     dist: &DistanceOptions,
 ) -> Result<ReconReport, ReconError> {
@@ -153,9 +159,14 @@ pub fn evaluate(
         coverage_distance_mm: cov.distance * 1e3,
         frame,
         truth: truth.map(|t| t.source.clone()),
+        milestones: CoverageMilestones::default(),
     };
     if let Some(t) = truth {
         r.coverage = Some(coverage(&t.mesh, &cloud.points, cov)?);
+        if let Some(times) = &cloud.times {
+            r.milestones =
+                CoverageMilestones::compute(&t.mesh, &cloud.points, times, run_end, cov)?;
+        }
         let d = mesh_distance(mesh, &t.mesh, dist)?;
         r.chamfer_mm = Some(d.chamfer * 1e3);
         r.hausdorff_mm = Some(d.hausdorff * 1e3);
@@ -163,4 +174,24 @@ pub fn evaluate(
         r.truth_to_mesh_mm = Some(d.mean_b_to_a * 1e3);
     }
     Ok(r)
+}
+
+/// The coverage milestones of the run logged at `path` against its built-in object (see
+/// [`CoverageMilestones`]), with the default coverage options; `Ok(None)` when the log's
+/// object has no ground truth. The tactile points of a damaged log's intact steps count.
+pub fn log_coverage_milestones(path: &Path) -> Result<Option<CoverageMilestones>, String> {
+    let log = super::log_cloud::cloud_from_log(path).map_err(|e| e.to_string())?;
+    let Some(truth) = truth_for(&log.header, log.frame, None).map_err(|e| e.to_string())? else {
+        return Ok(None);
+    };
+    let times = log.cloud.times.clone().unwrap_or_default();
+    CoverageMilestones::compute(
+        &truth.mesh,
+        &log.cloud.points,
+        &times,
+        log.header.duration,
+        &CoverageOptions::default(),
+    )
+    .map(Some)
+    .map_err(|e| e.to_string())
 }

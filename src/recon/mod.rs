@@ -41,13 +41,18 @@ pub mod trim;
 pub mod voxel;
 
 pub use cloud::PointCloud;
-pub use coverage::{coverage, coverage_over_time, CoverageOptions, CoverageTracker};
+pub use coverage::{
+    coverage, coverage_over_time, CoverageMilestones, CoverageOptions, CoverageTracker,
+    COVERAGE_MILESTONES,
+};
 pub use distance::{
     mesh_distance, point_set_distance, points_mesh_distance, points_to_mesh_distances,
     DistanceOptions, DistanceSummary, MeshDistance,
 };
 pub use error::ReconError;
-pub use evaluate::{evaluate, truth_for, ReconReport, Truth, TruthError, TruthSource};
+pub use evaluate::{
+    evaluate, log_coverage_milestones, truth_for, ReconReport, Truth, TruthError, TruthSource,
+};
 pub use knn::PointIndex;
 pub use log_cloud::{
     cloud_from_log, recon_options_for_contacts, CloudFrame, LogCloud, LogCloudBuilder,
