@@ -84,8 +84,14 @@ fn the_waypoint_strategy_is_the_default_and_leaves_the_config_as_it_was() {
     assert!(t.contains("strategy = \"coverage\""), "{t}");
     assert_eq!(RunConfig::from_toml(&t).unwrap(), c);
     assert!(c.set("exploration.strategy", "random").is_err());
-    let e = c.set("exploration.coverage.voxel", "-1").unwrap_err().to_string();
+    let e = c
+        .set("exploration.coverage.voxel", "-1")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("exploration.coverage.voxel"), "{e}");
-    let e = c.set("exploration.coverage.directions", "0").unwrap_err().to_string();
+    let e = c
+        .set("exploration.coverage.directions", "0")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("exploration.coverage.directions"), "{e}");
 }

@@ -26,9 +26,10 @@
 //!   new voxels were felt in [`stuck_after`](CoverageStrategyOptions::stuck_after) seconds
 //!   (a local minimum: the hand wedged in a concavity, or rubbing the same patch), the target counts as failed,
 //!   the hand lifts off along the median normal for
-//!   [`lift_time`](CoverageStrategyOptions::lift_time), moves clear of the felt surface
-//!   to the new target's direction ([`transit_time`](CoverageStrategyOptions::transit_time)
-//!   at most), and approaches the centre from there until it touches again.
+//!   [`lift_time`](CoverageStrategyOptions::lift_time) and until the skin lets go, moves
+//!   round, clear of the felt surface, to the new target's direction
+//!   ([`transit_time`](CoverageStrategyOptions::transit_time) at most), and approaches the
+//!   centre from there until it touches again.
 //!
 //! The planner's state is a pure function of the controller's inputs, so a replay
 //! reproduces every target. Felt voxels sit in a hash set that is only queried, never
@@ -76,7 +77,7 @@ pub struct CoverageStrategyOptions {
     /// Direction cells around the centre. Default 96: cells about 21° across.
     pub directions: usize,
     /// Lowest elevation of a target direction (degrees above the centre's horizontal
-    /// plane). Default −15: the hand comes from above and cannot reach under the object.
+    /// plane). Default 20: the hand comes from above and cannot reach under the object.
     pub min_elevation_deg: f64,
     /// Distance of the target points beyond the farthest felt point (m). Default 0.05.
     pub target_margin: f64,
@@ -89,23 +90,28 @@ pub struct CoverageStrategyOptions {
     /// Cost of one failed attempt at a cell, in felt voxels. Default 40.
     pub fail_cost: f64,
     /// Fewer than [`stuck_voxels`](Self::stuck_voxels) new voxels felt in this long (s)
-    /// while in contact starts an escape. Default 3.
+    /// while in contact starts an escape. Default 2.5.
     pub stuck_after: f64,
-    /// See [`stuck_after`](Self::stuck_after); 1 means "no new voxel". Default 1.
+    /// See [`stuck_after`](Self::stuck_after); 1 means "no new voxel". Default 5: sliding
+    /// on slowly is not progress enough.
     pub stuck_voxels: usize,
-    /// Escape: time spent lifting off along the median normal (s). Default 0.8.
+    /// Escape: time spent lifting off along the median normal (s), and on until the skin
+    /// has let go, for at most three times as long. Default 0.8.
     pub lift_time: f64,
     /// Escape: longest time spent moving clear to the new target's direction (s).
     /// Default 3.
     pub transit_time: f64,
-    /// Escape: length of the reference step while lifting and moving clear (m).
-    /// Default 0.02.
+    /// Escape: length of the reference step while lifting off (m). Default 0.02.
     pub escape_gain: f64,
+    /// Escape: length of the reference step while moving round to the new direction (m):
+    /// with `exploration.approach_kp` it sets how fast the hand moves, and how hard it
+    /// touches what it meets on the way. Default 0.01.
+    pub transit_gain: f64,
     /// Escape: how far outside the farthest felt point the hand moves clear (m).
     /// Default 0.06.
     pub clearance: f64,
     /// Escape: length of the reference step while approaching the centre again (m): with
-    /// `exploration.approach_kp` it sets how hard the hand lands. Default 0.005.
+    /// `exploration.approach_kp` it sets how hard the hand lands. Default 0.002.
     pub landing_gain: f64,
 }
 
@@ -114,18 +120,19 @@ impl Default for CoverageStrategyOptions {
         CoverageStrategyOptions {
             voxel: 0.005,
             directions: 96,
-            min_elevation_deg: -15.0,
+            min_elevation_deg: 20.0,
             target_margin: 0.05,
             min_angle_deg: 25.0,
             angle_cost: 8.0,
             fail_cost: 40.0,
-            stuck_after: 3.0,
-            stuck_voxels: 1,
+            stuck_after: 2.5,
+            stuck_voxels: 5,
             lift_time: 0.8,
             transit_time: 3.0,
             escape_gain: 0.02,
+            transit_gain: 0.01,
             clearance: 0.06,
-            landing_gain: 0.005,
+            landing_gain: 0.002,
         }
     }
 }
@@ -137,7 +144,7 @@ impl CoverageStrategyOptions {
     }
 
     /// The options that must be finite and positive, by key (for validation).
-    pub fn positive(&self) -> [(&'static str, f64); 11] {
+    pub fn positive(&self) -> [(&'static str, f64); 12] {
         [
             ("exploration.coverage.voxel", self.voxel),
             ("exploration.coverage.target_margin", self.target_margin),
@@ -148,8 +155,12 @@ impl CoverageStrategyOptions {
             ("exploration.coverage.clearance", self.clearance),
             ("exploration.coverage.fail_cost", self.fail_cost),
             ("exploration.coverage.directions", self.directions as f64),
-            ("exploration.coverage.stuck_voxels", self.stuck_voxels as f64),
+            (
+                "exploration.coverage.stuck_voxels",
+                self.stuck_voxels as f64,
+            ),
             ("exploration.coverage.landing_gain", self.landing_gain),
+            ("exploration.coverage.transit_gain", self.transit_gain),
         ]
     }
 
@@ -227,11 +238,11 @@ pub fn fibonacci_sphere(n: usize) -> Vec<Vector3<f64>> {
         .collect()
 }
 
-/// A target cell is reached when the skin's direction is this close to it (rad): 0.7 of
+/// A target cell is reached when the skin's direction is this close to it (rad): 0.75 of
 /// the cells' spacing `√(4π/n)`, a little more than the largest distance from any direction
 /// to its nearest cell on the Fibonacci sphere.
 pub fn reach_angle(n: usize) -> f64 {
-    0.7 * (4.0 * std::f64::consts::PI / n as f64).sqrt()
+    0.75 * (4.0 * std::f64::consts::PI / n as f64).sqrt()
 }
 
 fn angle(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
@@ -416,7 +427,21 @@ impl CoverageState {
         let (stage, since) = self.escape?;
         self.separated |= contacts.is_empty();
         let next = match stage {
-            EscapeStage::Lift { .. } if t - since < o.lift_time => return Some(self.cmd(stage)),
+            // Lift for `lift_time`, and on until the skin is off the surface (at most three
+            // times as long: a hand that cannot let go explores on towards the new target
+            // rather than drag its fingers round the object).
+            EscapeStage::Lift { .. }
+                if t - since < o.lift_time
+                    || (!self.separated && t - since < 3.0 * o.lift_time) =>
+            {
+                return Some(self.cmd(stage))
+            }
+            EscapeStage::Lift { .. } if !self.separated => {
+                self.escape = None;
+                self.target_since = t;
+                self.restart_progress(t);
+                return None;
+            }
             EscapeStage::Lift { .. } => {
                 let k = self.target.unwrap_or_else(|| self.cell_of(from));
                 EscapeStage::Transit {
@@ -573,7 +598,10 @@ mod tests {
         };
         let k = s.target().expect("target");
         let dir = s.cell_dir(k).expect("dir");
-        assert!((to - dir * (0.1 + o.clearance)).norm() < 1e-6, "clear of the felt surface");
+        assert!(
+            (to - dir * (0.1 + o.clearance)).norm() < 1e-6,
+            "clear of the felt surface"
+        );
         s.transit_arrived(t);
         assert!(matches!(
             s.step(t + dt, &c, &skin, &[], None, 100.0, &o),
@@ -581,7 +609,15 @@ mod tests {
         ));
         let touch = vec![on_sphere(dir)];
         assert!(matches!(
-            s.step(t + 2.0 * dt, &c, &touch[0].pos, &touch, Some(&touch[0].normal), 100.0, &o),
+            s.step(
+                t + 2.0 * dt,
+                &c,
+                &touch[0].pos,
+                &touch,
+                Some(&touch[0].normal),
+                100.0,
+                &o
+            ),
             CoverageCommand::Track(_)
         ));
     }
@@ -596,7 +632,15 @@ mod tests {
         while t < 10.0 {
             let a: f64 = t * 0.5;
             let touch = vec![on_sphere(Vector3::new(a.cos(), a.sin(), 0.2))];
-            let cmd = s.step(t, &c, &touch[0].pos, &touch, Some(&touch[0].normal), 8.0, &o);
+            let cmd = s.step(
+                t,
+                &c,
+                &touch[0].pos,
+                &touch,
+                Some(&touch[0].normal),
+                8.0,
+                &o,
+            );
             assert!(matches!(cmd, CoverageCommand::Track(_)), "{t}: {cmd:?}");
             t += 0.001;
         }

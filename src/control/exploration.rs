@@ -332,7 +332,7 @@ pub fn exploration_step(
                     if (to - ee.pos).norm() < opts.waypoint_tolerance {
                         state.coverage.transit_arrived(t);
                     }
-                    let step = transit_step(&task.approach_target, &ee.pos, &to, o.escape_gain);
+                    let step = transit_step(&task.approach_target, &ee.pos, &to, o.transit_gain);
                     (ee.pos + step, Some(task.approach_target - to))
                 }
                 EscapeStage::Approach => {
@@ -343,9 +343,11 @@ pub fn exploration_step(
             };
             // Turn the palm towards the object while moving clear and approaching.
             let rot = match facing {
-                Some(f) if f.norm() > 1e-9 => {
-                    rotate_towards(&prev, &hand_frame(&f.normalize(), &prev), opts.max_rot_rate * dt)
-                }
+                Some(f) if f.norm() > 1e-9 => rotate_towards(
+                    &prev,
+                    &hand_frame(&f.normalize(), &prev),
+                    opts.max_rot_rate * dt,
+                ),
                 _ => prev,
             };
             state.last_rot = Some(rot);
