@@ -7,26 +7,38 @@
 //! [`RobotSpec`] ([`robot_spec`]) are derived; [`object`] describes objects as unions of
 //! [`Primitive`]s (`primitive.rs`) with their exact surface as a [`TriMesh`] (`mesh.rs`);
 //! objects whose pieces only approximate a concave shape keep an analytic [`Surface`]
-//! ([`cup`], [`pocketed_disk`], [`arched_box`]) for their ground truth.
+//! ([`cup`], [`pocketed_disk`], [`arched_box`]) for their ground truth. A user's mesh
+//! becomes an object through [`mesh_object`]: checked and repaired ([`mesh_repair`]),
+//! decomposed into convex hulls for MuJoCo ([`convex_decomposition`], [`hull`]), the mesh
+//! itself its truth; [`test_meshes`] generates meshes no built-in object resembles.
 //! Only [`World::load`] touches MuJoCo; nothing here does file I/O.
 pub mod arched_box;
 pub mod arm;
 mod body;
+pub mod convex_decomposition;
 pub mod cup;
 pub mod hand;
+pub mod hull;
 pub mod mesh;
+pub mod mesh_object;
+pub mod mesh_repair;
 mod mjcf;
 pub mod object;
 pub mod pocketed_disk;
 pub mod primitive;
 mod robot;
 pub mod surface;
+pub mod test_meshes;
 pub mod world;
 
 pub use arched_box::ArchedBox;
 pub use cup::{CupProfile, CupShape};
 pub use hand::{finger_count, finger_names};
+pub use convex_decomposition::{DecompositionOptions, DecompositionReport};
+pub use hull::ConvexHull;
 pub use mesh::TriMesh;
+pub use mesh_object::{EmbeddedMesh, MeshObjectError, MeshObjectOptions};
+pub use mesh_repair::{MeshError, MeshLimits, RepairReport};
 pub use object::{builtin_object, builtin_object_names, MeshOptions, ObjectSpec};
 pub use pocketed_disk::PocketedDisk;
 pub use primitive::{Primitive, SurfacePoint};

@@ -16,13 +16,19 @@
 //! whose union of pieces would give a ragged mesh (`mailbox`) carry an analytic
 //! [`Surface`]: it gives their collision pieces ([`ObjectSpec::from_surface`]) and their
 //! ground truth ([`ObjectSpec::truth_mesh`], [`ObjectSpec::sample_surface`]).
+//!
+//! A user mesh object ([`ObjectSpec::from_mesh`], built by
+//! [`MeshObjectOptions::object`](super::mesh_object::MeshObjectOptions::object)) has no
+//! primitives: its collision pieces are [`ConvexHull`]s and its truth is the mesh itself.
 use super::arched_box::ArchedBox;
 use super::cup::{CupProfile, CupShape};
+use super::hull::ConvexHull;
 use super::mesh::TriMesh;
 use super::pocketed_disk::PocketedDisk;
 use super::primitive::{Primitive, SurfacePoint};
 use super::surface::Surface;
 use super::ModelError;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -56,6 +62,14 @@ pub struct ObjectSpec {
     /// surface is the union of the primitives.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub surface: Option<Surface>,
+    /// Convex hulls, further collision pieces (a user mesh's convex decomposition); the
+    /// object is the union of these and the primitives.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hulls: Vec<ConvexHull>,
+    /// The exact surface as a mesh (a user mesh object's ground truth), which the hulls only
+    /// approximate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<TriMesh>,
 }
 
 /// Default mass of a user object (kg).
@@ -70,7 +84,31 @@ impl ObjectSpec {
             mass: DEFAULT_OBJECT_MASS,
             com: [0.0; 3],
             surface: None,
+            hulls: Vec::new(),
+            mesh: None,
         }
+    }
+
+    /// A user mesh object: `hulls` are its collision pieces, `truth` its exact surface; the
+    /// centre of mass is the uniform-density centroid of the solid `truth` encloses (of the
+    /// hulls when `truth` encloses no volume, as an open mesh).
+    pub fn from_mesh(
+        name: impl Into<String>,
+        truth: TriMesh,
+        hulls: Vec<ConvexHull>,
+        mass: f64,
+    ) -> Self {
+        let mut spec = ObjectSpec::new(name).mass(mass);
+        spec.hulls = hulls;
+        spec.com = if truth.signed_volume() > 0.0 {
+            truth.solid_centroid()
+        } else {
+            let mut union = TriMesh::default();
+            spec.hulls.iter().for_each(|h| union.append(&h.mesh()));
+            union.solid_centroid()
+        };
+        spec.mesh = Some(truth);
+        spec
     }
 
     /// An object given by its exact surface: the collision primitives are the surface's
@@ -83,6 +121,8 @@ impl ObjectSpec {
             mass,
             com: surface.mesh(0.005).solid_centroid(),
             surface: Some(surface),
+            hulls: Vec::new(),
+            mesh: None,
         }
     }
 
@@ -154,7 +194,7 @@ impl ObjectSpec {
 
     /// Whether `p` (object frame) is strictly inside the union.
     pub fn contains(&self, p: [f64; 3]) -> bool {
-        self.primitives.iter().any(|q| q.contains(p))
+        self.primitives.iter().any(|q| q.contains(p)) || self.hulls.iter().any(|h| h.contains(p))
     }
 
     /// Signed distance to the union's surface: exact outside and on the surface, a lower
@@ -163,6 +203,7 @@ impl ObjectSpec {
         self.primitives
             .iter()
             .map(|q| q.signed_distance(p))
+            .chain(self.hulls.iter().map(|h| h.signed_distance(p)))
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -172,6 +213,7 @@ impl ObjectSpec {
         self.primitives
             .iter()
             .map(|q| q.max_distance_from(c))
+            .chain(self.hulls.iter().map(|h| h.max_distance_from(c)))
             .fold(0.0, f64::max)
     }
 
@@ -194,6 +236,16 @@ impl ObjectSpec {
                 hi[k] = hi[k].max(b[k]);
             }
         }
+        let rot = UnitQuaternion::from_quaternion(Quaternion::new(quat[0], quat[1], quat[2], quat[3]));
+        for h in &self.hulls {
+            for p in &h.vertices {
+                let w = rot * Vector3::from(*p) + Vector3::from(pos);
+                for k in 0..3 {
+                    lo[k] = lo[k].min(w[k]);
+                    hi[k] = hi[k].max(w[k]);
+                }
+            }
+        }
         (lo, hi)
     }
 
@@ -214,6 +266,9 @@ impl ObjectSpec {
     /// another primitive. Vertices lie on the exact surface; along the intersection curves
     /// of a union the mesh is ragged by up to one triangle.
     pub fn truth_mesh_with(&self, opts: &MeshOptions) -> TriMesh {
+        if let Some(m) = &self.mesh {
+            return m.clone();
+        }
         if let Some(s) = &self.surface {
             return s.mesh(opts.max_edge);
         }
@@ -235,7 +290,7 @@ impl ObjectSpec {
     /// sag, below 0.02 mm, of the exact surface).
     pub fn sample_surface(&self, n: usize, seed: u64) -> Vec<SurfacePoint> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        if self.surface.is_some() {
+        if self.surface.is_some() || self.mesh.is_some() {
             return self.truth_mesh().sample(n, &mut rng);
         }
         let areas: Vec<f64> = self.primitives.iter().map(|p| p.area()).collect();
@@ -291,8 +346,8 @@ impl ObjectSpec {
     fn interior_cells(&self, n: usize) -> Vec<[f64; 3]> {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
-        for p in &self.primitives {
-            let (a, b) = p.aabb();
+        let boxes = self.primitives.iter().map(Primitive::aabb);
+        for (a, b) in boxes.chain(self.hulls.iter().map(ConvexHull::aabb)) {
             for k in 0..3 {
                 lo[k] = lo[k].min(a[k]);
                 hi[k] = hi[k].max(b[k]);

@@ -33,6 +33,9 @@ pub enum ModelError {
         /// The missing name.
         name: String,
     },
+    /// A user mesh object that cannot be built.
+    #[error(transparent)]
+    MeshObject(#[from] super::mesh_object::MeshObjectError),
 }
 
 /// The hand variants of the paper.

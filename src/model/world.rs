@@ -15,7 +15,8 @@
 //!   must carry 0.5 too for robot–object contacts to have μ = 0.5 (the Grasp Wrench Space
 //!   metrics use the same μ).
 //! - The object is a body named `object` without a joint (static) at the given world pose,
-//!   its geoms named `object_geom<k>`; for grasping it may instead be a free body
+//!   its geoms named `object_geom<k>` (a user mesh object's convex hulls are `mesh` geoms on
+//!   the `mesh` assets `object_hull<k>`); for grasping it may instead be a free body
 //!   ([`ObjectMount::Free`]) that the driver holds with a spring.
 use super::body::BodyDef;
 use super::mjcf::{ind, v3, v4};
@@ -80,6 +81,7 @@ pub fn world_xml_mounted(
     </default>
   </default>"#
     );
+    write_assets(&mut x, object);
     let _ = writeln!(x, "  <worldbody>");
     let _ = writeln!(
         x,
@@ -94,6 +96,19 @@ pub fn world_xml_mounted(
     let _ = writeln!(x, "  </actuator>");
     let _ = writeln!(x, "</mujoco>");
     x
+}
+
+/// The object's convex hulls as `mesh` assets `object_hull<k>` (nothing for an object
+/// without hulls, so that the MJCF of the built-in objects is unchanged).
+fn write_assets(x: &mut String, object: &ObjectSpec) {
+    if object.hulls.is_empty() {
+        return;
+    }
+    let _ = writeln!(x, "  <asset>");
+    for (k, h) in object.hulls.iter().enumerate() {
+        let _ = writeln!(x, "    {}", h.mjcf_asset(&format!("object_hull{k}")));
+    }
+    let _ = writeln!(x, "  </asset>");
 }
 
 fn write_robot(x: &mut String, robot: &BodyDef) {
@@ -138,6 +153,14 @@ fn write_object(
             x,
             r#"{i}  <geom name="object_geom{k}" {}/>"#,
             p.mjcf_attrs()
+        );
+    }
+    let n = object.primitives.len();
+    for k in 0..object.hulls.len() {
+        let _ = writeln!(
+            x,
+            r#"{i}  <geom name="object_geom{}" type="mesh" mesh="object_hull{k}"/>"#,
+            n + k
         );
     }
     let _ = writeln!(x, r#"{i}  <site name="object_origin" size="0.004"/>"#);

@@ -1,0 +1,236 @@
+//! Approximate convex decomposition of a user mesh into the convex pieces MuJoCo collides
+//! ([`ConvexHull`]s), with parry's VHACD (`parry3d_f64::transformation::vhacd`), and the
+//! decomposition's error against the mesh ([`DecompositionReport`]).
+//!
+//! MuJoCo collides the convex hull of every mesh geom, so a concave mesh given as one geom
+//! would be collided as its hull (a mug without its inside). VHACD voxelises the solid,
+//! splits it along planes until each part is nearly convex and returns the hull of each
+//! part, clipped to the original triangles (`compute_exact_convex_hulls`): the hulls hug the
+//! mesh's surface rather than the voxels'.
+//!
+//! The error report samples the hulls' union surface and measures how far it is from the
+//! mesh (where a contact against the hulls can lie off the true surface), samples the mesh
+//! and measures how far it is from the hulls' surface (outside: parts the hulls miss;
+//! inside: concavities they fill), and compares the volumes.
+use super::hull::ConvexHull;
+use super::mesh::TriMesh;
+use parry3d_f64::math::Point;
+use parry3d_f64::query::PointQuery;
+use parry3d_f64::transformation::vhacd::{VHACDParameters, VHACD};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Options of [`decompose`] (VHACD's parameters that matter here).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DecompositionOptions {
+    /// Voxels along the longest side of the mesh's box (default 64, VHACD's; the
+    /// decomposition's time grows with its cube).
+    pub resolution: u32,
+    /// Largest concavity of a part, as a fraction of the mesh's volume (default 0.0025:
+    /// a mug's handle and cavity come apart, where VHACD's 0.01 leaves the cavity filled).
+    pub concavity: f64,
+    /// Most hulls (default 64).
+    pub max_hulls: u32,
+    /// Surface samples of the error report (default 4000).
+    pub report_samples: usize,
+}
+
+impl Default for DecompositionOptions {
+    fn default() -> Self {
+        DecompositionOptions {
+            resolution: 64,
+            concavity: 0.0025,
+            max_hulls: 64,
+            report_samples: 4000,
+        }
+    }
+}
+
+impl DecompositionOptions {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(8..=256).contains(&self.resolution) {
+            return Err(format!(
+                "object_mesh.decomposition.resolution must be in 8..=256, got {}",
+                self.resolution
+            ));
+        }
+        if !(self.concavity > 0.0 && self.concavity <= 1.0) {
+            return Err(format!(
+                "object_mesh.decomposition.concavity must be in (0, 1], got {}",
+                self.concavity
+            ));
+        }
+        if self.max_hulls == 0 || self.max_hulls > 1024 {
+            return Err(format!(
+                "object_mesh.decomposition.max_hulls must be in 1..=1024, got {}",
+                self.max_hulls
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// How well the hulls fit the mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DecompositionReport {
+    /// Hulls.
+    pub hulls: usize,
+    /// Volume the mesh encloses (m³; meaningless for an open mesh).
+    pub mesh_volume: f64,
+    /// Sum of the hulls' volumes (m³; overlaps count twice).
+    pub hull_volume: f64,
+    /// Mean distance of the hulls' outer surface to the mesh (mm).
+    pub hull_to_mesh_mean_mm: f64,
+    /// Largest such distance (mm): how far a contact on the hulls can be from the truth.
+    pub hull_to_mesh_max_mm: f64,
+    /// Mean distance of the mesh to the hulls' union surface (mm).
+    pub mesh_to_hull_mean_mm: f64,
+    /// Largest such distance (mm): the deepest concavity the hulls fill.
+    pub mesh_to_hull_max_mm: f64,
+}
+
+impl DecompositionReport {
+    /// Volume of the hulls over the mesh's (1 for an exact decomposition).
+    pub fn volume_ratio(&self) -> f64 {
+        self.hull_volume / self.mesh_volume
+    }
+
+    /// One line for the user.
+    pub fn to_line(&self) -> String {
+        format!(
+            "{} convex hulls, volume {:.1} % of the mesh's; hull surface to mesh mean {:.2} mm, \
+             max {:.2} mm; mesh to hulls mean {:.2} mm, max {:.2} mm",
+            self.hulls,
+            100.0 * self.volume_ratio(),
+            self.hull_to_mesh_mean_mm,
+            self.hull_to_mesh_max_mm,
+            self.mesh_to_hull_mean_mm,
+            self.mesh_to_hull_max_mm
+        )
+    }
+}
+
+/// Why a mesh could not be decomposed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DecompositionError {
+    /// Options out of range.
+    #[error("{0}")]
+    Invalid(String),
+    /// VHACD returned no hull with volume.
+    #[error("the convex decomposition produced no hull with volume (is the mesh flat?)")]
+    NoHull,
+    /// parry refused the mesh for the error measurement.
+    #[error("cannot measure the decomposition: {0}")]
+    Measure(String),
+}
+
+fn points(vs: &[[f64; 3]]) -> Vec<Point<f64>> {
+    vs.iter().map(|p| Point::new(p[0], p[1], p[2])).collect()
+}
+
+/// The convex pieces of `mesh` (metres, closed and outward-facing for a faithful result).
+/// Deterministic: the same mesh and options give the same hulls.
+pub fn decompose(
+    mesh: &TriMesh,
+    opts: &DecompositionOptions,
+) -> Result<Vec<ConvexHull>, DecompositionError> {
+    opts.validate().map_err(DecompositionError::Invalid)?;
+    let params = VHACDParameters {
+        resolution: opts.resolution,
+        concavity: opts.concavity,
+        max_convex_hulls: opts.max_hulls,
+        ..VHACDParameters::default()
+    };
+    let pts = points(&mesh.vertices);
+    let vhacd = VHACD::decompose(&params, &pts, &mesh.faces, true);
+    let hulls: Vec<ConvexHull> = vhacd
+        .compute_exact_convex_hulls(&pts, &mesh.faces)
+        .into_iter()
+        .filter_map(|(vs, _)| {
+            let vs: Vec<[f64; 3]> = vs.iter().map(|p| [p.x, p.y, p.z]).collect();
+            ConvexHull::try_from_points(&vs).ok()
+        })
+        .collect();
+    if hulls.is_empty() {
+        return Err(DecompositionError::NoHull);
+    }
+    Ok(hulls)
+}
+
+fn parry_mesh(m: &TriMesh) -> Result<parry3d_f64::shape::TriMesh, DecompositionError> {
+    parry3d_f64::shape::TriMesh::new(points(&m.vertices), m.faces.clone())
+        .map_err(|e| DecompositionError::Measure(format!("{e:?}")))
+}
+
+fn mean_max(d: &[f64]) -> (f64, f64) {
+    let n = d.len().max(1) as f64;
+    (d.iter().sum::<f64>() / n * 1e3, d.iter().fold(0.0, |a: f64, &b| a.max(b)) * 1e3)
+}
+
+/// The error of `hulls` against `mesh` (seeded samples: deterministic).
+pub fn decomposition_report(
+    mesh: &TriMesh,
+    hulls: &[ConvexHull],
+    opts: &DecompositionOptions,
+) -> Result<DecompositionReport, DecompositionError> {
+    let n = opts.report_samples.max(1);
+    let mut rng = ChaCha8Rng::seed_from_u64(19);
+    let truth = parry_mesh(mesh)?;
+    // Samples of the union's outer surface: each hull's surface outside every other hull.
+    let mut union = TriMesh::default();
+    for h in hulls {
+        union.append(&h.mesh());
+    }
+    let on_union: Vec<[f64; 3]> = union
+        .sample(n * 2, &mut rng)
+        .into_iter()
+        .map(|s| s.pos)
+        .filter(|p| !hulls.iter().any(|h| h.signed_distance(*p) < -1e-7))
+        .take(n)
+        .collect();
+    let d_hull: Vec<f64> = on_union
+        .iter()
+        .map(|p| truth.distance_to_local_point(&Point::new(p[0], p[1], p[2]), false))
+        .collect();
+    // Distance of a mesh sample to the union's surface: outside every hull, the smallest
+    // distance to a hull (exact, with parry's convex shapes); inside, the depth below the
+    // surface of the hulls containing it (a lower bound for the union: a filled concavity).
+    let shapes: Vec<parry3d_f64::shape::ConvexPolyhedron> = hulls
+        .iter()
+        .filter_map(|h| {
+            parry3d_f64::shape::ConvexPolyhedron::from_convex_mesh(points(&h.vertices), &h.faces)
+        })
+        .collect();
+    let d_mesh: Vec<f64> = mesh
+        .sample(n, &mut rng)
+        .iter()
+        .map(|s| {
+            let depth = hulls
+                .iter()
+                .map(|h| -h.signed_distance(s.pos))
+                .fold(f64::NEG_INFINITY, f64::max);
+            if depth > 0.0 {
+                return depth;
+            }
+            let p = Point::new(s.pos[0], s.pos[1], s.pos[2]);
+            shapes
+                .iter()
+                .map(|c| c.distance_to_local_point(&p, true))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    let (hm, hx) = mean_max(&d_hull);
+    let (mm, mx) = mean_max(&d_mesh);
+    Ok(DecompositionReport {
+        hulls: hulls.len(),
+        mesh_volume: mesh.signed_volume(),
+        hull_volume: hulls.iter().map(ConvexHull::volume).sum(),
+        hull_to_mesh_mean_mm: hm,
+        hull_to_mesh_max_mm: hx,
+        mesh_to_hull_mean_mm: mm,
+        mesh_to_hull_max_mm: mx,
+    })
+}
