@@ -17,7 +17,8 @@
 //! - [`replay`], [`recon`], [`bag`]: replays through the controller, tactile reconstruction,
 //!   ROS bags; [`par`] the order-preserving parallel map they share, [`shard`] the stable
 //!   split of grids and log sets into the parts of a cluster job;
-//! - [`slurm`] writes (and submits) the SLURM batch scripts of a sharded experiment.
+//! - [`slurm`] writes (and submits) the SLURM batch scripts of a sharded experiment;
+//! - [`object_file`] loads a user's mesh file as an object (the decomposition's cache).
 // `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -31,6 +32,7 @@ pub mod log;
 pub mod mcap_scan;
 pub mod metrics;
 pub mod model;
+pub mod object_file;
 pub mod par;
 pub mod plot;
 pub mod progress;

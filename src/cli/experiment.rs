@@ -46,6 +46,8 @@ pub struct GridArgs {
     /// --set, separated by commas outside brackets and quotes).
     #[arg(long = "sweep", value_name = "KEY=V1,V2,...")]
     pub sweep: Vec<String>,
+    #[command(flatten)]
+    pub object_mesh: super::object::ObjectMeshArgs,
 }
 
 /// Arguments of `palpate experiment`.
@@ -92,7 +94,8 @@ pub fn options(
     quiet: bool,
 ) -> Result<ExperimentOptions, CliError> {
     let scenario: Scenario = g.experiment.parse().map_err(|e| CliError::from_err(&e))?;
-    let config = super::load_config(scenario, g.config.as_deref(), &g.set)?;
+    let mut config = super::load_config(scenario, g.config.as_deref(), &g.set)?;
+    super::object::resolve_object_mesh(scenario, &mut config, &g.object_mesh)?;
     let sweep = g
         .sweep
         .iter()

@@ -110,6 +110,8 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
         #[command(flatten)]
+        object_mesh: object::ObjectMeshArgs,
+        #[command(flatten)]
         live: live::LiveArgs,
         #[command(flatten)]
         robot: robot::RobotArgs,
@@ -183,7 +185,7 @@ enum Command {
     Golden(replay::GoldenCommand),
     /// Reconstruct a surface mesh from a log's tactile contacts; coverage and distances.
     Recon(recon::ReconArgs),
-    /// Built-in objects: export a ground-truth mesh.
+    /// Objects: export a built-in object's ground-truth mesh, generate a test mesh.
     #[command(subcommand)]
     Object(object::ObjectCommand),
     /// Write a log's per-step table (contacts, forces, phase) for other tools.
@@ -223,6 +225,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             json,
             quiet,
             set,
+            object_mesh,
             live,
             robot,
         } => run::run(run::RunArgs {
@@ -238,6 +241,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             json,
             quiet,
             set,
+            object_mesh,
             live,
             robot,
         }),

@@ -3,10 +3,12 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use palpate::model::mesh_object::split_pose;
+use palpate::object_file::read_mesh_object_file;
 use palpate::recon::io::{write_cloud_file, write_mesh_file};
 use palpate::recon::{
-    cloud_from_log, evaluate, recon_options_for_contacts, reconstruct, truth_for, CoverageOptions,
-    DistanceOptions, ReconReport,
+    cloud_from_log, evaluate, place_truth, recon_options_for_contacts, reconstruct, truth_for,
+    CoverageOptions, DistanceOptions, ReconReport, TruthSource,
 };
 
 use super::CliError;
@@ -28,8 +30,12 @@ pub struct ReconArgs {
     pub json: bool,
     /// Ground-truth mesh file (.ply, .obj, .stl) in the cloud's frame, instead of the
     /// built-in object named in the log.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "object_mesh")]
     pub truth: Option<PathBuf>,
+    /// A user object's mesh as the truth, in its own frame at --object-scale (placed at
+    /// --object-pose, else taken to be the logged object).
+    #[command(flatten)]
+    pub object_mesh: super::object::ObjectMeshArgs,
     /// Keep the whole closed surface instead of trimming it to the touched part.
     #[arg(long)]
     pub watertight: bool,
@@ -72,7 +78,20 @@ pub fn recon(a: ReconArgs) -> Result<(), CliError> {
         eprintln!("warning: {d} (the contacts of every intact step were used)");
     }
     // Before the (long) reconstruction, so that a bad truth file fails fast.
-    let truth = truth_for(&log.header, log.frame, a.truth.as_deref()).map_err(err)?;
+    let truth = match &a.object_mesh.object_mesh {
+        None => truth_for(&log.header, log.frame, a.truth.as_deref()).map_err(err)?,
+        Some(path) => {
+            let limits = palpate::model::MeshLimits::default();
+            let scale = a.object_mesh.object_scale.unwrap_or(1.0);
+            let file = read_mesh_object_file(path, scale, &limits).map_err(err)?;
+            for w in file.warnings() {
+                eprintln!("warning: {}: {w}", path.display());
+            }
+            let pose = a.object_mesh.pose()?.map(split_pose);
+            let source = TruthSource::ObjectMesh(path.clone());
+            Some(place_truth(file.mesh, pose, &log.header, log.frame, source))
+        }
+    };
     let mut opts = recon_options_for_contacts();
     opts.poisson.depth = a.depth;
     opts.poisson.watertight = a.watertight;

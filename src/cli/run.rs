@@ -19,6 +19,7 @@ pub struct RunArgs {
     pub json: bool,
     pub quiet: bool,
     pub set: Vec<String>,
+    pub object_mesh: super::object::ObjectMeshArgs,
     pub object: Option<String>,
     pub controller: String,
     pub live: super::live::LiveArgs,
@@ -32,6 +33,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     if a.log_dynamics {
         config.log.log_dynamics = true;
     }
+    super::object::resolve_object_mesh(scenario, &mut config, &a.object_mesh)?;
     let method: Method = a.controller.parse().map_err(|e| CliError::from_err(&e))?;
     if let Some(spec) = &a.robot.robot {
         if method != Method::Active || a.hand != "allegro" {

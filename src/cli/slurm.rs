@@ -90,6 +90,19 @@ fn experiment(a: SlurmExperimentArgs) -> Result<(), CliError> {
     for s in &a.grid.sweep {
         args.extend(["--sweep".to_string(), s.clone()]);
     }
+    let m = &a.grid.object_mesh;
+    if let Some(f) = &m.object_mesh {
+        args.extend([
+            "--object-mesh".to_string(),
+            absolute(f)?.display().to_string(),
+        ]);
+    }
+    if let Some(s) = m.object_scale {
+        args.extend(["--object-scale".to_string(), s.to_string()]);
+    }
+    if let Some(p) = &m.object_pose {
+        args.extend(["--object-pose".to_string(), p.clone()]);
+    }
     let program = std::env::current_exe()
         .map_err(|e| CliError(format!("cannot find the palpate executable: {e}")))?;
     let job = BatchJob {

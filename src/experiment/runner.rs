@@ -38,8 +38,19 @@ pub struct ExperimentOptions {
 
 impl ExperimentOptions {
     /// Every run of the experiment's grid with its sweep (all shards), in grid order.
+    /// With a mesh object (`config.object_mesh`) the grid's objects are that mesh (named
+    /// `mesh-<stem>` in the log names), each run once.
     pub fn grid(&self) -> Vec<GridRun> {
-        grid_with_sweep(self.scenario, self.seeds, &self.sweep)
+        let mut runs = grid_with_sweep(self.scenario, self.seeds, &self.sweep);
+        if let Some(m) = &self.config.object_mesh {
+            let name = m.name().replace(':', "-");
+            let mut seen = std::collections::HashSet::new();
+            runs.retain_mut(|r| {
+                r.object = name.clone();
+                seen.insert(r.log_name())
+            });
+        }
+        runs
     }
 
     /// The runs of [`Self::shard`] (all without one), in grid order.

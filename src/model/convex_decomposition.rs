@@ -8,8 +8,8 @@
 //! part, clipped to the original triangles (`compute_exact_convex_hulls`): the hulls hug the
 //! mesh's surface rather than the voxels'.
 //!
-//! The error report samples the hulls' union surface and measures how far it is from the
-//! mesh (where a contact against the hulls can lie off the true surface), samples the mesh
+//! The error report samples the hulls' surface where it bulges out of the mesh and measures
+//! how far it is from it (a contact there lies off the true surface), samples the mesh
 //! and measures how far it is from the hulls' surface (outside: parts the hulls miss;
 //! inside: concavities they fill), and compares the volumes.
 use super::hull::ConvexHull;
@@ -82,9 +82,10 @@ pub struct DecompositionReport {
     pub mesh_volume: f64,
     /// Sum of the hulls' volumes (m³; overlaps count twice).
     pub hull_volume: f64,
-    /// Mean distance of the hulls' outer surface to the mesh (mm).
+    /// Mean distance to the mesh of the hulls' surface where it lies outside the mesh (mm).
     pub hull_to_mesh_mean_mm: f64,
-    /// Largest such distance (mm): how far a contact on the hulls can be from the truth.
+    /// Largest such distance (mm): how far outside the true surface a contact on the hulls
+    /// can be.
     pub hull_to_mesh_max_mm: f64,
     /// Mean distance of the mesh to the hulls' union surface (mm).
     pub mesh_to_hull_mean_mm: f64,
@@ -161,13 +162,21 @@ pub fn decompose(
 }
 
 fn parry_mesh(m: &TriMesh) -> Result<parry3d_f64::shape::TriMesh, DecompositionError> {
-    parry3d_f64::shape::TriMesh::new(points(&m.vertices), m.faces.clone())
-        .map_err(|e| DecompositionError::Measure(format!("{e:?}")))
+    use parry3d_f64::shape::TriMeshFlags;
+    parry3d_f64::shape::TriMesh::with_flags(
+        points(&m.vertices),
+        m.faces.clone(),
+        TriMeshFlags::ORIENTED,
+    )
+    .map_err(|e| DecompositionError::Measure(format!("{e:?}")))
 }
 
 fn mean_max(d: &[f64]) -> (f64, f64) {
     let n = d.len().max(1) as f64;
-    (d.iter().sum::<f64>() / n * 1e3, d.iter().fold(0.0, |a: f64, &b| a.max(b)) * 1e3)
+    (
+        d.iter().sum::<f64>() / n * 1e3,
+        d.iter().fold(0.0, |a: f64, &b| a.max(b)) * 1e3,
+    )
 }
 
 /// The error of `hulls` against `mesh` (seeded samples: deterministic).
@@ -179,22 +188,26 @@ pub fn decomposition_report(
     let n = opts.report_samples.max(1);
     let mut rng = ChaCha8Rng::seed_from_u64(19);
     let truth = parry_mesh(mesh)?;
-    // Samples of the union's outer surface: each hull's surface outside every other hull.
-    let mut union = TriMesh::default();
-    for h in hulls {
-        union.append(&h.mesh());
+    // Samples of the hulls' surface that lie outside the mesh (and outside every other
+    // hull): where the hulls bulge out of the true solid, so that a contact there is off the
+    // true surface by the distance. (Hull surface inside the mesh is either inside the union,
+    // where parts were cut apart, or shrunk, which the mesh's samples below measure.)
+    let total: f64 = hulls.iter().map(|h| h.mesh().area()).sum();
+    let mut d_hull = Vec::with_capacity(n);
+    for (k, h) in hulls.iter().enumerate() {
+        let share = (n as f64 * h.mesh().area() / total).ceil() as usize;
+        for s in h.mesh().sample(share, &mut rng) {
+            let outer = hulls
+                .iter()
+                .enumerate()
+                .all(|(j, o)| j == k || o.signed_distance(s.pos) > -1e-9);
+            let p = Point::new(s.pos[0], s.pos[1], s.pos[2]);
+            let proj = truth.project_local_point(&p, true);
+            if outer && !proj.is_inside {
+                d_hull.push(nalgebra::distance(&p, &proj.point));
+            }
+        }
     }
-    let on_union: Vec<[f64; 3]> = union
-        .sample(n * 2, &mut rng)
-        .into_iter()
-        .map(|s| s.pos)
-        .filter(|p| !hulls.iter().any(|h| h.signed_distance(*p) < -1e-7))
-        .take(n)
-        .collect();
-    let d_hull: Vec<f64> = on_union
-        .iter()
-        .map(|p| truth.distance_to_local_point(&Point::new(p[0], p[1], p[2]), false))
-        .collect();
     // Distance of a mesh sample to the union's surface: outside every hull, the smallest
     // distance to a hull (exact, with parry's convex shapes); inside, the depth below the
     // surface of the hulls containing it (a lower bound for the union: a filled concavity).

@@ -49,7 +49,10 @@ pub struct ConvexHull {
 impl ConvexHull {
     /// The convex hull of `points`; an error when it has no volume (below 1e-12 m³).
     pub fn try_from_points(points: &[[f64; 3]]) -> Result<ConvexHull, HullError> {
-        let pts: Vec<Point3<f64>> = points.iter().map(|p| Point3::new(p[0], p[1], p[2])).collect();
+        let pts: Vec<Point3<f64>> = points
+            .iter()
+            .map(|p| Point3::new(p[0], p[1], p[2]))
+            .collect();
         let flat = |volume| HullError::Flat {
             points: points.len(),
             volume,
@@ -57,12 +60,11 @@ impl ConvexHull {
         if pts.len() < 4 {
             return Err(flat(0.0));
         }
-        let (vs, faces) = parry3d_f64::transformation::try_convex_hull(&pts).map_err(|e| {
-            HullError::Failed {
+        let (vs, faces) =
+            parry3d_f64::transformation::try_convex_hull(&pts).map_err(|e| HullError::Failed {
                 points: points.len(),
                 message: format!("{e:?}"),
-            }
-        })?;
+            })?;
         let hull = ConvexHull {
             vertices: vs.iter().map(|p| [p.x, p.y, p.z]).collect(),
             faces,
@@ -187,6 +189,9 @@ mod tests {
             [0.0, 1.0, 0.0],
             [1.0, 1.0, 0.0],
         ]);
-        assert!(matches!(e, Err(HullError::Flat { .. }) | Err(HullError::Failed { .. })));
+        assert!(matches!(
+            e,
+            Err(HullError::Flat { .. }) | Err(HullError::Failed { .. })
+        ));
     }
 }

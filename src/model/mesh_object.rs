@@ -145,9 +145,11 @@ impl MeshObjectOptions {
 
     /// The loaded object, or [`MeshObjectError::NotLoaded`].
     pub fn embedded(&self) -> Result<&EmbeddedMesh, MeshObjectError> {
-        self.embedded.as_ref().ok_or_else(|| MeshObjectError::NotLoaded {
-            file: self.file.clone(),
-        })
+        self.embedded
+            .as_ref()
+            .ok_or_else(|| MeshObjectError::NotLoaded {
+                file: self.file.clone(),
+            })
     }
 
     /// The object: the hulls as its collision pieces, the truth mesh as its surface.

@@ -116,10 +116,16 @@ impl RepairReport {
     pub fn warnings(&self, shared_vertices: bool) -> Vec<String> {
         let mut w = Vec::new();
         if self.merged_vertices > 0 && shared_vertices {
-            w.push(format!("merged {} duplicate vertices", self.merged_vertices));
+            w.push(format!(
+                "merged {} duplicate vertices",
+                self.merged_vertices
+            ));
         }
         if self.dropped_faces > 0 {
-            w.push(format!("dropped {} degenerate (zero-area) faces", self.dropped_faces));
+            w.push(format!(
+                "dropped {} degenerate (zero-area) faces",
+                self.dropped_faces
+            ));
         }
         if self.boundary_edges > 0 {
             w.push(format!(
@@ -154,7 +160,10 @@ pub fn mesh_aabb(mesh: &TriMesh) -> ([f64; 3], [f64; 3]) {
 /// Checks `mesh` against `limits` and repairs it: duplicate vertices merged, degenerate
 /// faces dropped, unreferenced vertices removed. The mesh is taken in metres (scale it
 /// first).
-pub fn repair_mesh(mesh: &TriMesh, limits: &MeshLimits) -> Result<(TriMesh, RepairReport), MeshError> {
+pub fn repair_mesh(
+    mesh: &TriMesh,
+    limits: &MeshLimits,
+) -> Result<(TriMesh, RepairReport), MeshError> {
     for (i, p) in mesh.vertices.iter().enumerate() {
         if let Some(&value) = p.iter().find(|x| !x.is_finite()) {
             return Err(MeshError::NonFinite { vertex: i, value });
@@ -331,7 +340,10 @@ mod tests {
     fn bad_meshes_are_errors_with_the_numbers() {
         let mut m = tet();
         m.vertices[2][1] = f64::NAN;
-        assert!(matches!(repair_mesh(&m, &MeshLimits::default()), Err(MeshError::NonFinite { vertex: 2, .. })));
+        assert!(matches!(
+            repair_mesh(&m, &MeshLimits::default()),
+            Err(MeshError::NonFinite { vertex: 2, .. })
+        ));
         let mut m = tet();
         m.vertices.iter_mut().for_each(|p| p[0] *= 100.0);
         let e = repair_mesh(&m, &MeshLimits::default()).unwrap_err();
@@ -347,6 +359,13 @@ mod tests {
         );
         let mut m = tet();
         m.faces[0][0] = 9;
-        assert!(matches!(repair_mesh(&m, &MeshLimits::default()), Err(MeshError::BadIndex { face: 0, index: 9, .. })));
+        assert!(matches!(
+            repair_mesh(&m, &MeshLimits::default()),
+            Err(MeshError::BadIndex {
+                face: 0,
+                index: 9,
+                ..
+            })
+        ));
     }
 }

@@ -32,9 +32,9 @@ pub mod test_meshes;
 pub mod world;
 
 pub use arched_box::ArchedBox;
+pub use convex_decomposition::{DecompositionOptions, DecompositionReport};
 pub use cup::{CupProfile, CupShape};
 pub use hand::{finger_count, finger_names};
-pub use convex_decomposition::{DecompositionOptions, DecompositionReport};
 pub use hull::ConvexHull;
 pub use mesh::TriMesh;
 pub use mesh_object::{EmbeddedMesh, MeshObjectError, MeshObjectOptions};

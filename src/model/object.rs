@@ -236,7 +236,8 @@ impl ObjectSpec {
                 hi[k] = hi[k].max(b[k]);
             }
         }
-        let rot = UnitQuaternion::from_quaternion(Quaternion::new(quat[0], quat[1], quat[2], quat[3]));
+        let rot =
+            UnitQuaternion::from_quaternion(Quaternion::new(quat[0], quat[1], quat[2], quat[3]));
         for h in &self.hulls {
             for p in &h.vertices {
                 let w = rot * Vector3::from(*p) + Vector3::from(pos);

@@ -94,17 +94,14 @@ pub fn mug_mesh(radius: f64, height: f64, wall: f64, segments: usize) -> TriMesh
     let point = |phi: f64, psi: f64| {
         let n1 = [phi.cos(), 0.0, phi.sin()];
         let r = bend + tube * psi.cos();
-        [
-            c[0] + r * n1[0],
-            c[1] + tube * psi.sin(),
-            c[2] + r * n1[2],
-        ]
+        [c[0] + r * n1[0], c[1] + tube * psi.sin(), c[2] + r * n1[2]]
     };
     let angle = |i: usize| -phi0 + 2.0 * phi0 * i as f64 / (na - 1) as f64;
     let mut h = TriMesh::default();
     for i in 0..na {
         for j in 0..nt {
-            h.vertices.push(point(angle(i), 2.0 * PI * j as f64 / nt as f64));
+            h.vertices
+                .push(point(angle(i), 2.0 * PI * j as f64 / nt as f64));
         }
     }
     let id = |i: usize, j: usize| (i * nt + j) as u32;
@@ -154,7 +151,11 @@ mod tests {
         assert!(m.is_closed());
         let vol = 2.0 * PI * PI * r0 * r1 * r1;
         let area = 4.0 * PI * PI * r0 * r1;
-        assert!((m.signed_volume() - vol).abs() / vol < 0.01, "{}", m.signed_volume());
+        assert!(
+            (m.signed_volume() - vol).abs() / vol < 0.01,
+            "{}",
+            m.signed_volume()
+        );
         assert!((m.area() - area).abs() / area < 0.01);
     }
 
@@ -163,7 +164,11 @@ mod tests {
         let m = mug_mesh(0.04, 0.1, 0.005, 48);
         assert!(m.is_closed(), "mug mesh has cracks");
         let cup = PI * (0.04f64.powi(2) * 0.1 - 0.035f64.powi(2) * 0.095);
-        assert!(m.signed_volume() > cup * 0.98, "{} vs cup {cup}", m.signed_volume());
+        assert!(
+            m.signed_volume() > cup * 0.98,
+            "{} vs cup {cup}",
+            m.signed_volume()
+        );
         let (lo, hi) = super::super::mesh_repair::mesh_aabb(&m);
         assert!(hi[0] > 0.04 + 0.03 && lo[0] < -0.039 && hi[2] <= 0.1 + 1e-12);
     }

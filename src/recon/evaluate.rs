@@ -1,7 +1,8 @@
 //! Comparing what was felt with the ground truth: the [`ReconReport`] of a reconstructed
 //! run (coverage of the truth by the tactile points, Chamfer and Hausdorff distances
 //! between the reconstructed surface and the truth), and where the truth comes from
-//! ([`Truth`]: a built-in object's mesh by the log's object name, or a mesh file).
+//! ([`Truth`]: a built-in object's mesh by the log's object name, the mesh a mesh-object
+//! log embeds, a user object's mesh file at its scale and pose, or a mesh file as it is).
 //!
 //! Built-in objects' meshes are in the object's frame, the frame of a [`LogCloud`] in
 //! [`CloudFrame::Object`]. A cloud in the world frame (a log without object pose) is
@@ -22,6 +23,7 @@ use super::log_cloud::{pose_rotation, CloudFrame};
 use crate::log::RunHeader;
 use crate::model::builtin_object;
 use crate::model::mesh::TriMesh;
+use crate::model::{EmbeddedMesh, MeshObjectOptions};
 
 /// Where a ground-truth mesh came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,8 +31,12 @@ use crate::model::mesh::TriMesh;
 pub enum TruthSource {
     /// The built-in object of this name.
     Builtin(String),
-    /// A mesh file.
+    /// A mesh file, in the cloud's frame.
     File(PathBuf),
+    /// The mesh object embedded in the log (`[object_mesh]` of its options), by name.
+    Embedded(String),
+    /// A user object's mesh file (`--object-mesh`), scaled and placed.
+    ObjectMesh(PathBuf),
 }
 
 /// A ground-truth surface.
@@ -88,6 +94,16 @@ pub fn truth_for(
             source: TruthSource::File(path.to_path_buf()),
         }));
     }
+    if let Some(m) = logged_object_mesh(header) {
+        let mesh = m.truth.clone();
+        return Ok(Some(place_truth(
+            mesh,
+            None,
+            header,
+            frame,
+            TruthSource::Embedded(header.object.clone()),
+        )));
+    }
     let Ok(spec) = builtin_object(&header.object) else {
         return Ok(None);
     };
@@ -102,6 +118,41 @@ pub fn truth_for(
         mesh,
         source: TruthSource::Builtin(header.object.clone()),
     }))
+}
+
+/// The mesh object a log's options embed (`[object_mesh]`), if any.
+pub fn logged_object_mesh(header: &RunHeader) -> Option<EmbeddedMesh> {
+    let table: toml::Table = toml::from_str(&header.options_toml).ok()?;
+    let m: MeshObjectOptions = table.get("object_mesh")?.clone().try_into().ok()?;
+    m.embedded
+}
+
+/// A truth `mesh` given in an object's own frame, placed for a cloud of the run `header` in
+/// `frame`: with `pose` (the object's world pose, e.g. `--object-pose`), a cloud in the world
+/// frame gets the mesh at `pose` and a cloud in the object frame the mesh at `pose` relative
+/// to the header's object pose; without, the mesh is taken to be the logged object's
+/// (placed at the header's pose for a world-frame cloud).
+pub fn place_truth(
+    mut mesh: TriMesh,
+    pose: Option<([f64; 3], [f64; 4])>,
+    header: &RunHeader,
+    frame: CloudFrame,
+    source: TruthSource,
+) -> Truth {
+    let v = |p: [f64; 3]| Vector3::new(p[0], p[1], p[2]);
+    let logged = pose_rotation(header.object_quat).map(|r| (r, v(header.object_pos)));
+    let given = pose.and_then(|(p, q)| pose_rotation(q).map(|r| (r, v(p))));
+    match (frame, given, logged) {
+        (CloudFrame::World, Some((r, t)), _) | (CloudFrame::World, None, Some((r, t))) => {
+            mesh.transform(&r, t)
+        }
+        (CloudFrame::Object, Some((r, t)), Some((lr, lt))) => {
+            let inv = lr.inverse();
+            mesh.transform(&(inv * r), inv * (t - lt))
+        }
+        _ => {}
+    }
+    Truth { mesh, source }
 }
 
 /// The figures of `palpate recon` (its JSON keys are a public interface).

@@ -47,7 +47,10 @@ pub use distance::{
     DistanceOptions, DistanceSummary, MeshDistance,
 };
 pub use error::ReconError;
-pub use evaluate::{evaluate, truth_for, ReconReport, Truth, TruthError, TruthSource};
+pub use evaluate::{
+    evaluate, logged_object_mesh, place_truth, truth_for, ReconReport, Truth, TruthError,
+    TruthSource,
+};
 pub use knn::PointIndex;
 pub use log_cloud::{
     cloud_from_log, recon_options_for_contacts, CloudFrame, LogCloud, LogCloudBuilder,

@@ -324,6 +324,11 @@ pub struct RunConfig {
     /// The safety guard between the controller and the robot, simulated or real
     /// (`[safety]`).
     pub safety: crate::safety::GuardOptions,
+    /// A user mesh as the scenario's object (`[object_mesh]`, `--object-mesh`); absent: the
+    /// scenario's built-in object. Once loaded it embeds the object (mesh and hulls), so
+    /// the log that stores this configuration carries its object.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub object_mesh: Option<crate::model::MeshObjectOptions>,
 }
 
 /// Recursively overlays `over` onto `base` (tables merge, other values replace).
@@ -488,6 +493,9 @@ impl RunConfig {
         cfg.exp3.validate().map_err(ConfigError::Invalid)?;
         cfg.exp4.validate().map_err(ConfigError::Invalid)?;
         cfg.safety.validate().map_err(ConfigError::Invalid)?;
+        if let Some(m) = &cfg.object_mesh {
+            m.validate().map_err(ConfigError::Invalid)?;
+        }
         Ok(cfg)
     }
 

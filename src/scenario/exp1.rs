@@ -6,7 +6,9 @@ use rand_chacha::ChaCha8Rng;
 
 use super::Setup;
 use crate::control::{ArmTask, ExploreTask};
-use crate::model::{builtin_object, HandKind, LinkPart, ModelError, RobotSpec, World};
+use crate::model::{
+    builtin_object, HandKind, LinkPart, MeshObjectOptions, ModelError, ObjectSpec, RobotSpec, World,
+};
 use crate::scenario::{Exp1Options, RunConfig};
 
 /// The orientation of the end-effector with the palm facing down and the fingers pointing
@@ -43,23 +45,58 @@ pub fn waypoints(c: &Vector3<f64>, o: &Exp1Options, rng: &mut ChaCha8Rng) -> Vec
         .collect()
 }
 
-/// Builds Exp 1 for a hand; `rng` is seeded with the run's seed.
+/// Builds Exp 1 for a hand; `rng` is seeded with the run's seed. With a user mesh object
+/// (`cfg.object_mesh`) it explores that instead of `spheres` ([`mesh_in_place_of`]).
 pub fn setup(hand: HandKind, cfg: &RunConfig, rng: &mut ChaCha8Rng) -> Result<Setup, ModelError> {
-    let c = Vector3::from(cfg.exp1.object_pos);
-    explore_setup(hand, "spheres", &cfg.exp1, Some(c), rng)
+    let spheres = builtin_object("spheres")?;
+    let identity = [1.0, 0.0, 0.0, 0.0];
+    match &cfg.object_mesh {
+        None => {
+            let c = Vector3::from(cfg.exp1.object_pos);
+            let pose = (cfg.exp1.object_pos, identity);
+            explore_setup(hand, spheres, pose, &cfg.exp1, Some(c), rng)
+        }
+        Some(m) => {
+            let mut o = cfg.exp1.clone();
+            let clearance = o.waypoint_radius - max_half_extent(&spheres);
+            let (spec, pose) = mesh_in_place_of(m, &spheres, (o.object_pos, identity))?;
+            o.waypoint_radius = max_half_extent(&spec) + clearance;
+            explore_setup(hand, spec, pose, &o, None, rng)
+        }
+    }
 }
 
-/// An exploration of `object` in the manner of Exp 1 (also used by Exp 3), around `centre`
-/// (default: the centre of the object's bounding box).
+/// The largest half side of an object's bounding box in its own frame (m).
+pub fn max_half_extent(spec: &ObjectSpec) -> f64 {
+    let (lo, hi) = spec.world_aabb([0.0; 3], [1.0, 0.0, 0.0, 0.0]);
+    (0..3).map(|k| (hi[k] - lo[k]) / 2.0).fold(0.0, f64::max)
+}
+
+/// A user mesh object in place of the scenario's `builtin` object at `pose`, and its world
+/// pose: the one the options give, else unrotated with the centre of its bounding box at
+/// the centre of `builtin`'s.
+pub fn mesh_in_place_of(
+    m: &MeshObjectOptions,
+    builtin: &ObjectSpec,
+    pose: ([f64; 3], [f64; 4]),
+) -> Result<(ObjectSpec, ([f64; 3], [f64; 4])), ModelError> {
+    let (lo, hi) = builtin.world_aabb(pose.0, pose.1);
+    let centre: [f64; 3] = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
+    let spec = m.object()?;
+    Ok((spec, m.placement(centre)?))
+}
+
+/// An exploration of `object` placed at `pose` in the manner of Exp 1 (also used by
+/// Exp 3), around `centre` (default: the centre of the object's bounding box).
 pub fn explore_setup(
     hand: HandKind,
-    object: &str,
+    object: ObjectSpec,
+    pose: ([f64; 3], [f64; 4]),
     o: &Exp1Options,
     centre: Option<Vector3<f64>>,
     rng: &mut ChaCha8Rng,
 ) -> Result<Setup, ModelError> {
-    let object = builtin_object(object)?;
-    let mut world = World::new(hand, object, o.object_pos, [1.0, 0.0, 0.0, 0.0]);
+    let mut world = World::new(hand, object, pose.0, pose.1);
     set_thumb_posture(&mut world.robot, &o.thumb_posture);
     let (lo, hi) = world.object_aabb();
     // The object's centre: its bounding box's, so that a shape whose origin is at its base

@@ -3,7 +3,7 @@
 //! limits) and `hand2` (five fingers).
 use rand_chacha::ChaCha8Rng;
 
-use super::exp1::explore_setup;
+use super::exp1::{explore_setup, max_half_extent, mesh_in_place_of};
 use super::Setup;
 use crate::model::{builtin_object, HandKind, ModelError};
 use crate::scenario::RunConfig;
@@ -15,7 +15,8 @@ pub const OBJECTS: [&str; 2] = ["create", "mailbox"];
 pub const HANDS: [HandKind; 2] = [HandKind::Hand1, HandKind::Hand2];
 
 /// Builds Exp 3 on `object` for a hand: the Exp 1 exploration with the object's own
-/// placement, waypoints at a radius fitted to its size.
+/// placement, waypoints at a radius fitted to its size. A user mesh object
+/// (`cfg.object_mesh`) takes the place of `object`, its waypoints fitted to its size.
 pub fn setup(
     hand: HandKind,
     object: &str,
@@ -28,16 +29,14 @@ pub fn setup(
         "mailbox" => o3.mailbox_pos,
         _ => o3.create_pos,
     };
-    let spec = builtin_object(object)?;
-    let (lo, hi) = spec.world_aabb([0.0; 3], [1.0, 0.0, 0.0, 0.0]);
-    let half = [
-        (hi[0] - lo[0]) / 2.0,
-        (hi[1] - lo[1]) / 2.0,
-        (hi[2] - lo[2]) / 2.0,
-    ];
-    o.waypoint_radius = half[0].max(half[1]).max(half[2]) + 0.06;
+    let mut spec = builtin_object(object)?;
+    let mut pose = (o.object_pos, [1.0, 0.0, 0.0, 0.0]);
+    if let Some(m) = &cfg.object_mesh {
+        (spec, pose) = mesh_in_place_of(m, &spec, pose)?;
+    }
+    o.waypoint_radius = max_half_extent(&spec) + 0.06;
     o.waypoints = o3.waypoints;
     o.jitter = o3.jitter;
     o.start_height = o3.start_height;
-    explore_setup(hand, object, &o, None, rng)
+    explore_setup(hand, spec, pose, &o, None, rng)
 }

@@ -72,6 +72,13 @@ impl Scenario {
         }
     }
 
+    /// Whether a user mesh object (`object_mesh`) can replace the scenario's object: the
+    /// explorations Exp 1 and Exp 3 (Exp 2's cup schedule and Exp 4's grasp plans are built
+    /// for their objects).
+    pub fn takes_mesh_object(self) -> bool {
+        matches!(self, Scenario::Exp1 | Scenario::Exp3)
+    }
+
     /// The hand controllers the scenario accepts.
     pub fn methods(self) -> &'static [Method] {
         match self {
@@ -444,9 +451,24 @@ pub fn setup(req: &RunRequest) -> Result<(Setup, Option<Plan>), RunError> {
             names.join(", ")
         )));
     }
+    if let Some(m) = &req.config.object_mesh {
+        if !req.scenario.takes_mesh_object() {
+            return Err(RunError::Invalid(format!(
+                "a mesh object (object_mesh, --object-mesh) is explored by exp1 and exp3, not {}",
+                req.scenario.name()
+            )));
+        }
+        // A replay names the mesh object; a run may name the built-in object it replaces.
+        if object.starts_with(crate::model::mesh_object::MESH_OBJECT_PREFIX) && object != m.name() {
+            return Err(RunError::Invalid(format!(
+                "the request names object '{object}' but its object_mesh is '{}'",
+                m.name()
+            )));
+        }
+    }
     match req.scenario {
         Scenario::Exp1 => {
-            if object != "spheres" {
+            if object != "spheres" && req.config.object_mesh.is_none() {
                 return Err(RunError::Invalid(format!(
                     "exp1 explores 'spheres', not '{object}'"
                 )));
@@ -457,7 +479,14 @@ pub fn setup(req: &RunRequest) -> Result<(Setup, Option<Plan>), RunError> {
             let (s, plan) = exp2::setup(req.hand, &object, &req.config, &mut rng)?;
             Ok((s, Some(Plan::Cup(Box::new(plan)))))
         }
-        Scenario::Exp3 => Ok((exp3::setup(req.hand, &object, &req.config, &mut rng)?, None)),
+        Scenario::Exp3 => {
+            // A mesh object takes the place (and the placement) of `create`.
+            let placed = match req.config.object_mesh {
+                Some(_) => exp3::OBJECTS[0],
+                None => object.as_str(),
+            };
+            Ok((exp3::setup(req.hand, placed, &req.config, &mut rng)?, None))
+        }
         Scenario::Exp4a | Scenario::Exp4b => {
             let perturb = req.scenario == Scenario::Exp4b;
             let (s, plan) = exp4::setup(req.hand, &object, &req.config.exp4, perturb, &mut rng)?;

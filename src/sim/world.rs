@@ -574,20 +574,47 @@ impl Sim {
                 MjtGeomBase::mjGEOM_BOX => ("box", [2.0 * s[0], 2.0 * s[1], 2.0 * s[2]]),
                 MjtGeomBase::mjGEOM_ELLIPSOID => ("sphere", [2.0 * s[0], 2.0 * s[1], 2.0 * s[2]]),
                 MjtGeomBase::mjGEOM_PLANE => ("box", [4.0, 4.0, 0.001]),
+                MjtGeomBase::mjGEOM_MESH => ("mesh", [1.0; 3]),
                 _ => continue,
             };
             let c = model.geom_rgba()[g];
             let b = model.geom_bodyid()[g] as usize;
+            let triangles = if kind == "mesh" {
+                mesh_triangles(model, model.geom_dataid()[g])
+            } else {
+                Vec::new()
+            };
             bodies[b].primitives.push(ScenePrimitive {
                 kind: kind.to_string(),
                 pos: model.geom_pos()[g],
                 quat: model.geom_quat()[g],
                 size,
                 rgba: [c[0] as f64, c[1] as f64, c[2] as f64, c[3] as f64],
-                triangles: Vec::new(),
+                triangles,
             });
         }
         bodies.retain(|b| !b.name.is_empty() && !b.primitives.is_empty());
         bodies
     }
+}
+
+/// The triangles of MuJoCo mesh `id` (three corners each, in the mesh's frame, the geom's
+/// frame of a mesh geom); none for an invalid id.
+fn mesh_triangles(model: &MjModel, id: i32) -> Vec<[f64; 3]> {
+    let Ok(m) = usize::try_from(id) else {
+        return Vec::new();
+    };
+    if m >= model.ffi().nmesh as usize {
+        return Vec::new();
+    }
+    let (va, fa) = (
+        model.mesh_vertadr()[m] as usize,
+        model.mesh_faceadr()[m] as usize,
+    );
+    let nf = model.mesh_facenum()[m] as usize;
+    let verts = model.mesh_vert();
+    model.mesh_face()[fa..fa + nf]
+        .iter()
+        .flat_map(|f| f.map(|k| verts[va + k as usize].map(f64::from)))
+        .collect()
 }
