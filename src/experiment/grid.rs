@@ -29,7 +29,8 @@ pub struct GridRun {
 
 impl GridRun {
     /// The run's log file name:
-    /// `<exp>_<object>_<controller>_<hand>[_c<k>][_<key>=<value>...]_s<seed>.mcap`.
+    /// `<exp>_<object>_<controller>_<hand>[_c<k>][_<key>=<value>...]_s<seed>.mcap` (a `:` of
+    /// the object name, as in `mesh:mug`, becomes `-`).
     pub fn log_name(&self) -> String {
         let c = self
             .configuration
@@ -43,7 +44,7 @@ impl GridRun {
         format!(
             "{}_{}_{}_{}{c}{sweep}_s{}.mcap",
             self.scenario.name(),
-            self.object,
+            self.object.replace(':', "-"),
             self.method.name(),
             self.hand.name(),
             self.seed
@@ -78,7 +79,7 @@ impl GridRun {
         format!(
             "{} {} {} {}{c}{sweep} seed {}",
             self.scenario.name(),
-            self.object,
+            self.object.replace(':', "-"),
             self.method.name(),
             self.hand.name(),
             self.seed

@@ -38,12 +38,12 @@ pub struct ExperimentOptions {
 
 impl ExperimentOptions {
     /// Every run of the experiment's grid with its sweep (all shards), in grid order.
-    /// With a mesh object (`config.object_mesh`) the grid's objects are that mesh (named
-    /// `mesh-<stem>` in the log names), each run once.
+    /// With a mesh object (`config.object_mesh`) the grid's objects are that mesh
+    /// (`mesh:<stem>`, `mesh-<stem>` in the log names), each run once.
     pub fn grid(&self) -> Vec<GridRun> {
         let mut runs = grid_with_sweep(self.scenario, self.seeds, &self.sweep);
         if let Some(m) = &self.config.object_mesh {
-            let name = m.name().replace(':', "-");
+            let name = m.name();
             let mut seen = std::collections::HashSet::new();
             runs.retain_mut(|r| {
                 r.object = name.clone();

@@ -66,6 +66,9 @@ pub fn setup(hand: HandKind, cfg: &RunConfig, rng: &mut ChaCha8Rng) -> Result<Se
     }
 }
 
+/// An object's world pose: position (m) and orientation `(w, x, y, z)`.
+pub type ObjectPose = ([f64; 3], [f64; 4]);
+
 /// The largest half side of an object's bounding box in its own frame (m).
 pub fn max_half_extent(spec: &ObjectSpec) -> f64 {
     let (lo, hi) = spec.world_aabb([0.0; 3], [1.0, 0.0, 0.0, 0.0]);
@@ -78,8 +81,8 @@ pub fn max_half_extent(spec: &ObjectSpec) -> f64 {
 pub fn mesh_in_place_of(
     m: &MeshObjectOptions,
     builtin: &ObjectSpec,
-    pose: ([f64; 3], [f64; 4]),
-) -> Result<(ObjectSpec, ([f64; 3], [f64; 4])), ModelError> {
+    pose: ObjectPose,
+) -> Result<(ObjectSpec, ObjectPose), ModelError> {
     let (lo, hi) = builtin.world_aabb(pose.0, pose.1);
     let centre: [f64; 3] = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
     let spec = m.object()?;
@@ -91,7 +94,7 @@ pub fn mesh_in_place_of(
 pub fn explore_setup(
     hand: HandKind,
     object: ObjectSpec,
-    pose: ([f64; 3], [f64; 4]),
+    pose: ObjectPose,
     o: &Exp1Options,
     centre: Option<Vector3<f64>>,
     rng: &mut ChaCha8Rng,
