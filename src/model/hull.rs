@@ -125,15 +125,7 @@ impl ConvexHull {
 
     /// Axis-aligned bounding box `(min, max)`.
     pub fn aabb(&self) -> ([f64; 3], [f64; 3]) {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for p in &self.vertices {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-        (lo, hi)
+        super::mesh_repair::points_aabb(&self.vertices)
     }
 
     /// Largest distance from `c` to a point of the solid (at a vertex).

@@ -144,17 +144,22 @@ impl RepairReport {
     }
 }
 
-/// Bounding box `(min, max)` of the vertices.
-pub fn mesh_aabb(mesh: &TriMesh) -> ([f64; 3], [f64; 3]) {
+/// Bounding box `(min, max)` of points.
+pub fn points_aabb<'a>(points: impl IntoIterator<Item = &'a [f64; 3]>) -> ([f64; 3], [f64; 3]) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
-    for p in &mesh.vertices {
+    for p in points {
         for k in 0..3 {
             lo[k] = lo[k].min(p[k]);
             hi[k] = hi[k].max(p[k]);
         }
     }
     (lo, hi)
+}
+
+/// Bounding box `(min, max)` of a mesh's vertices.
+pub fn mesh_aabb(mesh: &TriMesh) -> ([f64; 3], [f64; 3]) {
+    points_aabb(&mesh.vertices)
 }
 
 /// Checks `mesh` against `limits` and repairs it: duplicate vertices merged, degenerate
