@@ -51,7 +51,8 @@ pub use distance::{
 };
 pub use error::ReconError;
 pub use evaluate::{
-    evaluate, log_coverage_milestones, truth_for, ReconReport, Truth, TruthError, TruthSource,
+    evaluate, log_coverage_milestones, logged_object_mesh, place_truth, truth_for, ReconReport,
+    Truth, TruthError, TruthSource,
 };
 pub use knn::PointIndex;
 pub use log_cloud::{
