@@ -205,14 +205,21 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
     let (before, _) = allocations();
     std::hint::black_box(Vec::<u8>::with_capacity(1));
     let counting = allocations().0 > before;
-    // Only the steps allocate in this loop (`times` has its capacity).
+    // The output is reused from step to step, as the run loop does. A first, untimed step
+    // at t = −1 ms sizes the controller's buffers and the output's; then only the steps
+    // allocate in this loop (`times` has its capacity).
+    let mut out = crate::control::ControlOutput::default();
+    input.t = -1e-3;
+    ctrl.step_into(&input, &mut out)
+        .map_err(|e| e.to_string())?;
     let (a0, b0) = allocations();
     for k in 0..iterations.max(1) {
         input.t = k as f64 * 1e-3;
         let t0 = Instant::now();
-        let out = ctrl.step(&input).map_err(|e| e.to_string())?;
+        ctrl.step_into(&input, &mut out)
+            .map_err(|e| e.to_string())?;
         times.push(t0.elapsed().as_secs_f64() * 1e6);
-        std::hint::black_box(out);
+        std::hint::black_box(&out);
     }
     let (a1, b1) = allocations();
     count_allocations(false);

@@ -2,7 +2,7 @@
 //! inertia matrices and Jacobians, singular and ill-conditioned cases, the sets of Eq. 13,
 //! the contact torque of Eq. 14, the exploration velocity of Eq. 18 and Appendix A's frames.
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
-use palpate::control::nullspace::{contact_projection, Inertia, Projector};
+use palpate::control::nullspace::{contact_projection, Inertia, ProjectionWorkspace, Projector};
 use palpate::control::*;
 use palpate::model::{HandKind, JointSpec, LinkPart, LinkSpec, RobotSpec};
 use rand::{Rng, SeedableRng};
@@ -25,6 +25,37 @@ fn stack(rows: &[DVector<f64>], n: usize) -> DMatrix<f64> {
         j.row_mut(r).copy_from(&row.transpose());
     }
     j
+}
+
+/// What the tests read of Algorithm 1: the blocking rows and N_τ0 τ_0.
+struct Projection {
+    blocking: Vec<usize>,
+    projected: DVector<f64>,
+}
+
+fn project(
+    desired: &[DVector<f64>],
+    undesired: &[DVector<f64>],
+    tau0: &DVector<f64>,
+    inertia: &Inertia,
+    iterate: bool,
+) -> Projection {
+    let mut ws = ProjectionWorkspace::default();
+    let mut projected = DVector::zeros(tau0.len());
+    contact_projection(
+        desired,
+        undesired,
+        tau0,
+        inertia,
+        1e-9,
+        iterate,
+        &mut ws,
+        &mut projected,
+    );
+    Projection {
+        blocking: ws.blocking,
+        projected,
+    }
 }
 
 #[test]
@@ -68,7 +99,7 @@ fn modified_projection_satisfies_eq8_and_eq9_on_random_inputs() {
         let desired = random_rows(trial % 7, n, &mut rng);
         let undesired = random_rows(1 + trial % 5, n, &mut rng);
         let tau0 = DVector::from_fn(n, |_, _| rng.gen_range(-2.0..2.0));
-        let out = contact_projection(&desired, &undesired, &tau0, &inertia, 1e-9, true);
+        let out = project(&desired, &undesired, &tau0, &inertia, true);
         let acc = mass.clone().try_inverse().unwrap() * &out.projected;
         let scale = tau0.amax() * 100.0;
         for (i, r) in desired.iter().enumerate() {
@@ -105,7 +136,7 @@ fn single_pass_algorithm1_blocks_exactly_the_pushed_contacts() {
     let expected: Vec<usize> = (0..6)
         .filter(|&i| undesired[i].dot(&minv_tau) > 0.0)
         .collect();
-    let out = contact_projection(&[], &undesired, &tau0, &inertia, 1e-9, false);
+    let out = project(&[], &undesired, &tau0, &inertia, false);
     assert_eq!(out.blocking, expected);
     assert!(!expected.is_empty() && expected.len() < 6);
 }
@@ -573,4 +604,39 @@ fn angle_axis_is_robust_to_round_off_and_matches_rotations() {
     let mid = rotate_towards(&a, &b, 0.25);
     assert!((angle_axis(&mid) - Vector3::new(0.0, 0.0, 0.25)).norm() < 1e-12);
     assert_eq!(rotate_towards(&a, &b, 2.0), b);
+}
+
+/// `step_into` reuses the output and the controller's buffers across steps whose contact
+/// sets grow, shrink, arrive unsorted and are held: every step must equal a step into a
+/// fresh output (stale buffer contents must never leak into a result).
+#[test]
+fn step_into_a_reused_output_equals_fresh_steps() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let spec = toy_spec();
+    let mut opts = ControllerOptions::default();
+    opts.control.contact_hold_steps = 2;
+    opts.control.limit_margin = 0.6;
+    let mut fresh = Controller::new(Structure::new(&spec), opts, explore_task()).unwrap();
+    let mut reused = fresh.clone();
+    let mut out = ControlOutput::default();
+    let sets: [&[usize]; 7] = [
+        &[3, 7],
+        &[3, 4, 5, 7, 8],
+        &[],
+        &[8, 3],
+        &[2, 4, 6, 7, 8],
+        &[5],
+        &[],
+    ];
+    for (k, links) in sets.iter().cycle().take(28).enumerate() {
+        let mut input = toy_input(&mut rng, links);
+        input.t = k as f64 * 1e-3;
+        if k % 3 == 0 {
+            input.desired = vec![5, 3, 4, 3];
+        }
+        let expected = fresh.step(&input).unwrap();
+        reused.step_into(&input, &mut out).unwrap();
+        assert_eq!(out, expected, "step {k}");
+        assert_eq!(reused.state(), fresh.state(), "step {k}");
+    }
 }

@@ -3,13 +3,21 @@
 //! Priority levels, lowest first: (1) τ_0 = τ_d + τ_r + τ_e; (2) the contact tasks, τ_c with
 //! the modified projector N_τ0 of Algorithm 1; (3) joint-limit avoidance. Gravity and
 //! Coriolis torques are compensated outside the projections.
+//!
+//! [`Controller::step_into`] writes into a caller-owned [`ControlOutput`] and works in the
+//! controller's [`Workspace`]: after the first steps have sized the buffers, a step makes no
+//! heap allocation. [`Controller::step`] is the same step into a fresh output.
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::desired::{desired_torque, DesiredPoint, DesiredReference};
+use super::desired::{desired_torque_into, DesiredPoint, DesiredReference, DesiredStep};
 use super::exploration::{exploration_step, ExplorationState, ExploreTask, Phase};
-use super::hold::{hold_contacts, HeldContact};
-use super::nullspace::{contact_projection, Inertia, Projector};
-use super::{ContactSets, ControlError, ControlInput, ControllerOptions, DesiredMotion, Structure};
+use super::hold::HeldContacts;
+use super::linalg::reserve_to;
+use super::nullspace::contact_projection;
+use super::workspace::{resize_rows, sized, zeroed, Workspace};
+use super::{
+    Contact, ContactSets, ControlError, ControlInput, ControllerOptions, DesiredMotion, Structure,
+};
 
 /// What the arm does besides the contact tasks.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,7 +41,7 @@ pub struct ControllerState {
     /// Exploration state.
     pub exploration: ExplorationState,
     /// Contacts held by the status hysteresis (`control.contact_hold_steps`), by link.
-    pub held: Vec<HeldContact>,
+    pub held: HeldContacts,
 }
 
 /// Everything the controller computed in one step.
@@ -79,6 +87,34 @@ pub struct ControlOutput {
     pub tau0: DVector<f64>,
 }
 
+impl Default for ControlOutput {
+    /// An empty output for [`Controller::step_into`] to fill (every vector has length 0).
+    fn default() -> Self {
+        let empty = || DVector::zeros(0);
+        Self {
+            tau: empty(),
+            tau_c: empty(),
+            tau_d: empty(),
+            tau_r: empty(),
+            tau_e: empty(),
+            tau_null: empty(),
+            tau_limits: empty(),
+            tau_bias: empty(),
+            sets: ContactSets::default(),
+            blocking: Vec::new(),
+            desired_points: Vec::new(),
+            ee_ref_pos: Vector3::zeros(),
+            ee_ref_rot: Matrix3::identity(),
+            median_normal: None,
+            waypoint: 0,
+            phase: Phase::Approach,
+            rows_c_and_d: Vec::new(),
+            rows_c_minus_d: Vec::new(),
+            tau0: empty(),
+        }
+    }
+}
+
 /// The controller: structure, options, task and state.
 #[derive(Debug, Clone)]
 pub struct Controller {
@@ -87,6 +123,8 @@ pub struct Controller {
     task: ArmTask,
     motion: DesiredMotion,
     state: ControllerState,
+    /// Scratch memory of the steps (no state: see [`Workspace`]).
+    ws: Workspace,
 }
 
 fn check_vec(field: &'static str, v: &DVector<f64>, n: usize) -> Result<(), ControlError> {
@@ -135,16 +173,20 @@ impl Controller {
         task: ArmTask,
     ) -> Result<Self, ControlError> {
         options.validate()?;
-        let state = ControllerState {
-            references: vec![None; structure.links()],
+        let (dof, links) = (structure.dof, structure.links());
+        let mut state = ControllerState {
+            references: vec![None; links],
             ..Default::default()
         };
+        state.held.reserve(links, dof);
+        reserve_to(&mut state.prev_desired, links);
         Ok(Self {
             structure,
             options,
             task,
             motion: DesiredMotion::Explore,
             state,
+            ws: Workspace::new(dof, links),
         })
     }
 
@@ -227,180 +269,251 @@ impl Controller {
 
     /// One control step.
     pub fn step(&mut self, input: &ControlInput) -> Result<ControlOutput, ControlError> {
+        let mut out = ControlOutput::default();
+        self.step_into(input, &mut out)?;
+        Ok(out)
+    }
+
+    /// One control step into `out`, reusing its storage (any earlier output of any
+    /// controller will do, or [`ControlOutput::default`]). On error `out` holds partial
+    /// results.
+    pub fn step_into(
+        &mut self,
+        input: &ControlInput,
+        out: &mut ControlOutput,
+    ) -> Result<(), ControlError> {
         self.validate(input)?;
         let n = self.structure.dof;
-        let opts = &self.options.control;
-        let inertia = Inertia::new(&input.mass).ok_or(ControlError::MassNotPositiveDefinite)?;
-        let dt = self.state.t_prev.map_or(0.0, |tp| (input.t - tp).max(0.0));
+        let Self {
+            structure,
+            options,
+            task,
+            motion,
+            state,
+            ws,
+        } = self;
+        let opts = &options.control;
+        if !ws.inertia.factor(&input.mass) {
+            return Err(ControlError::MassNotPositiveDefinite);
+        }
+        let dt = state.t_prev.map_or(0.0, |tp| (input.t - tp).max(0.0));
 
         // Sets. Contacts are sorted by link so every output is in a canonical order.
         // (The skin already reports them sorted, one per link: then no copy is made.)
         let sorted = input.contacts.windows(2).all(|w| w[0].link < w[1].link);
-        let contacts: std::borrow::Cow<'_, [super::Contact]> = if sorted {
-            std::borrow::Cow::Borrowed(&input.contacts)
+        let sensed: &[Contact] = if sorted {
+            &input.contacts
         } else {
-            let mut c = input.contacts.clone();
-            c.sort_by_key(|c| c.link);
-            c.dedup_by_key(|c| c.link);
-            std::borrow::Cow::Owned(c)
+            ws.sorted_contacts.clear();
+            for c in &input.contacts {
+                ws.sorted_contacts.push(c);
+            }
+            ws.sorted_contacts.sort_dedup_by_link();
+            ws.sorted_contacts.as_slice()
         };
         // Status hysteresis: links sensed within the last steps stay in C (the controller's
         // view only; the sensed contacts are what is logged and counted).
-        let contacts = if opts.contact_hold_steps > 0 || !self.state.held.is_empty() {
-            let held = hold_contacts(&mut self.state.held, &contacts, opts.contact_hold_steps);
-            std::borrow::Cow::Owned(held)
+        let contacts = if opts.contact_hold_steps > 0 || !state.held.is_empty() {
+            let hold = opts.contact_hold_steps;
+            state.held.update(sensed, hold, &mut ws.contacts)
         } else {
-            contacts
+            sensed
         };
-        let contact_links: Vec<usize> = contacts.iter().map(|c| c.link).collect();
-        let mut desired = input.desired.clone();
-        desired.sort_unstable();
-        desired.dedup();
-        let sets = ContactSets::with_guidance(
-            &self.structure,
-            &contact_links,
-            &desired,
-            self.motion.guides_without_contact(),
-        );
+        ws.contact_links.clear();
+        ws.contact_links.extend(contacts.iter().map(|c| c.link));
+        ws.desired.clear();
+        ws.desired.extend_from_slice(&input.desired);
+        ws.desired.sort_unstable();
+        ws.desired.dedup();
+        // The output's lists get room for every link once.
+        let links = structure.links();
+        for v in [
+            &mut out.sets.c_and_d,
+            &mut out.sets.c_minus_d,
+            &mut out.sets.d_minus_c,
+            &mut out.blocking,
+        ] {
+            reserve_to(v, links);
+        }
+        reserve_to(&mut out.sets.k, n);
+        reserve_to(&mut out.desired_points, links);
+        let guided = motion.guides_without_contact();
+        out.sets
+            .fill(structure, &ws.contact_links, &ws.desired, guided);
+        let sets = &out.sets;
 
         // Contact Jacobians nᵀJ (as columns) and τ_c (Eq. 14).
-        let row_of = |link: usize| {
+        let spare = &mut ws.spare_rows;
+        resize_rows(&mut out.rows_c_and_d, sets.c_and_d.len(), n, spare);
+        resize_rows(&mut out.rows_c_minus_d, sets.c_minus_d.len(), n, spare);
+        let row_of = |link: usize, row: &mut DVector<f64>| {
             let c = contacts
                 .iter()
                 .find(|c| c.link == link)
                 .expect("contact of a set link");
-            c.jac.tr_mul(&c.normal)
+            c.jac.tr_mul_to(&c.normal, row);
         };
-        let rows_cd: Vec<DVector<f64>> = sets.c_and_d.iter().map(|&l| row_of(l)).collect();
-        let rows_cnd: Vec<DVector<f64>> = sets.c_minus_d.iter().map(|&l| row_of(l)).collect();
-        let mut tau_c = DVector::zeros(n);
-        for r in &rows_cd {
-            tau_c += r * opts.contact_force;
+        for (row, &l) in out.rows_c_and_d.iter_mut().zip(&sets.c_and_d) {
+            row_of(l, row);
+        }
+        for (row, &l) in out.rows_c_minus_d.iter_mut().zip(&sets.c_minus_d) {
+            row_of(l, row);
+        }
+        zeroed(&mut out.tau_c, n);
+        for r in &out.rows_c_and_d {
+            for (t, x) in out.tau_c.iter_mut().zip(r.iter()) {
+                *t += x * opts.contact_force;
+            }
         }
 
         // τ_d (Eqs. 15–18).
-        let reset_all = desired != self.state.prev_desired;
-        let (tau_d, desired_points) = desired_torque(
-            &mut self.state.references,
-            &sets.d_minus_c,
+        let reset_all = ws.desired != state.prev_desired;
+        let step = DesiredStep {
+            d_minus_c: &sets.d_minus_c,
             reset_all,
-            &input.points,
-            &contacts,
-            &input.qd,
-            input.t,
+            points: &input.points,
+            contacts,
+            qd: &input.qd,
+            t: input.t,
             dt,
+        };
+        sized(&mut out.tau_d, n);
+        desired_torque_into(
+            &mut state.references,
+            &step,
             opts,
-            &self.motion,
+            motion,
+            &mut out.tau_d,
+            &mut out.desired_points,
         );
 
         // τ_r: PD to the rest posture for the joints in K.
-        let mut tau_r = DVector::zeros(n);
+        zeroed(&mut out.tau_r, n);
         for &i in &sets.k {
-            let (kp, kd) = if i < self.structure.n_arm {
+            let (kp, kd) = if i < structure.n_arm {
                 (opts.arm_rest_kp, opts.arm_rest_kd)
             } else {
                 (opts.rest_kp, opts.rest_kd)
             };
-            tau_r[i] = kp * (self.structure.rest[i] - input.q[i]) - kd * input.qd[i];
+            out.tau_r[i] = kp * (structure.rest[i] - input.q[i]) - kd * input.qd[i];
         }
 
         // τ_e: the arm task.
-        let (tau_e, ee_ref_pos, ee_ref_rot, median_normal) = match &self.task {
+        sized(&mut out.tau_e, n);
+        match task {
             ArmTask::Explore(task) => {
-                let out = exploration_step(
-                    &mut self.state.exploration,
+                let e = exploration_step(
+                    &mut state.exploration,
                     input.t,
                     dt,
                     task,
                     &input.ee,
                     &input.qd,
-                    &contacts,
-                    &self.options.exploration,
+                    contacts,
+                    &options.exploration,
+                    &mut out.tau_e,
                 );
-                (out.tau, out.ref_pos, out.ref_rot, out.median_normal)
+                (out.ee_ref_pos, out.ee_ref_rot, out.median_normal) =
+                    (e.ref_pos, e.ref_rot, e.median_normal);
             }
-            ArmTask::None => (DVector::zeros(n), input.ee.pos, input.ee.rot, None),
-        };
+            ArmTask::None => {
+                out.tau_e.fill(0.0);
+                (out.ee_ref_pos, out.ee_ref_rot, out.median_normal) =
+                    (input.ee.pos, input.ee.rot, None);
+            }
+        }
 
         // Algorithm 1 and Eq. 12.
-        let tau0 = &tau_d + &tau_r + &tau_e;
+        sized(&mut out.tau0, n);
+        for i in 0..n {
+            out.tau0[i] = out.tau_d[i] + out.tau_r[i] + out.tau_e[i];
+        }
         // Algorithm 1's undesired rows, unless its protection is off.
         let protected: &[DVector<f64>] = if opts.protect_undesired {
-            &rows_cnd
+            &out.rows_c_minus_d
         } else {
             &[]
         };
-        let proj = contact_projection(
-            &rows_cd,
+        sized(&mut out.tau_null, n);
+        contact_projection(
+            &out.rows_c_and_d,
             protected,
-            &tau0,
-            &inertia,
+            &out.tau0,
+            &ws.inertia,
             opts.pinv_tolerance,
             opts.iterate_undesired,
+            &mut ws.projection,
+            &mut out.tau_null,
         );
-        let tau_contact = &tau_c + &proj.projected;
+        ws.tau_contact.clear();
+        let sum = out
+            .tau_c
+            .iter()
+            .zip(out.tau_null.iter())
+            .map(|(c, p)| c + p);
+        ws.tau_contact.extend(sum);
 
         // Top priority: joint-limit avoidance on the joints near a limit that the lower
         // levels would accelerate further towards it.
-        let acc = inertia.solve_vec(&tau_contact);
-        let mut limit_rows = Vec::new();
-        let mut tau_limits = DVector::zeros(n);
+        ws.acc.clear();
+        ws.acc.extend_from_slice(&ws.tau_contact);
+        ws.inertia.solve_in_place(&mut ws.acc);
+        ws.limit_rows.clear();
+        zeroed(&mut out.tau_limits, n);
         for i in 0..n {
-            if !self.structure.limited[i] {
+            if !structure.limited[i] {
                 continue;
             }
-            let to_lower = input.q[i] - self.structure.lower[i];
-            let to_upper = self.structure.upper[i] - input.q[i];
+            let to_lower = input.q[i] - structure.lower[i];
+            let to_upper = structure.upper[i] - input.q[i];
             let (dist, dir) = if to_lower < to_upper {
                 (to_lower, 1.0)
             } else {
                 (to_upper, -1.0)
             };
-            let pushed = dir * acc[i] < 0.0 || dir * input.qd[i] < 0.0;
+            let pushed = dir * ws.acc[i] < 0.0 || dir * input.qd[i] < 0.0;
             if dist < opts.limit_margin && pushed {
-                limit_rows.push(i);
-                tau_limits[i] =
+                ws.limit_rows.push(i);
+                out.tau_limits[i] =
                     dir * opts.limit_kp * (opts.limit_margin - dist) - opts.limit_kd * input.qd[i];
             }
         }
-        let tau_task = if limit_rows.is_empty() {
-            tau_contact
+        // τ = τ_task + b + g, τ_task = τ_limits + N_limits (τ_c + N_τ0 τ_0).
+        sized(&mut out.tau, n);
+        if ws.limit_rows.is_empty() {
+            out.tau.copy_from_slice(&ws.tau_contact);
         } else {
-            let mut jl = DMatrix::zeros(limit_rows.len(), n);
-            for (r, &i) in limit_rows.iter().enumerate() {
-                jl[(r, i)] = 1.0;
+            let p = &mut ws.limits;
+            p.start(n, ws.limit_rows.len());
+            for (r, &i) in ws.limit_rows.iter().enumerate() {
+                p.set_unit_row(r, i, &ws.inertia);
             }
-            let p = Projector::new(jl, &inertia, opts.pinv_tolerance);
-            &tau_limits + p.apply(&tau_contact)
-        };
-        let tau = &tau_task + &input.bias;
-        if tau.iter().any(|x| !x.is_finite()) {
+            p.finish(opts.pinv_tolerance);
+            p.apply_into(&ws.tau_contact, out.tau.as_mut_slice());
+            for (t, l) in out.tau.iter_mut().zip(out.tau_limits.iter()) {
+                *t += l;
+            }
+        }
+        for (t, b) in out.tau.iter_mut().zip(input.bias.iter()) {
+            *t += b;
+        }
+        if out.tau.iter().any(|x| !x.is_finite()) {
             return Err(ControlError::NonFinite("output torque"));
         }
 
-        self.state.t_prev = Some(input.t);
-        self.state.prev_desired = desired;
-        let blocking = proj.blocking.iter().map(|&i| sets.c_minus_d[i]).collect();
-        Ok(ControlOutput {
-            tau,
-            tau_c,
-            tau_d,
-            tau_r,
-            tau_e,
-            tau_null: proj.projected,
-            tau_limits,
-            tau_bias: input.bias.clone(),
-            sets,
-            blocking,
-            desired_points,
-            ee_ref_pos,
-            ee_ref_rot,
-            median_normal,
-            waypoint: self.state.exploration.waypoint,
-            phase: self.state.exploration.phase,
-            rows_c_and_d: rows_cd,
-            rows_c_minus_d: rows_cnd,
-            tau0,
-        })
+        state.t_prev = Some(input.t);
+        std::mem::swap(&mut state.prev_desired, &mut ws.desired);
+        sized(&mut out.tau_bias, n);
+        out.tau_bias.copy_from(&input.bias);
+        out.blocking.clear();
+        out.blocking.extend(
+            ws.projection
+                .blocking
+                .iter()
+                .map(|&i| out.sets.c_minus_d[i]),
+        );
+        out.waypoint = state.exploration.waypoint;
+        out.phase = state.exploration.phase;
+        Ok(())
     }
 }

@@ -66,27 +66,50 @@ pub fn exploration_velocity(
     }
 }
 
-/// Updates the references of the desired points in D\C and returns τ_d with the points.
+/// What [`desired_torque_into`] reads of one step.
+#[derive(Debug, Clone, Copy)]
+pub struct DesiredStep<'a> {
+    /// The set D\C.
+    pub d_minus_c: &'a [usize],
+    /// Whether the set D changed (every reference restarts).
+    pub reset_all: bool,
+    /// Desired-point kinematics by link.
+    pub points: &'a [Option<PointKinematics>],
+    /// The contacts the controller uses.
+    pub contacts: &'a [Contact],
+    /// Joint velocities.
+    pub qd: &'a DVector<f64>,
+    /// Time (s).
+    pub t: f64,
+    /// Time since the previous step (s).
+    pub dt: f64,
+}
+
+/// Updates the references of the desired points in D\C, writes τ_d into `tau` (N entries)
+/// and the points into `out` (cleared first).
 ///
 /// A reference is (re)initialised at the point's current position when the point enters
 /// D\C (a contact was lost, or the link became desired) and whenever the set D changed.
 /// While no contact guides it, its reference follows the point and it exerts no torque.
-#[allow(clippy::too_many_arguments)]
-pub fn desired_torque(
+pub fn desired_torque_into(
     refs: &mut [Option<DesiredReference>],
-    d_minus_c: &[usize],
-    reset_all: bool,
-    points: &[Option<PointKinematics>],
-    contacts: &[Contact],
-    qd: &DVector<f64>,
-    t: f64,
-    dt: f64,
+    step: &DesiredStep,
     opts: &ContactOptions,
     motion: &DesiredMotion,
-) -> (DVector<f64>, Vec<DesiredPoint>) {
-    let dof = qd.len();
-    let mut tau = DVector::zeros(dof);
-    let mut out = Vec::with_capacity(d_minus_c.len());
+    tau: &mut DVector<f64>,
+    out: &mut Vec<DesiredPoint>,
+) {
+    let &DesiredStep {
+        d_minus_c,
+        reset_all,
+        points,
+        contacts,
+        qd,
+        t,
+        dt,
+    } = step;
+    tau.fill(0.0);
+    out.clear();
     // Links that left D\C forget their reference.
     for (l, r) in refs.iter_mut().enumerate() {
         if !d_minus_c.contains(&l) {
@@ -119,9 +142,14 @@ pub fn desired_torque(
                     r.reference = pk.pos + gap * (opts.max_gap / g);
                 }
                 let x_e = r.reference - pk.pos;
-                let xd_e = v - &pk.jac * qd;
+                let mut point_velocity = Vector3::zeros();
+                pk.jac.mul_to(qd, &mut point_velocity);
+                let xd_e = v - point_velocity;
                 let force = x_e * opts.desired_stiffness + xd_e * opts.desired_damping;
-                tau += pk.jac.tr_mul(&force);
+                // τ += Jᵀ f, entry by entry as `tr_mul` computes it.
+                for (i, x) in tau.iter_mut().enumerate() {
+                    *x += pk.jac.column(i).dot(&force);
+                }
                 v
             }
             None => {
@@ -136,5 +164,4 @@ pub fn desired_torque(
             velocity,
         });
     }
-    (tau, out)
 }

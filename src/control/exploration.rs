@@ -74,11 +74,9 @@ impl Default for ExplorationState {
     }
 }
 
-/// Output of one exploration step.
-#[derive(Debug, Clone, PartialEq)]
+/// Output of one exploration step (τ_e itself goes into the caller's vector).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExplorationOutput {
-    /// τ_e (N·m).
-    pub tau: DVector<f64>,
     /// Reference position p_r.
     pub ref_pos: Vector3<f64>,
     /// Reference orientation R_r.
@@ -223,7 +221,7 @@ fn impedance_wrench(
     w
 }
 
-/// One step of the exploration task.
+/// One step of the exploration task: τ_e into `tau` (N entries), and the references.
 #[allow(clippy::too_many_arguments)]
 pub fn exploration_step(
     state: &mut ExplorationState,
@@ -234,9 +232,10 @@ pub fn exploration_step(
     qd: &DVector<f64>,
     contacts: &[Contact],
     opts: &ExplorationOptions,
+    tau: &mut DVector<f64>,
 ) -> ExplorationOutput {
-    let v6 = &ee.jac * qd;
-    let velocity = Vector6::from_iterator(v6.iter().cloned());
+    let mut velocity = Vector6::zeros();
+    ee.jac.mul_to(qd, &mut velocity);
     let n_m = median_normal(contacts);
     if state.last_rot.is_none() {
         state.last_rot = Some(ee.rot);
@@ -368,11 +367,8 @@ pub fn exploration_step(
     let wrench = impedance_wrench(
         ee, &velocity, &ref_pos, &ref_rot, kp_local, kr_local, opts.dp, opts.dr,
     );
-    let tau = ee
-        .jac
-        .tr_mul(&DVector::from_column_slice(wrench.as_slice()));
+    ee.jac.tr_mul_to(&wrench, tau);
     ExplorationOutput {
-        tau,
         ref_pos,
         ref_rot,
         median_normal: n_m,

@@ -6,47 +6,104 @@
 //! contact task instead of dropping to D\C and restarting its desired point. The held
 //! contacts exist only inside the controller: what is logged and counted is what the skin
 //! senses.
+use super::contact_buffer::{assign_contact, ContactBuffer};
+use super::linalg::reserve_to;
 use super::Contact;
 
-/// A contact the controller still holds, and for how many more steps.
-#[derive(Debug, Clone, PartialEq)]
-pub struct HeldContact {
-    /// The last sensed contact of its link.
-    pub contact: Contact,
-    /// Steps left before the link leaves C.
-    pub steps_left: u32,
+/// The contacts the controller holds, sorted by link, each with the steps left before its
+/// link leaves C. With hysteresis on, they are after [`HeldContacts::update`] exactly the
+/// contacts the controller uses: the sensed ones (their count restarted) and the lost ones
+/// still held. The storage is reused, so an update allocates only for a link not held
+/// before.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct HeldContacts {
+    /// The last sensed contact of every held link.
+    contacts: ContactBuffer,
+    /// Steps left, by contact.
+    steps_left: Vec<u32>,
 }
 
-/// The contacts the controller uses this step: every sensed contact (which restarts its
-/// link's count at `hold_steps`), plus, for the `hold_steps` steps after a link was last
-/// sensed, the last contact sensed there. `sensed` is sorted by link; so are `held` and the
-/// result. With `hold_steps` = 0 the result is `sensed`.
-pub fn hold_contacts(
-    held: &mut Vec<HeldContact>,
-    sensed: &[Contact],
-    hold_steps: u32,
-) -> Vec<Contact> {
-    held.retain_mut(|h| {
-        if sensed.iter().any(|c| c.link == h.contact.link) {
-            return false;
-        }
-        if h.steps_left == 0 {
-            return false;
-        }
-        h.steps_left -= 1;
-        true
-    });
-    let mut out: Vec<Contact> = sensed.to_vec();
-    out.extend(held.iter().map(|h| h.contact.clone()));
-    out.sort_by_key(|c| c.link);
-    if hold_steps > 0 {
-        held.extend(sensed.iter().map(|c| HeldContact {
-            contact: c.clone(),
-            steps_left: hold_steps,
-        }));
-        held.sort_by_key(|h| h.contact.link);
+impl HeldContacts {
+    /// Makes room for `links` contacts with 3×`dof` Jacobians.
+    pub fn reserve(&mut self, links: usize, dof: usize) {
+        self.contacts.reserve(links, dof);
+        reserve_to(&mut self.steps_left, links);
     }
-    out
+
+    /// The held contacts.
+    pub fn contacts(&self) -> &[Contact] {
+        self.contacts.as_slice()
+    }
+
+    /// Steps left before each held contact's link leaves C.
+    pub fn steps_left(&self) -> &[u32] {
+        &self.steps_left
+    }
+
+    /// Whether no contact is held.
+    pub fn is_empty(&self) -> bool {
+        self.contacts.is_empty()
+    }
+
+    /// One step: the contacts the controller uses, given the `sensed` ones (sorted by
+    /// link). Every sensed contact restarts its link's count at `hold_steps`; for the
+    /// `hold_steps` steps after a link was last sensed, the last contact sensed there is
+    /// used too. With `hold_steps` = 0 the result is `sensed` (merged, in `merged`, with
+    /// whatever was held before). The result is sorted by link.
+    pub fn update<'a>(
+        &'a mut self,
+        sensed: &'a [Contact],
+        hold_steps: u32,
+        merged: &'a mut ContactBuffer,
+    ) -> &'a [Contact] {
+        // Links sensed now are refreshed below (or, without hysteresis, dropped); the others
+        // age and expire. The kept ones stay in order.
+        let mut kept = 0;
+        for r in 0..self.contacts.len() {
+            let link = self.contacts.as_slice()[r].link;
+            let keep = if sensed.iter().any(|c| c.link == link) {
+                hold_steps > 0
+            } else if self.steps_left[r] == 0 {
+                false
+            } else {
+                self.steps_left[r] -= 1;
+                true
+            };
+            if keep {
+                self.contacts.as_mut_slice().swap(kept, r);
+                self.steps_left.swap(kept, r);
+                kept += 1;
+            }
+        }
+        self.contacts.truncate(kept);
+        self.steps_left.truncate(kept);
+        if hold_steps == 0 {
+            // Both lists are sorted by link and disjoint: merge them.
+            merged.clear();
+            let mut rest = self.contacts().iter().peekable();
+            for c in sensed {
+                while let Some(h) = rest.next_if(|h| h.link < c.link) {
+                    merged.push(h);
+                }
+                merged.push(c);
+            }
+            rest.for_each(|h| merged.push(h));
+            return merged.as_slice();
+        }
+        for c in sensed {
+            match self.contacts().binary_search_by_key(&c.link, |h| h.link) {
+                Ok(i) => {
+                    assign_contact(&mut self.contacts.as_mut_slice()[i], c);
+                    self.steps_left[i] = hold_steps;
+                }
+                Err(i) => {
+                    self.contacts.insert(i, c);
+                    self.steps_left.insert(i, hold_steps);
+                }
+            }
+        }
+        self.contacts()
+    }
 }
 
 #[cfg(test)]
@@ -64,29 +121,32 @@ mod tests {
         }
     }
 
-    fn links(c: &[Contact]) -> Vec<usize> {
-        c.iter().map(|c| c.link).collect()
+    fn links(held: &mut HeldContacts, sensed: &[Contact], hold: u32) -> Vec<usize> {
+        let mut merged = ContactBuffer::default();
+        let now = held.update(sensed, hold, &mut merged);
+        now.iter().map(|c| c.link).collect()
     }
 
     #[test]
     fn a_lost_contact_is_held_for_the_set_number_of_steps_then_dropped() {
-        let mut held = Vec::new();
-        let both = hold_contacts(&mut held, &[contact(2), contact(5)], 3);
-        assert_eq!(links(&both), [2, 5]);
+        let mut held = HeldContacts::default();
+        assert_eq!(links(&mut held, &[contact(2), contact(5)], 3), [2, 5]);
         // Link 5 is lost: held, with its last contact, for the 3 steps after it was sensed.
         for _ in 0..3 {
-            let now = hold_contacts(&mut held, &[contact(2)], 3);
-            assert_eq!(links(&now), [2, 5]);
-            assert_eq!(now[1], contact(5));
+            assert_eq!(links(&mut held, &[contact(2)], 3), [2, 5]);
+            assert_eq!(held.contacts()[1], contact(5));
         }
-        assert_eq!(links(&hold_contacts(&mut held, &[contact(2)], 3)), [2]);
+        assert_eq!(links(&mut held, &[contact(2)], 3), [2]);
         // Sensed again: its count restarts; link 2, now lost, is held in turn.
-        assert_eq!(links(&hold_contacts(&mut held, &[contact(5)], 3)), [2, 5]);
-        assert_eq!(links(&hold_contacts(&mut held, &[], 3)), [2, 5]);
+        assert_eq!(links(&mut held, &[contact(5)], 3), [2, 5]);
+        assert_eq!(held.steps_left(), [2, 3]);
+        assert_eq!(links(&mut held, &[], 3), [2, 5]);
+        // A new link between held ones keeps the order.
+        assert_eq!(links(&mut held, &[contact(3)], 3), [2, 3, 5]);
         // Without hysteresis only the sensed contacts are used.
-        let mut none = Vec::new();
-        hold_contacts(&mut none, &[contact(1)], 0);
-        assert!(hold_contacts(&mut none, &[], 0).is_empty());
+        let mut none = HeldContacts::default();
+        assert_eq!(links(&mut none, &[contact(1)], 0), [1]);
+        assert!(links(&mut none, &[], 0).is_empty());
         assert!(none.is_empty());
     }
 }

@@ -5,12 +5,16 @@ use nalgebra::{DMatrix, DVector};
 
 /// Cholesky factor L of a symmetric positive definite matrix A = L Lᵀ, stored twice
 /// (L and Lᵀ, both row-major) so that both triangular solves run over contiguous memory.
-#[derive(Debug, Clone)]
+///
+/// [`Chol::factor`] refactorises in place: the controller keeps one factor per system and
+/// reuses its buffers from step to step.
+#[derive(Debug, Clone, Default)]
 pub struct Chol {
     n: usize,
     /// L row-major: row i holds L[i][0..=i] at i·n.
     l: Vec<f64>,
-    /// Lᵀ row-major: row i holds L[i..n][i] at i·n.
+    /// Lᵀ row-major, i.e. L column-major: row i holds L[i..n][i] at i·n + i. The
+    /// factorisation runs in this buffer; the other triangle holds leftovers of A.
     lt: Vec<f64>,
     /// 1 / L[i][i]: the solves multiply instead of dividing on their dependency chain.
     inv_diag: Vec<f64>,
@@ -18,6 +22,7 @@ pub struct Chol {
 
 /// Dot product with four independent accumulators: a single running sum is bound by the
 /// floating-point add latency, which dominated the triangular solves.
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -41,52 +46,102 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 impl Chol {
     /// Factorises the lower triangle of `a`; `None` when a pivot is not positive or finite.
+    pub fn new(a: &DMatrix<f64>) -> Option<Self> {
+        let mut chol = Self::default();
+        chol.factor(a).then_some(chol)
+    }
+
+    /// Makes room for factors up to n×n, so that refactorising allocates nothing.
+    pub fn reserve(&mut self, n: usize) {
+        reserve_to(&mut self.l, n * n);
+        reserve_to(&mut self.lt, n * n);
+        reserve_to(&mut self.inv_diag, n);
+    }
+
+    /// Factorises the lower triangle of `a` into `self`, reusing its buffers; false when a
+    /// pivot is not positive or finite (then `self` holds no usable factor).
+    pub fn factor(&mut self, a: &DMatrix<f64>) -> bool {
+        debug_assert_eq!(a.nrows(), a.ncols());
+        self.factor_slice(a.as_slice(), a.nrows())
+    }
+
+    /// [`Chol::factor`] of the n×n matrix stored column-major in `a`.
     ///
     /// Right-looking (outer-product) form on a column-major copy: every update is an axpy
     /// over a contiguous column, which the compiler vectorises.
-    pub fn new(a: &DMatrix<f64>) -> Option<Self> {
-        let n = a.nrows();
-        debug_assert_eq!(n, a.ncols());
-        // Column-major working copy; after step k, column k holds L[k..n][k].
-        let mut w = a.as_slice().to_vec();
-        let mut inv_diag = vec![0.0; n];
-        for k in 0..n {
-            let d = w[k * n + k];
+    pub fn factor_slice(&mut self, a: &[f64], n: usize) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { self.factor_avx2(a, n) };
+        }
+        self.factor_portable(a, n)
+    }
+
+    /// [`Chol::factor_slice`] compiled for AVX2: wider registers, the same operations in the
+    /// same order (no fused multiply-add), so bit-identical results.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn factor_avx2(&mut self, a: &[f64], n: usize) -> bool {
+        self.factor_portable(a, n)
+    }
+
+    #[inline(always)]
+    fn factor_portable(&mut self, a: &[f64], n: usize) -> bool {
+        debug_assert_eq!(a.len(), n * n);
+        self.n = n;
+        // Only the triangles are read: stale entries elsewhere are harmless.
+        self.l.resize(n * n, 0.0);
+        self.inv_diag.resize(n, 0.0);
+        // Column-major working copy; after step j, column j holds L[j..n][j].
+        //
+        // Left-looking: column j receives A[j..n][j] -= L[j..n][k] · L[j][k] from every
+        // finished column k < j with L[j][k] ≠ 0, in increasing k: per entry the same
+        // subtractions in the same order as the right-looking (outer-product) form, but up
+        // to four columns k in one pass over column j.
+        let w = &mut self.lt;
+        w.clear();
+        w.extend_from_slice(a);
+        for j in 0..n {
+            let (done, rest) = w.split_at_mut(j * n);
+            let col_j = &mut rest[j..n];
+            let mut group = [0usize; 4];
+            let mut g = 0;
+            for k in 0..j {
+                if done[k * n + j] != 0.0 {
+                    group[g] = k;
+                    g += 1;
+                    if g == 4 {
+                        subtract_columns(col_j, done, &group, j, n);
+                        g = 0;
+                    }
+                }
+            }
+            match g {
+                1 => subtract_columns(col_j, done, &[group[0]], j, n),
+                2 => subtract_columns(col_j, done, &[group[0], group[1]], j, n),
+                3 => subtract_columns(col_j, done, &[group[0], group[1], group[2]], j, n),
+                _ => {}
+            }
+            let d = col_j[0];
             if !(d > 0.0) || !d.is_finite() {
-                return None;
+                return false;
             }
             let d = d.sqrt();
             let inv = 1.0 / d;
-            inv_diag[k] = inv;
-            w[k * n + k] = d;
-            for x in &mut w[k * n + k + 1..(k + 1) * n] {
+            self.inv_diag[j] = inv;
+            col_j[0] = d;
+            for x in &mut col_j[1..] {
                 *x *= inv;
             }
-            // Trailing update of the lower triangle: A[j..n][j] -= L[j..n][k] · L[j][k].
-            let (head, tail) = w.split_at_mut((k + 1) * n);
-            let col_k = &head[k * n..(k + 1) * n];
-            for j in (k + 1)..n {
-                let ljk = col_k[j];
-                if ljk == 0.0 {
-                    continue;
-                }
-                let dst = &mut tail[(j - k - 1) * n + j..(j - k) * n];
-                for (x, l) in dst.iter_mut().zip(&col_k[j..n]) {
-                    *x -= l * ljk;
-                }
-            }
         }
-        // L row-major (l) and Lᵀ row-major (lt = L column-major).
-        let mut l = vec![0.0; n * n];
-        let mut lt = vec![0.0; n * n];
+        // L row-major from L column-major (which stays in `lt`).
         for j in 0..n {
             for i in j..n {
-                let v = w[j * n + i];
-                l[i * n + j] = v;
-                lt[j * n + i] = v;
+                self.l[i * n + j] = self.lt[j * n + i];
             }
         }
-        Some(Self { n, l, lt, inv_diag })
+        true
     }
 
     /// Size n.
@@ -103,6 +158,24 @@ impl Chol {
 
     /// Solves A x = b in place.
     pub fn solve_in_place(&self, b: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { self.solve_avx2(b) };
+        }
+        self.solve_portable(b)
+    }
+
+    /// [`Chol::solve_in_place`] compiled for AVX2 (same operations, see
+    /// [`Chol::factor_avx2`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn solve_avx2(&self, b: &mut [f64]) {
+        self.solve_portable(b)
+    }
+
+    #[inline(always)]
+    fn solve_portable(&self, b: &mut [f64]) {
         let n = self.n;
         // L y = b.
         for i in 0..n {
@@ -123,11 +196,35 @@ impl Chol {
         out
     }
 
-    /// A⁻¹ B for every column of B. The columns advance together, row by row, so their
-    /// independent dependency chains overlap in the processor.
+    /// A⁻¹ B for every column of B.
     pub fn solve_columns(&self, mut b: DMatrix<f64>) -> DMatrix<f64> {
+        self.solve_columns_in_place(b.as_mut_slice());
+        b
+    }
+
+    /// A⁻¹ B in place for the columns of B stored one after the other in `data` (n values
+    /// each). The columns advance together, row by row, so their independent dependency
+    /// chains overlap in the processor.
+    pub fn solve_columns_in_place(&self, data: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { self.solve_columns_avx2(data) };
+        }
+        self.solve_columns_portable(data)
+    }
+
+    /// [`Chol::solve_columns_in_place`] compiled for AVX2 (same operations, see
+    /// [`Chol::factor_avx2`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn solve_columns_avx2(&self, data: &mut [f64]) {
+        self.solve_columns_portable(data)
+    }
+
+    #[inline(always)]
+    fn solve_columns_portable(&self, data: &mut [f64]) {
         let n = self.n;
-        let data = b.as_mut_slice();
         for i in 0..n {
             let row = &self.l[i * n..i * n + i];
             for c in data.chunks_exact_mut(n) {
@@ -142,12 +239,41 @@ impl Chol {
                 c[i] = (c[i] - s) * self.inv_diag[i];
             }
         }
-        b
     }
 
     /// A⁻¹.
     pub fn inverse(&self) -> DMatrix<f64> {
         self.solve_columns(DMatrix::identity(self.n, self.n))
+    }
+}
+
+/// `col_j[i] -= L[j + i][k] · L[j][k]` for the finished columns `k` of `ks` in turn (`done`
+/// holds the columns before j, column-major with n rows): one pass, the same operations
+/// per entry as one pass per column.
+#[inline(always)]
+fn subtract_columns<const G: usize>(
+    col_j: &mut [f64],
+    done: &[f64],
+    ks: &[usize; G],
+    j: usize,
+    n: usize,
+) {
+    let m = col_j.len();
+    let cols: [&[f64]; G] = std::array::from_fn(|g| &done[ks[g] * n + j..ks[g] * n + j + m]);
+    let ls: [f64; G] = std::array::from_fn(|g| done[ks[g] * n + j]);
+    for (i, x) in col_j.iter_mut().enumerate() {
+        let mut v = *x;
+        for g in 0..G {
+            v -= cols[g][i] * ls[g];
+        }
+        *x = v;
+    }
+}
+
+/// Gives `v` a capacity of at least `cap`.
+pub(crate) fn reserve_to<T>(v: &mut Vec<T>, cap: usize) {
+    if v.capacity() < cap {
+        v.reserve(cap - v.len());
     }
 }
 

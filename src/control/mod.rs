@@ -9,6 +9,7 @@
 //! Jacobian of Eq. 2 is `nᵀJ`, τ_c = Σ Jᵀn f_n presses, and Eq. 9's "≤ 0" means the projected
 //! torques never push an undesired contact further into the surface.
 mod arm_pose;
+mod contact_buffer;
 mod controller;
 pub mod coverage;
 mod desired;
@@ -18,14 +19,17 @@ mod exploration;
 mod hold;
 mod input;
 pub mod linalg;
+pub mod matmul;
 mod motion;
 pub mod nullspace;
 mod options;
 mod sets;
 mod structure;
 mod subchain;
+mod workspace;
 
 pub use arm_pose::{arm_pose_torque, joint_pd, ArmPoseOptions};
+pub use contact_buffer::ContactBuffer;
 pub use controller::{ArmTask, ControlOutput, Controller, ControllerState};
 pub use coverage::{CoverageStrategyOptions, Strategy};
 pub use desired::{exploration_velocity, DesiredPoint, DesiredReference};
@@ -33,9 +37,9 @@ pub use enclose::{Enclose, EncloseMode, EncloseOptions};
 pub use error::ControlError;
 pub use exploration::{
     angle_axis, exploration_step, hand_frame, median_normal, rotate_towards, tangential_reference,
-    ExplorationState, ExploreTask, Phase,
+    ExplorationOutput, ExplorationState, ExploreTask, Phase,
 };
-pub use hold::{hold_contacts, HeldContact};
+pub use hold::HeldContacts;
 pub use input::{Contact, ControlInput, EndEffector, PointKinematics};
 pub use motion::{DesiredMotion, Opposition};
 pub use options::{ContactOptions, ControllerOptions, ExplorationOptions};

@@ -8,12 +8,18 @@
 //! tolerance: redundant rows (two contacts with the same Jacobian), zero rows (a contact on
 //! the fixed base) and rank-deficient configurations give a finite projector onto the
 //! remaining task space instead of NaN.
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+//!
+//! Every type here keeps its buffers: the controller owns one [`Inertia`], one
+//! [`ProjectionWorkspace`] and one [`Projector`] for the joint limits, refilled every step
+//! without a heap allocation. The owned-result functions ([`Projector::new`],
+//! [`Projector::apply`]) are thin shells around the same code.
+use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, DVectorViewMut, SymmetricEigen};
 
-use super::linalg::Chol;
+use super::linalg::{reserve_to, Chol};
+use super::matmul;
 
 /// The inertia matrix factorised once per step, used for every M⁻¹ product.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Inertia {
     chol: Chol,
 }
@@ -21,12 +27,29 @@ pub struct Inertia {
 impl Inertia {
     /// Factorises M; `None` when it is not symmetric positive definite.
     pub fn new(mass: &DMatrix<f64>) -> Option<Self> {
-        Chol::new(mass).map(|chol| Self { chol })
+        let mut inertia = Self::default();
+        inertia.factor(mass).then_some(inertia)
+    }
+
+    /// Refactorises `self` for M, reusing its buffers; false when M is not symmetric
+    /// positive definite.
+    pub fn factor(&mut self, mass: &DMatrix<f64>) -> bool {
+        self.chol.factor(mass)
+    }
+
+    /// Makes room for an N×N inertia.
+    pub fn reserve(&mut self, dof: usize) {
+        self.chol.reserve(dof);
     }
 
     /// M⁻¹ v.
     pub fn solve_vec(&self, v: &DVector<f64>) -> DVector<f64> {
         self.chol.solve_vec(v)
+    }
+
+    /// v ← M⁻¹ v.
+    pub fn solve_in_place(&self, v: &mut [f64]) {
+        self.chol.solve_in_place(v)
     }
 
     /// M⁻¹ B for every column of B (N×k).
@@ -42,93 +65,195 @@ impl Inertia {
 
 /// The (pseudo-)inverse of a task inertia A = J M⁻¹ Jᵀ: its Cholesky factor when A is well
 /// conditioned, else the eigen-decomposition pseudo-inverse as a matrix.
-#[derive(Debug, Clone)]
-pub enum TaskInverse {
-    /// A is well conditioned: A⁻¹ v by two triangular solves.
-    Factor(Chol),
-    /// A is singular or ill conditioned: A⁺ as a matrix.
-    Pinv(DMatrix<f64>),
+#[derive(Debug, Clone, Default)]
+pub struct TaskInverse {
+    m: usize,
+    /// Whether `chol` holds the factor of A (else `pinv` holds A⁺).
+    factored: bool,
+    chol: Chol,
+    /// A⁺ column-major (m×m) when A is singular or ill conditioned.
+    pinv: Vec<f64>,
 }
 
 impl TaskInverse {
     /// Decides how to invert `a` (see [`symmetric_pinv`] for the criterion).
     pub fn new(a: &DMatrix<f64>, tolerance: f64) -> Self {
-        let m = a.nrows();
-        let diag_max = a.diagonal().iter().cloned().fold(0.0_f64, f64::max);
+        let mut inv = Self::default();
+        inv.decide(a.as_slice(), a.nrows(), tolerance);
+        inv
+    }
+
+    /// [`TaskInverse::new`] in place for the m×m matrix stored column-major in `a`. Only
+    /// an ill-conditioned A (the eigen-decomposition) allocates.
+    pub fn decide(&mut self, a: &[f64], m: usize, tolerance: f64) {
+        self.m = m;
+        self.factored = false;
+        let diag_max = (0..m).map(|i| a[i * m + i]).fold(0.0_f64, f64::max);
         if !(diag_max > 0.0) || !diag_max.is_finite() {
-            return TaskInverse::Pinv(DMatrix::zeros(m, m));
+            self.pinv.clear();
+            self.pinv.resize(m * m, 0.0);
+            return;
         }
-        if let Some(chol) = Chol::new(a) {
-            if chol.min_pivot() > tolerance.sqrt() * diag_max {
-                return TaskInverse::Factor(chol);
-            }
+        if self.chol.factor_slice(a, m) && self.chol.min_pivot() > tolerance.sqrt() * diag_max {
+            self.factored = true;
+            return;
         }
-        TaskInverse::Pinv(symmetric_pinv_eigen(a, tolerance))
+        let a = DMatrix::from_column_slice(m, m, a);
+        let pinv = symmetric_pinv_eigen(&a, tolerance);
+        self.pinv.clear();
+        self.pinv.extend_from_slice(pinv.as_slice());
     }
 
     /// A⁺ v.
     pub fn apply(&self, v: &DVector<f64>) -> DVector<f64> {
-        match self {
-            TaskInverse::Factor(c) => c.solve_vec(v),
-            TaskInverse::Pinv(p) => p * v,
+        let mut out = DVector::zeros(v.len());
+        self.apply_to(v.as_slice(), out.as_mut_slice());
+        out
+    }
+
+    /// out = A⁺ v.
+    pub fn apply_to(&self, v: &[f64], out: &mut [f64]) {
+        if self.factored {
+            out.copy_from_slice(v);
+            self.chol.solve_in_place(out);
+        } else {
+            let pinv = DMatrixView::from_slice(&self.pinv, self.m, self.m);
+            pinv.mul_to(
+                &DVectorView::from_slice(v, self.m),
+                &mut DVectorViewMut::from_slice(out, self.m),
+            );
         }
     }
 
     /// A⁺ as a matrix.
     pub fn matrix(&self) -> DMatrix<f64> {
-        match self {
-            TaskInverse::Factor(c) => c.inverse(),
-            TaskInverse::Pinv(p) => p.clone(),
+        if self.factored {
+            self.chol.inverse()
+        } else {
+            DMatrix::from_column_slice(self.m, self.m, &self.pinv)
         }
     }
 }
 
 /// A task's projector in factored form: `N τ = τ − Jᵀ A⁺ J M⁻¹ τ` with `A = J M⁻¹ Jᵀ`.
-#[derive(Debug, Clone)]
+///
+/// Its buffers are reused when it is refilled ([`Projector::start`], then the rows and
+/// columns, then [`Projector::finish`]).
+#[derive(Debug, Clone, Default)]
 pub struct Projector {
-    jac: DMatrix<f64>,
-    /// M⁻¹ Jᵀ (N×m).
-    minv_jt: DMatrix<f64>,
+    dof: usize,
+    rows: usize,
+    /// J (rows×N), column-major.
+    jac: Vec<f64>,
+    /// M⁻¹ Jᵀ (N×rows), column-major: column r is M⁻¹ of row r.
+    minv_jt: Vec<f64>,
+    /// A = J M⁻¹ Jᵀ (rows×rows), column-major.
+    a: Vec<f64>,
     /// A⁺.
     a_pinv: TaskInverse,
+    /// J M⁻¹ τ of the last [`Projector::apply_into`].
+    task_acc: Vec<f64>,
+    /// λ = A⁺ J M⁻¹ τ of the last [`Projector::apply_into`].
+    lambda: Vec<f64>,
 }
 
 impl Projector {
     /// The projector of an empty task: the identity.
     pub fn identity(dof: usize) -> Self {
-        Self {
-            jac: DMatrix::zeros(0, dof),
-            minv_jt: DMatrix::zeros(dof, 0),
-            a_pinv: TaskInverse::Pinv(DMatrix::zeros(0, 0)),
-        }
+        let mut p = Self::default();
+        p.start(dof, 0);
+        p
     }
 
     /// The projector of task Jacobian `jac` (m×N).
     pub fn new(jac: DMatrix<f64>, inertia: &Inertia, tolerance: f64) -> Self {
-        if jac.nrows() == 0 {
-            return Self::identity(jac.ncols());
-        }
-        let minv_jt = inertia.solve_jt(&jac);
-        Self::from_parts(jac, minv_jt, tolerance)
+        let mut p = Self::default();
+        p.start(jac.ncols(), jac.nrows());
+        p.jac.copy_from_slice(jac.as_slice());
+        p.minv_jt.copy_from_slice(jac.transpose().as_slice());
+        inertia.chol.solve_columns_in_place(&mut p.minv_jt);
+        p.finish(tolerance);
+        p
     }
 
     /// The projector of `jac` given M⁻¹ Jᵀ already computed.
     pub fn from_parts(jac: DMatrix<f64>, minv_jt: DMatrix<f64>, tolerance: f64) -> Self {
-        if jac.nrows() == 0 {
-            return Self::identity(jac.ncols());
+        let mut p = Self::default();
+        p.start(jac.ncols(), jac.nrows());
+        p.jac.copy_from_slice(jac.as_slice());
+        p.minv_jt.copy_from_slice(minv_jt.as_slice());
+        p.finish(tolerance);
+        p
+    }
+
+    /// Makes room for tasks of up to `rows` rows on `dof` joints (only an ill-conditioned
+    /// task inertia then allocates, in its eigen-decomposition).
+    pub fn reserve(&mut self, dof: usize, rows: usize) {
+        reserve_to(&mut self.jac, rows * dof);
+        reserve_to(&mut self.minv_jt, rows * dof);
+        reserve_to(&mut self.a, rows * rows);
+        reserve_to(&mut self.task_acc, rows);
+        reserve_to(&mut self.lambda, rows);
+        self.a_pinv.chol.reserve(rows);
+        reserve_to(&mut self.a_pinv.pinv, rows * rows);
+    }
+
+    /// Starts refilling the projector for a task of `rows` rows on `dof` joints: set every
+    /// row with [`Projector::set_row`] (or [`Projector::set_unit_row`]), then call
+    /// [`Projector::finish`].
+    pub fn start(&mut self, dof: usize, rows: usize) {
+        self.dof = dof;
+        self.rows = rows;
+        self.jac.resize(rows * dof, 0.0);
+        self.minv_jt.resize(dof * rows, 0.0);
+        self.a.resize(rows * rows, 0.0);
+        self.task_acc.resize(rows, 0.0);
+        self.lambda.resize(rows, 0.0);
+    }
+
+    /// Row `r` of J and its M⁻¹ Jᵀ column.
+    pub fn set_row(&mut self, r: usize, row: &[f64], minv_row: &[f64]) {
+        let (rows, dof) = (self.rows, self.dof);
+        for (c, &x) in row.iter().enumerate() {
+            self.jac[c * rows + r] = x;
         }
-        let a = &jac * &minv_jt;
-        let a_pinv = TaskInverse::new(&a, tolerance);
-        Self {
-            jac,
-            minv_jt,
-            a_pinv,
+        self.minv_jt[r * dof..(r + 1) * dof].copy_from_slice(minv_row);
+    }
+
+    /// Row `r` of J is the unit row of joint `joint` (a joint-space task): M⁻¹ Jᵀ is then
+    /// a column of M⁻¹.
+    pub fn set_unit_row(&mut self, r: usize, joint: usize, inertia: &Inertia) {
+        let (rows, dof) = (self.rows, self.dof);
+        for c in 0..dof {
+            self.jac[c * rows + r] = if c == joint { 1.0 } else { 0.0 };
         }
+        let col = &mut self.minv_jt[r * dof..(r + 1) * dof];
+        col.fill(0.0);
+        col[joint] = 1.0;
+        inertia.solve_in_place(col);
+    }
+
+    /// Computes A = J M⁻¹ Jᵀ and decides how to invert it.
+    pub fn finish(&mut self, tolerance: f64) {
+        if self.rows == 0 {
+            return;
+        }
+        let (m, n) = (self.rows, self.dof);
+        matmul::mul_to(&self.jac, &self.minv_jt, &mut self.a, m, n, m);
+        self.a_pinv.decide(&self.a, m, tolerance);
     }
 
     /// Number of task rows.
     pub fn rows(&self) -> usize {
-        self.jac.nrows()
+        self.rows
+    }
+
+    fn jac_view(&self) -> DMatrixView<'_, f64> {
+        DMatrixView::from_slice(&self.jac, self.rows, self.dof)
+    }
+
+    fn minv_jt_view(&self) -> DMatrixView<'_, f64> {
+        DMatrixView::from_slice(&self.minv_jt, self.dof, self.rows)
     }
 
     /// N τ = τ − Jᵀ (A⁺ (J M⁻¹ τ)); J M⁻¹ τ = (M⁻¹ Jᵀ)ᵀ τ since M is symmetric.
@@ -138,30 +263,63 @@ impl Projector {
 
     /// N τ and the task force λ = A⁺ J M⁻¹ τ removed from it (N τ = τ − Jᵀ λ).
     pub fn apply_with_lambda(&self, tau: &DVector<f64>) -> (DVector<f64>, DVector<f64>) {
-        if self.rows() == 0 {
-            return (tau.clone(), DVector::zeros(0));
+        let mut p = self.clone();
+        let mut out = DVector::zeros(tau.len());
+        p.apply_into(tau.as_slice(), out.as_mut_slice());
+        (out, DVector::from_column_slice(&p.lambda))
+    }
+
+    /// out = N τ; keeps λ for [`Projector::acceleration_into`].
+    pub fn apply_into(&mut self, tau: &[f64], out: &mut [f64]) {
+        if self.rows == 0 {
+            out.copy_from_slice(tau);
+            return;
         }
-        let task_acc = self.minv_jt.tr_mul(tau);
-        let lambda = self.a_pinv.apply(&task_acc);
-        (tau - self.jac.tr_mul(&lambda), lambda)
+        let tau_v = DVectorView::from_slice(tau, self.dof);
+        let minv_jt = DMatrixView::from_slice(&self.minv_jt, self.dof, self.rows);
+        minv_jt.tr_mul_to(
+            &tau_v,
+            &mut DVectorViewMut::from_slice(&mut self.task_acc, self.rows),
+        );
+        self.a_pinv.apply_to(&self.task_acc, &mut self.lambda);
+        let jac = self.jac_view();
+        let lambda = DVectorView::from_slice(&self.lambda, self.rows);
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = tau[i] - jac.column(i).dot(&lambda);
+        }
     }
 
     /// M⁻¹ Jᵀ λ, the joint acceleration a task force λ causes.
     pub fn acceleration_of(&self, lambda: &DVector<f64>) -> DVector<f64> {
-        if self.rows() == 0 {
-            return DVector::zeros(self.jac.ncols());
+        let mut out = DVector::zeros(self.dof);
+        self.acceleration_to(lambda.as_slice(), out.as_mut_slice());
+        out
+    }
+
+    /// out = M⁻¹ Jᵀ λ for the λ of the last [`Projector::apply_into`].
+    pub fn acceleration_into(&self, out: &mut [f64]) {
+        self.acceleration_to(&self.lambda, out);
+    }
+
+    fn acceleration_to(&self, lambda: &[f64], out: &mut [f64]) {
+        if self.rows == 0 {
+            out.fill(0.0);
+            return;
         }
-        &self.minv_jt * lambda
+        self.minv_jt_view().mul_to(
+            &DVectorView::from_slice(lambda, self.rows),
+            &mut DVectorViewMut::from_slice(out, self.dof),
+        );
     }
 
     /// The full N×N matrix N = I − Jᵀ A⁺ J M⁻¹ (for logging and verification).
     pub fn matrix(&self) -> DMatrix<f64> {
-        let n = self.jac.ncols();
+        let n = self.dof;
         if self.rows() == 0 {
             return DMatrix::identity(n, n);
         }
-        let jbar_t = self.a_pinv.matrix() * self.minv_jt.transpose();
-        DMatrix::identity(n, n) - self.jac.tr_mul(&jbar_t)
+        let jbar_t = self.a_pinv.matrix() * self.minv_jt_view().transpose();
+        DMatrix::identity(n, n) - self.jac_view().tr_mul(&jbar_t)
     }
 }
 
@@ -197,15 +355,40 @@ pub fn symmetric_pinv_eigen(a: &DMatrix<f64>, tolerance: f64) -> DMatrix<f64> {
     out
 }
 
-/// Result of Algorithm 1: the rows of the modified Jacobian J_τ0 and its projector.
-#[derive(Debug, Clone)]
-pub struct ContactProjection {
-    /// The projector N_τ0.
-    pub projector: Projector,
+/// The buffers and results of Algorithm 1 ([`contact_projection`]), reused from step to
+/// step.
+#[derive(Debug, Clone, Default)]
+pub struct ProjectionWorkspace {
     /// Indices (into the list of undesired contacts) whose rows were added to J_τ0.
     pub blocking: Vec<usize>,
-    /// N_τ0 τ_0.
-    pub projected: DVector<f64>,
+    /// The desired rows, τ_0 and the undesired rows, one column after the other, each
+    /// replaced by its M⁻¹ (the undesired ones when needed).
+    solved: Vec<f64>,
+    /// The projector N_τ0.
+    pub projector: Projector,
+    /// M⁻¹ N τ_0.
+    minv_proj: Vec<f64>,
+    /// Undesired rows found pushed in the last iteration.
+    newly: Vec<usize>,
+    /// Whether each undesired row's column of `solved` holds its M⁻¹ yet.
+    undesired_solved: Vec<bool>,
+}
+
+/// Column `c` of the column-major `data` with `rows` rows.
+fn column_of(data: &[f64], c: usize, rows: usize) -> DVectorView<'_, f64> {
+    DVectorView::from_slice(&data[c * rows..(c + 1) * rows], rows)
+}
+
+impl ProjectionWorkspace {
+    /// Makes room for up to `rows` contact rows on `dof` joints.
+    pub fn reserve(&mut self, dof: usize, rows: usize) {
+        reserve_to(&mut self.blocking, rows);
+        reserve_to(&mut self.solved, (rows + 1) * dof);
+        self.projector.reserve(dof, rows);
+        reserve_to(&mut self.minv_proj, dof);
+        reserve_to(&mut self.newly, rows);
+        reserve_to(&mut self.undesired_solved, rows);
+    }
 }
 
 /// Algorithm 1. `desired_rows` are the contact Jacobians nᵢᵀJⁱ of C∩D (one row each),
@@ -213,6 +396,9 @@ pub struct ContactProjection {
 /// accelerate its contact point into the surface (`Jⁱ M⁻¹ τ > 0`). With `iterate`, the test
 /// is repeated on the projected torques until none is pushed, which makes Eq. 9 hold for
 /// the torques actually applied.
+///
+/// N_τ0 τ_0 goes to `projected` (N entries); N_τ0 and the blocking rows stay in `ws`.
+#[allow(clippy::too_many_arguments)]
 pub fn contact_projection(
     desired_rows: &[DVector<f64>],
     undesired_rows: &[DVector<f64>],
@@ -220,69 +406,76 @@ pub fn contact_projection(
     inertia: &Inertia,
     tolerance: f64,
     iterate: bool,
-) -> ContactProjection {
+    ws: &mut ProjectionWorkspace,
+    projected: &mut DVector<f64>,
+) {
+    let blocking = &mut ws.blocking;
     let dof = tau0.len();
-    // M⁻¹ of every row and of τ_0, in one multi-column solve: the iterations below only
-    // recombine them.
-    let all: Vec<&DVector<f64>> = desired_rows
+    let (nd, nu) = (desired_rows.len(), undesired_rows.len());
+    // M⁻¹ of every desired row and of τ_0, in one multi-column solve: the iterations below
+    // only recombine them. The undesired rows (after τ_0) are solved only once they join
+    // J_τ0 (column by column, the same arithmetic).
+    let columns = desired_rows
         .iter()
-        .chain(undesired_rows)
         .chain(std::iter::once(tau0))
-        .collect();
-    let rhs = DMatrix::from_fn(dof, all.len(), |r, c| all[c][r]);
-    let solved = inertia.solve_matrix(rhs);
-    let column = |c: usize| -> DVector<f64> { solved.column(c).into_owned() };
-    let minv_desired: Vec<DVector<f64>> = (0..desired_rows.len()).map(column).collect();
-    let minv_undesired: Vec<DVector<f64>> = (0..undesired_rows.len())
-        .map(|i| column(desired_rows.len() + i))
-        .collect();
-    let minv_tau0 = column(all.len() - 1);
-    let mut blocking: Vec<usize> = (0..undesired_rows.len())
-        .filter(|&i| undesired_rows[i].dot(&minv_tau0) > 0.0)
-        .collect();
+        .chain(undesired_rows);
+    ws.solved.clear();
+    for c in columns {
+        ws.solved.extend_from_slice(c.as_slice());
+    }
+    inertia
+        .chol
+        .solve_columns_in_place(&mut ws.solved[..(nd + 1) * dof]);
+    ws.undesired_solved.clear();
+    ws.undesired_solved.resize(nu, false);
+    let minv_tau0 = column_of(&ws.solved, nd, dof);
+    blocking.clear();
+    blocking.extend((0..nu).filter(|&i| undesired_rows[i].dot(&minv_tau0) > 0.0));
     loop {
-        let picked: Vec<(&DVector<f64>, &DVector<f64>)> = desired_rows
-            .iter()
-            .zip(&minv_desired)
-            .chain(
-                blocking
-                    .iter()
-                    .map(|&i| (&undesired_rows[i], &minv_undesired[i])),
-            )
-            .collect();
-        let mut jac = DMatrix::zeros(picked.len(), dof);
-        let mut minv_jt = DMatrix::zeros(dof, picked.len());
-        for (r, (row, minv_row)) in picked.iter().enumerate() {
-            jac.row_mut(r).copy_from(&row.transpose());
-            minv_jt.column_mut(r).copy_from(minv_row);
+        for &i in blocking.iter() {
+            if !ws.undesired_solved[i] {
+                let c = nd + 1 + i;
+                inertia
+                    .chol
+                    .solve_in_place(&mut ws.solved[c * dof..(c + 1) * dof]);
+                ws.undesired_solved[i] = true;
+            }
         }
-        let projector = Projector::from_parts(jac, minv_jt, tolerance);
-        let (projected, lambda) = projector.apply_with_lambda(tau0);
+        let solved = &ws.solved;
+        let column = |c: usize| column_of(solved, c, dof);
+        let minv_tau0 = column(nd);
+        let p = &mut ws.projector;
+        p.start(dof, nd + blocking.len());
+        for (r, row) in desired_rows.iter().enumerate() {
+            p.set_row(r, row.as_slice(), column(r).as_slice());
+        }
+        for (r, &i) in blocking.iter().enumerate() {
+            let minv_row = column(nd + 1 + i);
+            p.set_row(nd + r, undesired_rows[i].as_slice(), minv_row.as_slice());
+        }
+        p.finish(tolerance);
+        p.apply_into(tau0.as_slice(), projected.as_mut_slice());
         if !iterate {
-            return ContactProjection {
-                projector,
-                blocking,
-                projected,
-            };
+            return;
         }
         // M⁻¹ N τ_0 = M⁻¹ τ_0 − M⁻¹ Jᵀ λ.
-        let minv_proj = &minv_tau0 - projector.acceleration_of(&lambda);
+        ws.minv_proj.resize(dof, 0.0);
+        p.acceleration_into(&mut ws.minv_proj);
+        for (x, t) in ws.minv_proj.iter_mut().zip(minv_tau0.iter()) {
+            *x = t - *x;
+        }
+        let minv_proj = DVectorView::from_slice(&ws.minv_proj, dof);
         // A small positive slack keeps round-off from re-adding rows forever.
         let scale = minv_proj.amax().max(f64::MIN_POSITIVE);
-        let newly: Vec<usize> = (0..undesired_rows.len())
-            .filter(|i| !blocking.contains(i))
-            .filter(|&i| {
+        ws.newly.clear();
+        ws.newly
+            .extend((0..nu).filter(|i| !blocking.contains(i)).filter(|&i| {
                 undesired_rows[i].dot(&minv_proj) > 1e-12 * scale * undesired_rows[i].amax()
-            })
-            .collect();
-        if newly.is_empty() {
-            return ContactProjection {
-                projector,
-                blocking,
-                projected,
-            };
+            }));
+        if ws.newly.is_empty() {
+            return;
         }
-        blocking.extend(newly);
+        blocking.extend_from_slice(&ws.newly);
         blocking.sort_unstable();
     }
 }

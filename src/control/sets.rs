@@ -30,40 +30,51 @@ impl ContactSets {
         desired_links: &[usize],
         guided: bool,
     ) -> Self {
-        let n_links = structure.links();
-        let mut in_c = vec![false; n_links];
-        let mut in_d = vec![false; n_links];
-        for &l in contact_links {
-            in_c[l] = true;
-        }
-        for &l in desired_links {
-            in_d[l] = true;
-        }
         let mut sets = ContactSets::default();
+        sets.fill(structure, contact_links, desired_links, guided);
+        sets
+    }
+
+    /// [`ContactSets::with_guidance`] into `self`, reusing its lists.
+    pub fn fill(
+        &mut self,
+        structure: &Structure,
+        contact_links: &[usize],
+        desired_links: &[usize],
+        guided: bool,
+    ) {
+        let n_links = structure.links();
+        for v in [
+            &mut self.c_and_d,
+            &mut self.c_minus_d,
+            &mut self.d_minus_c,
+            &mut self.k,
+        ] {
+            v.clear();
+        }
+        let in_c = |l: &usize| contact_links.contains(l);
+        let in_d = |l: &usize| desired_links.contains(l);
         for l in 0..n_links {
-            match (in_c[l], in_d[l]) {
-                (true, true) => sets.c_and_d.push(l),
-                (true, false) => sets.c_minus_d.push(l),
-                (false, true) => sets.d_minus_c.push(l),
+            match (in_c(&l), in_d(&l)) {
+                (true, true) => self.c_and_d.push(l),
+                (true, false) => self.c_minus_d.push(l),
+                (false, true) => self.d_minus_c.push(l),
                 (false, false) => {}
             }
         }
         let no_contact = contact_links.is_empty() && !guided;
         // Parent joints of the links in C ∪ D.
-        let mut used = vec![false; structure.dof];
-        for l in 0..n_links {
-            if in_c[l] || in_d[l] {
-                if let Some(j) = structure.parent[l] {
-                    used[j] = true;
-                }
-            }
-        }
+        let used = || {
+            contact_links
+                .iter()
+                .chain(desired_links)
+                .filter_map(|&l| structure.parent[l])
+        };
         for i in 0..structure.dof {
-            let on_used_chain = (0..structure.dof).any(|j| used[j] && structure.same_chain[i][j]);
+            let on_used_chain = used().any(|j| structure.same_chain[i][j]);
             if no_contact || !on_used_chain {
-                sets.k.push(i);
+                self.k.push(i);
             }
         }
-        sets
     }
 }

@@ -79,11 +79,26 @@ pub struct CupPolicy {
 impl Policy {
     /// One step; also returns the phase name for the log.
     pub fn step(&mut self, input: &ControlInput) -> Result<(ControlOutput, String), ControlError> {
+        let mut out = ControlOutput::default();
+        let mut phase = String::new();
+        self.step_into(input, &mut out, &mut phase)?;
+        Ok((out, phase))
+    }
+
+    /// One step into `out` and `phase` (the phase name for the log), reusing their
+    /// storage: the whole-robot controller then allocates nothing
+    /// ([`Controller::step_into`]); the hand policies still build their outputs afresh.
+    pub fn step_into(
+        &mut self,
+        input: &ControlInput,
+        out: &mut ControlOutput,
+        phase: &mut String,
+    ) -> Result<(), ControlError> {
+        phase.clear();
         match self {
             Policy::Whole(c) => {
-                let out = c.step(input)?;
-                let phase = out.phase.name().to_string();
-                Ok((out, phase))
+                c.step_into(input, out)?;
+                phase.push_str(out.phase.name());
             }
             Policy::Cup(cup) => {
                 let CupPolicy {
@@ -94,7 +109,7 @@ impl Policy {
                     posture,
                 } = &mut **cup;
                 let (ref_pos, ref_rot) = driver.step(input.t, &input.contacts);
-                let mut out = match hand {
+                let mut hand_out = match hand {
                     HandPolicy::Active(ctrl, sub) => {
                         active_hand(ctrl, sub, input, &ref_pos, &ref_rot)?
                     }
@@ -105,7 +120,7 @@ impl Policy {
                     }
                 };
                 add_arm(
-                    &mut out,
+                    &mut hand_out,
                     input,
                     structure.n_arm,
                     &ref_pos,
@@ -113,7 +128,8 @@ impl Policy {
                     posture,
                     arm,
                 )?;
-                Ok((out, driver.phase().name().to_string()))
+                *out = hand_out;
+                phase.push_str(driver.phase().name());
             }
             Policy::Grasp(g) => {
                 let GraspPolicy {
@@ -123,10 +139,10 @@ impl Policy {
                     posture,
                 } = &mut **g;
                 let (ref_pos, ref_rot) = (plan.hand.pos, plan.hand.rot);
-                let phase = plan.schedule.phase(input.t).name.clone();
+                phase.push_str(&plan.schedule.phase(input.t).name);
                 // Every hand holds its preshape until the closing starts (after `settle`).
                 let closing = input.t >= plan.schedule.phases[0].end;
-                let mut out = match hand {
+                let mut hand_out = match hand {
                     GraspHand::Active(ctrl, sub) if !closing => {
                         // No desired point yet: K is every hand joint, at the preshape.
                         let mut held = input.clone();
@@ -147,7 +163,7 @@ impl Policy {
                     }
                 };
                 add_arm(
-                    &mut out,
+                    &mut hand_out,
                     input,
                     structure.n_arm,
                     &ref_pos,
@@ -155,9 +171,10 @@ impl Policy {
                     posture,
                     &plan.opts.arm,
                 )?;
-                Ok((out, phase))
+                *out = hand_out;
             }
         }
+        Ok(())
     }
 
     /// Whether the scenario the policy drives is over at time `t` (Exp 2: the hand is back

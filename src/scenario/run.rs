@@ -12,8 +12,8 @@ use super::exp4::GraspPlan;
 use super::policy::{CupPolicy, GraspHand, GraspPolicy, HandPolicy, Policy};
 use super::{exp1, exp2, exp3, exp4, step_frame, Method, RunConfig};
 use crate::control::{
-    ArmTask, ControlError, Controller, DesiredMotion, Enclose, EncloseMode, Opposition, Structure,
-    SubChain,
+    ArmTask, ControlError, ControlOutput, Controller, DesiredMotion, Enclose, EncloseMode,
+    Opposition, Structure, SubChain,
 };
 use crate::live::{LiveTap, Pacer};
 use crate::log::foxglove::LogLevel;
@@ -751,17 +751,17 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
     let mut outcome: Result<(), RunError> = Ok(());
     let mut events = RunEvents::new(&sim);
     let mut guard = Guard::new(req.config.safety.clone(), JointLimits::of_robot(&robot));
+    // The controller's output and phase name, reused from step to step.
+    let mut out = ControlOutput::default();
+    let mut phase = String::new();
     for step in 0..steps {
         let skin = sim.read_skin();
         sim.step1();
         let input = sim.control_input(&skin, &setup.desired);
-        let (out, phase) = match policy.step(&input) {
-            Ok(out) => out,
-            Err(source) => {
-                outcome = Err(RunError::Control { t: input.t, source });
-                break;
-            }
-        };
+        if let Err(source) = policy.step_into(&input, &mut out, &mut phase) {
+            outcome = Err(RunError::Control { t: input.t, source });
+            break;
+        }
         let guard_in = GuardInput {
             t: input.t,
             q: input.q.as_slice(),
@@ -791,7 +791,7 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
         }
         let snap = sim.snapshot();
         let mut frame = step_frame(step, &robot, &input, &out, &snap);
-        frame.phase = phase;
+        frame.phase.clone_from(&phase);
         frame.tau.copy_from_slice(guard.command());
         frame.guard = guard_rec;
         summary.push(&frame);
