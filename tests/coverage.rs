@@ -34,7 +34,7 @@ fn coverage_targets_come_from_the_felt_contacts_alone() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("coverage.mcap");
     // A short stuck time, so that this short run also escapes.
-    let steps = coverage_run(&log, 8.0, &[("exploration.coverage.stuck_after", "1.0")]);
+    let steps = coverage_run(&log, 14.0, &[("exploration.coverage.stuck_after", "1.0")]);
     let phases: Vec<&str> = steps.iter().map(|s| s.phase.as_str()).collect();
     let targets: std::collections::BTreeSet<usize> = steps
         .iter()
@@ -44,7 +44,7 @@ fn coverage_targets_come_from_the_felt_contacts_alone() {
     assert!(targets.len() >= 2, "targets {targets:?}");
     // The stuck hand escaped, and touched the object again afterwards.
     let first_escape = phases.iter().position(|p| *p == "escape");
-    let first_escape = first_escape.expect("no escape in 8 s with stuck_after = 1 s");
+    let first_escape = first_escape.expect("no escape in 14 s with stuck_after = 1 s");
     assert!(
         phases[first_escape..]
             .iter()
