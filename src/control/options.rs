@@ -165,6 +165,10 @@ impl Default for ExplorationOptions {
     }
 }
 
+/// Most direction cells the coverage strategy accepts (`exploration.coverage.directions`):
+/// cells under 2.1° across, far finer than the hand.
+pub const MAX_DIRECTIONS: usize = 10_000;
+
 /// All controller options: the `[control]` and `[exploration]` tables.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -219,6 +223,15 @@ impl ControllerOptions {
             ("exploration.waypoint_timeout", e.waypoint_timeout),
             ("exploration.max_rot_rate", e.max_rot_rate),
         ];
+        if e.coverage.directions > MAX_DIRECTIONS {
+            return Err(ControlError::InvalidOption {
+                key: "exploration.coverage.directions".into(),
+                why: format!(
+                    "at most {MAX_DIRECTIONS} direction cells, got {}",
+                    e.coverage.directions
+                ),
+            });
+        }
         for (key, v) in positive.into_iter().chain(e.coverage.positive()) {
             if !v.is_finite() || v <= 0.0 {
                 return Err(ControlError::InvalidOption {
