@@ -68,6 +68,15 @@ fn runner_resumes_and_isolates_failures() {
     assert_eq!(first.table.len(), 1);
     assert_eq!(first.table[0].runs, 1);
     assert_eq!(first.table[0].failed, 1);
+    // Exploration tables carry the coverage milestones; a 0.2 s run reaches none of them.
+    let cov = first.table[0].coverage.expect("coverage milestones");
+    assert!(cov.iter().all(|p| p.n == 0), "{cov:?}");
+    let csv = palpate::experiment::to_csv(&first.table);
+    let header = csv.lines().next().unwrap_or_default();
+    assert!(
+        header.ends_with("coverage_50s_mean,coverage_50s_std"),
+        "{header}"
+    );
     // Rerun: seed 0 is up to date, with the same figures.
     let second = run_experiment(&opts).unwrap();
     match (&first.runs[0].1, &second.runs[0].1) {

@@ -284,6 +284,33 @@ mod tests {
     }
 
     #[test]
+    fn milestones_count_the_points_felt_by_then_and_stop_at_the_run_end() {
+        let gt = uv_sphere(0.05, 20, 40);
+        let pts = sample_surface(&gt, 3000, 5).unwrap_or_default().points;
+        // Felt over 60 s, in azimuth order.
+        let times: Vec<f64> = pts
+            .iter()
+            .map(|p| 30.0 + 30.0 * p[1].atan2(p[0]) / std::f64::consts::PI)
+            .collect();
+        let o = CoverageOptions {
+            samples: 4000,
+            ..CoverageOptions::default()
+        };
+        let m = CoverageMilestones::compute(&gt, &pts, &times, 60.0, &o).unwrap_or_default();
+        let v = coverage_over_time(&gt, &pts, &times, &COVERAGE_MILESTONES, &o).unwrap_or_default();
+        assert_eq!(m.values(), [Some(v[0]), Some(v[1]), Some(v[2])]);
+        assert!(
+            v[0] > 0.0 && v[0] < v[1] && v[1] < v[2] && v[2] < 1.0,
+            "{v:?}"
+        );
+        // A 30 s run has no 50 s figure (and its last step at 30 s minus dt still counts).
+        let short = CoverageMilestones::compute(&gt, &pts, &times, 29.999, &o).unwrap_or_default();
+        assert_eq!(short.values(), [Some(v[0]), Some(v[1]), None]);
+        let json = serde_json::to_string(&short).unwrap_or_default();
+        assert!(json.contains("\"coverage_50s\":null"), "{json}");
+    }
+
+    #[test]
     fn coverage_over_time_is_monotone_and_matches_static() {
         let gt = uv_sphere(0.05, 20, 40);
         let pts = sample_surface(&gt, 3000, 5).unwrap_or_default().points;
