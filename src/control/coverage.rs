@@ -434,12 +434,10 @@ impl CoverageState {
                 if t - since < o.lift_time
                     || (!self.separated && t - since < 3.0 * o.lift_time) =>
             {
-                return Some(self.cmd(stage))
+                return Some(CoverageCommand::Escape(stage))
             }
             EscapeStage::Lift { .. } if !self.separated => {
-                self.escape = None;
-                self.target_since = t;
-                self.restart_progress(t);
+                self.end_escape(t);
                 return None;
             }
             EscapeStage::Lift { .. } => {
@@ -455,28 +453,30 @@ impl CoverageState {
                 if !contacts.is_empty()
                     && (self.separated || matches!(stage, EscapeStage::Approach)) =>
             {
-                self.escape = None;
-                self.target_since = t;
-                self.restart_progress(t);
+                self.end_escape(t);
                 return None;
             }
             EscapeStage::Transit { .. } if t - since < o.transit_time => {
-                return Some(self.cmd(stage))
+                return Some(CoverageCommand::Escape(stage))
             }
             EscapeStage::Transit { .. } => EscapeStage::Approach,
-            EscapeStage::Approach => return Some(self.cmd(stage)),
+            EscapeStage::Approach => return Some(CoverageCommand::Escape(stage)),
         };
         self.escape = Some((next, t));
-        Some(self.cmd(next))
+        Some(CoverageCommand::Escape(next))
+    }
+
+    /// Ends the escape at `t`: exploration goes on towards the target, with a fresh
+    /// timeout and progress window.
+    fn end_escape(&mut self, t: f64) {
+        self.escape = None;
+        self.target_since = t;
+        self.restart_progress(t);
     }
 
     fn restart_progress(&mut self, t: f64) {
         self.progress_since = t;
         self.recent.clear();
-    }
-
-    fn cmd(&self, stage: EscapeStage) -> CoverageCommand {
-        CoverageCommand::Escape(stage)
     }
 
     /// Ends the transit early once the hand is at its point (called by the exploration,

@@ -177,7 +177,7 @@ pub fn transit_step(
     let (rn, radius) = (r.norm(), (to - centre).norm());
     let direct = to - p;
     if rn < 1e-9 || radius < 1e-9 {
-        return direct * (gain / direct.norm().max(gain));
+        return clamp_length(direct, gain);
     }
     let e_r = r / rn;
     let d = (to - centre) / radius;
@@ -194,7 +194,17 @@ pub fn transit_step(
         Vector3::zeros()
     };
     let step = along + e_r * (radius - rn);
-    step * (gain / step.norm().max(gain))
+    clamp_length(step, gain)
+}
+
+/// `v` shortened to `max_len` if it is longer (a reference step of at most that length).
+fn clamp_length(v: Vector3<f64>, max_len: f64) -> Vector3<f64> {
+    let n = v.norm();
+    if n > max_len {
+        v * (max_len / n)
+    } else {
+        v
+    }
 }
 
 /// Cartesian impedance wrench (Eqs. A.7–A.9): stiffness given in the end-effector frame by
@@ -268,13 +278,7 @@ pub fn exploration_step(
     let full = Vector3::repeat(1.0);
     let (ref_pos, ref_rot, kp_local, kr_local) = match state.phase {
         Phase::Approach => {
-            let to = task.approach_target - ee.pos;
-            let d = to.norm();
-            let step = if d > opts.approach_gain {
-                to * (opts.approach_gain / d)
-            } else {
-                to
-            };
+            let step = clamp_length(task.approach_target - ee.pos, opts.approach_gain);
             let rot = state.last_rot.unwrap_or(ee.rot);
             (ee.pos + step, rot, full * opts.approach_kp, full * opts.kr)
         }
@@ -336,7 +340,7 @@ pub fn exploration_step(
                 }
                 EscapeStage::Approach => {
                     let d = task.approach_target - ee.pos;
-                    let step = d * (o.landing_gain / d.norm().max(o.landing_gain));
+                    let step = clamp_length(d, o.landing_gain);
                     (ee.pos + step, Some(d))
                 }
             };
