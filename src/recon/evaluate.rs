@@ -95,9 +95,8 @@ pub fn truth_for(
         }));
     }
     if let Some(m) = logged_object_mesh(header) {
-        let mesh = m.truth.clone();
         return Ok(Some(place_truth(
-            mesh,
+            m.truth,
             None,
             header,
             frame,
@@ -107,17 +106,13 @@ pub fn truth_for(
     let Ok(spec) = builtin_object(&header.object) else {
         return Ok(None);
     };
-    let mut mesh = spec.truth_mesh();
-    if frame == CloudFrame::World {
-        if let Some(rot) = pose_rotation(header.object_quat) {
-            let p = header.object_pos;
-            mesh.transform(&rot, Vector3::new(p[0], p[1], p[2]));
-        }
-    }
-    Ok(Some(Truth {
-        mesh,
-        source: TruthSource::Builtin(header.object.clone()),
-    }))
+    Ok(Some(place_truth(
+        spec.truth_mesh(),
+        None,
+        header,
+        frame,
+        TruthSource::Builtin(header.object.clone()),
+    )))
 }
 
 /// The mesh object a log's options embed (`[object_mesh]`), if any.
