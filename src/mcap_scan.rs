@@ -18,7 +18,15 @@
 //! with [`ScanOptions::skip_damaged_chunks`] the scanner reports it as
 //! [`Record::DamagedChunk`] and goes on with the next record (the chunk's message indexes,
 //! which lie outside it, then say how many messages it held); without, it is
-//! [`ScanError::Corrupt`]. This module only parses; it never decides what a message means.
+//! [`ScanError::Corrupt`]. Damage to the record framing itself (an opcode that cannot stand
+//! in a data section, a length that overruns the file or disagrees with the chunk's own
+//! fields, a record that does not parse) leaves no trustworthy place to go on from: the
+//! scanner then resynchronises, searching forward from the damaged record for the next
+//! chunk (its opcode, a length that fits, a compression it names and a records length that
+//! adds up), message index (entries that fill its length) or the data-end record, with a
+//! bounded window ([`RESYNC_WINDOW`]); the skipped bytes are one [`Record::DamagedChunk`].
+//! Only when no such record follows is the damage the scan's end. This module only parses;
+//! it never decides what a message means.
 use std::io::{self, Read};
 
 /// The file magic (also at the end of a complete file).
@@ -26,6 +34,8 @@ pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 /// Opcodes of the records the scanner reads.
 pub mod op {
+    /// Header.
+    pub const HEADER: u8 = 0x01;
     /// Footer.
     pub const FOOTER: u8 = 0x02;
     /// Schema.
@@ -38,14 +48,27 @@ pub mod op {
     pub const CHUNK: u8 = 0x06;
     /// Message index.
     pub const MESSAGE_INDEX: u8 = 0x07;
+    /// Attachment.
+    pub const ATTACHMENT: u8 = 0x09;
     /// Statistics.
     pub const STATISTICS: u8 = 0x0b;
+    /// Metadata.
+    pub const METADATA: u8 = 0x0c;
     /// Data end.
     pub const DATA_END: u8 = 0x0f;
 }
 
 /// Opcode and length of a record.
 pub const RECORD_HEAD: u64 = 9;
+
+/// Bytes read at a time while searching for the next record after damage to the framing.
+pub const RESYNC_WINDOW: usize = 64 << 10;
+
+/// Fixed fields of a chunk record: start and end time, uncompressed size, CRC, the
+/// compression string's length, the records' length.
+const CHUNK_FIXED: u64 = 8 + 8 + 8 + 4 + 4 + 8;
+/// Bytes from a chunk's opcode to the end of its records length (compression `zstd`).
+const CHUNK_SIGNATURE: usize = RECORD_HEAD as usize + CHUNK_FIXED as usize + 4;
 
 /// Options of [`Scanner`].
 #[derive(Debug, Clone, PartialEq)]
@@ -278,9 +301,32 @@ enum Found {
     DamagedChunk(u64, String),
 }
 
+/// The source, with the bytes a resynchronisation read past handed back first.
+struct Source<R> {
+    r: R,
+    back: Vec<u8>,
+    back_pos: usize,
+}
+
+impl<R: Read> Read for Source<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        if self.back_pos < self.back.len() {
+            let n = (self.back.len() - self.back_pos).min(buf.len());
+            buf[..n].copy_from_slice(&self.back[self.back_pos..self.back_pos + n]);
+            self.back_pos += n;
+            if self.back_pos == self.back.len() {
+                self.back = Vec::new();
+                self.back_pos = 0;
+            }
+            return Ok(n);
+        }
+        self.r.read(buf)
+    }
+}
+
 /// Reads the records of an MCAP data section front to back (see the module doc).
 pub struct Scanner<R: Read> {
-    r: R,
+    r: Source<R>,
     opts: ScanOptions,
     /// Bytes of the source consumed.
     pos: u64,
@@ -291,6 +337,9 @@ pub struct Scanner<R: Read> {
     chunk_at: u64,
     chunk_pos: usize,
     in_chunk: bool,
+    /// Chunks read whole: after one, an unknown compression is damage, not a file this
+    /// build cannot read.
+    chunks_read: u64,
     done: bool,
 }
 
@@ -316,7 +365,11 @@ impl<R: Read> Scanner<R> {
             )));
         }
         Ok(Scanner {
-            r,
+            r: Source {
+                r,
+                back: Vec::new(),
+                back_pos: 0,
+            },
             opts,
             pos: 8,
             len,
@@ -325,6 +378,7 @@ impl<R: Read> Scanner<R> {
             chunk_at: 0,
             chunk_pos: 0,
             in_chunk: false,
+            chunks_read: 0,
             done: false,
         })
     }
@@ -447,30 +501,29 @@ impl<R: Read> Scanner<R> {
             }
             let op = head[0];
             let n = u64::from_le_bytes(head[1..9].try_into().unwrap_or_default());
-            if let Some(len) = self.len {
-                if n > len.saturating_sub(self.pos) {
-                    return Err(self.truncated(format!(
-                        "record of {n} bytes at byte {at}, {} left in the file",
-                        len.saturating_sub(self.pos)
-                    )));
-                }
+            let left = self.len.map(|len| len.saturating_sub(self.pos));
+            // A killed writer's last chunk still has its placeholder length.
+            let unfinished = (op == op::CHUNK && n > u64::MAX / 2)
+                .then(|| self.truncated(format!("unfinished record at byte {at} (length {n})")));
+            let overrun = left.filter(|&l| n > l).map(|l| {
+                self.truncated(format!(
+                    "record of {n} bytes at byte {at}, {l} left in the file"
+                ))
+            });
+            if let Some(e) = unfinished.or(overrun) {
+                return self.damaged(at, &head, e);
             }
             match op {
-                op::DATA_END | op::FOOTER => return Ok(None),
+                op::DATA_END if n == 4 => return Ok(None),
+                op::FOOTER if n == 20 => return Ok(None),
                 op::CHUNK | op::SCHEMA | op::CHANNEL | op::MESSAGE | op::MESSAGE_INDEX => {
                     if n > self.opts.max_record_bytes {
-                        // A chunk whose writer died still has its placeholder lengths.
-                        if n > u64::MAX / 2 {
-                            return Err(self.truncated(format!(
-                                "unfinished record at byte {at} (length {n})"
-                            )));
-                        }
-                        return Err(Self::corrupt(
-                            at,
-                            format!("record of {n} bytes, above the limit"),
-                        ));
+                        let e = Self::corrupt(at, format!("record of {n} bytes, above the limit"));
+                        return self.damaged(at, &head, e);
                     }
-                    self.fill("record", n)?;
+                    if let Err(e) = self.fill("record", n) {
+                        return self.damaged(at, &head, e);
+                    }
                     if op == op::CHUNK {
                         match self.enter_chunk(at) {
                             Ok(()) => continue,
@@ -481,22 +534,114 @@ impl<R: Read> Scanner<R> {
                                 }
                                 return Err(Self::corrupt(at, detail));
                             }
+                            Err(ChunkDamage::Framing(detail)) => {
+                                return self.damaged(at, &head, Self::corrupt(at, detail));
+                            }
                         }
                     }
                     match parse_record(op, &self.record, false, 0) {
                         Ok(Some(found)) => return Ok(Some(found)),
                         Ok(None) => continue,
-                        Err(e) => return Err(Self::corrupt(at, e)),
+                        Err(e) => return self.damaged(at, &head, Self::corrupt(at, e)),
                     }
                 }
-                _ => {
+                // Records a data section may hold that the scan does not read: the header
+                // (first), attachments, metadata, and private records (0x80 and up) unless
+                // they are a chunk whose opcode was damaged.
+                op::HEADER | op::ATTACHMENT | op::METADATA | 0x80..=0xff
+                    if op != op::HEADER || at == MAGIC.len() as u64 =>
+                {
+                    if op >= 0x80 && n <= self.opts.max_record_bytes {
+                        if let Err(e) = self.fill("record", n) {
+                            return self.damaged(at, &head, e);
+                        }
+                        if chunk_signature(&head, &self.record, self.opts.max_record_bytes) {
+                            let e = Self::corrupt(at, format!("a chunk with opcode {op:#04x}"));
+                            return self.damaged(at, &head, e);
+                        }
+                        continue;
+                    }
                     let skipped = io::copy(&mut (&mut self.r).take(n), &mut io::sink())?;
                     self.pos += skipped;
                     if skipped < n {
                         return Err(self.truncated(format!("record at byte {at} cut short")));
                     }
                 }
+                _ => {
+                    let e = Self::corrupt(
+                        at,
+                        format!("opcode {op:#04x} (length {n}) cannot stand in a data section"),
+                    );
+                    return self.damaged(at, &head, e);
+                }
             }
+        }
+    }
+
+    /// Damage to the framing of the record at `at` (whose head is `head`; its content, as
+    /// far as it was read, is in `record` when it was read at all): without
+    /// [`ScanOptions::skip_damaged_chunks`], or when no chunk or data end follows, `err`.
+    /// Otherwise the bytes up to the next chunk or data end are skipped as one damaged
+    /// chunk and the scan goes on from there.
+    fn damaged(
+        &mut self,
+        at: u64,
+        head: &[u8; RECORD_HEAD as usize],
+        err: ScanError,
+    ) -> Result<Option<Found>, ScanError> {
+        if !self.opts.skip_damaged_chunks {
+            return Err(err);
+        }
+        // The bytes already consumed after the damaged record's opcode: its head, and what
+        // was read of its content (only if this record's content is in `record`).
+        let read_content = self.pos > at + RECORD_HEAD;
+        let mut window = Vec::with_capacity(RESYNC_WINDOW);
+        window.extend_from_slice(&head[1..]);
+        if read_content {
+            window.append(&mut self.record);
+        }
+        // `window[0]` lies at byte `base` of the file.
+        let mut base = at + 1;
+        let mut eof = false;
+        loop {
+            let found = (0..window.len()).find(|&i| {
+                let fits = |n: u64| {
+                    self.len
+                        .is_none_or(|len| base + i as u64 + RECORD_HEAD + n <= len)
+                };
+                resync_point(&window[i..], self.opts.max_record_bytes, fits)
+            });
+            if let Some(i) = found {
+                let next = base + i as u64;
+                window.drain(..i);
+                // Hand the window back: the scan reads on from `next`.
+                let mut rest = std::mem::take(&mut self.r.back);
+                rest.drain(..self.r.back_pos);
+                window.extend_from_slice(&rest);
+                self.r.back = window;
+                self.r.back_pos = 0;
+                self.pos = next;
+                self.in_chunk = false;
+                let detail = format!(
+                    "{err}; the scan went on at byte {next}, {} bytes on",
+                    next - at
+                );
+                return Ok(Some(Found::DamagedChunk(at, detail)));
+            }
+            if eof {
+                return Err(err);
+            }
+            // Keep the tail that may hold the start of a record; read the next window.
+            let keep = window.len().min(CHUNK_SIGNATURE);
+            let drop = window.len() - keep;
+            window.drain(..drop);
+            base += drop as u64;
+            let got = (&mut self.r)
+                .take((RESYNC_WINDOW - keep) as u64)
+                .read_to_end(&mut window)
+                .map_err(ScanError::Io)?;
+            self.pos += got as u64;
+            eof = got == 0;
         }
     }
 
@@ -515,7 +660,13 @@ impl<R: Read> Scanner<R> {
             Ok((size, crc, compression, data))
         })();
         let (size, crc, compression, data) =
-            parsed.map_err(|e| ChunkDamage::Skippable(format!("chunk: {e}")))?;
+            parsed.map_err(|e| ChunkDamage::Framing(format!("chunk: {e}")))?;
+        if !f.is_empty() {
+            return Err(ChunkDamage::Framing(format!(
+                "chunk: its records end {} bytes before the record does",
+                self.record.len() - f.pos
+            )));
+        }
         if size > self.opts.max_record_bytes {
             return Err(ChunkDamage::Skippable(format!(
                 "chunk of {size} bytes uncompressed, above the limit"
@@ -535,6 +686,13 @@ impl<R: Read> Scanner<R> {
             "lz4" => {
                 self.chunk.reserve(size.min(64 << 20) as usize);
                 lz4::Decoder::new(data).and_then(|d| d.take(size + 1).read_to_end(&mut self.chunk))
+            }
+            // After chunks this build read, a compression it does not know is damage.
+            other if self.chunks_read > 0 => {
+                return Err(ChunkDamage::Framing(format!(
+                    "chunk compression `{}`",
+                    other.escape_debug()
+                )))
             }
             other => {
                 return Err(ChunkDamage::Fatal(ScanError::Unsupported {
@@ -566,6 +724,7 @@ impl<R: Read> Scanner<R> {
         self.chunk_at = at;
         self.chunk_pos = 0;
         self.in_chunk = true;
+        self.chunks_read += 1;
         Ok(())
     }
 }
@@ -574,8 +733,61 @@ impl<R: Read> Scanner<R> {
 enum ChunkDamage {
     /// Damage inside the chunk: skip it, or fail, as the options say.
     Skippable(String),
+    /// The chunk's fields disagree with its length: the framing cannot be trusted, so the
+    /// scan resynchronises (or fails, as the options say).
+    Framing(String),
     /// Not damage: the scan cannot go on.
     Fatal(ScanError),
+}
+
+/// Whether `content`, the start of an `n`-byte record's content, holds a chunk's fields
+/// that add up: a known compression, a records length that fills the record, an
+/// uncompressed size within `max`. `None`: too few bytes to tell.
+fn chunk_fields_agree(n: u64, content: &[u8], max: u64) -> Option<bool> {
+    let mut f = Fields::new(content);
+    let size = f.u64("").ok().and(f.u64("").ok()).and(f.u64("").ok())?;
+    f.u32("").ok()?;
+    let comp_len = f.u32("").ok()?;
+    if !matches!(comp_len, 0 | 3 | 4) {
+        return Some(false);
+    }
+    let comp = f.take(u64::from(comp_len), "").ok()?;
+    let records = f.u64("").ok()?;
+    Some(
+        matches!(comp, b"" | b"lz4" | b"zstd")
+            && size <= max
+            && n >= CHUNK_FIXED + u64::from(comp_len)
+            && records == n - CHUNK_FIXED - u64::from(comp_len),
+    )
+}
+
+/// Whether the record of head `head` and content `content` is a chunk but for its opcode.
+fn chunk_signature(head: &[u8; RECORD_HEAD as usize], content: &[u8], max: u64) -> bool {
+    let n = u64::from_le_bytes(head[1..9].try_into().unwrap_or_default());
+    n == content.len() as u64 && chunk_fields_agree(n, content, max) == Some(true)
+}
+
+/// Whether a chunk, a message index or the data-end record starts at `b[0]` (`fits`: whether a record of
+/// that length fits in the file there). Too few bytes to tell is no.
+fn resync_point(b: &[u8], max: u64, fits: impl Fn(u64) -> bool) -> bool {
+    if b.len() < RECORD_HEAD as usize {
+        return false;
+    }
+    let n = u64::from_le_bytes(b[1..9].try_into().unwrap_or_default());
+    match b[0] {
+        op::DATA_END => n == 4 && fits(n),
+        // A message index: a channel id and 16-byte entries that fill the record.
+        op::MESSAGE_INDEX if n <= max && fits(n) => {
+            b.len() >= RECORD_HEAD as usize + 6 && n >= 6 && (n - 6) % 16 == 0 && {
+                let entries = u32::from_le_bytes(b[11..15].try_into().unwrap_or_default());
+                u64::from(entries) == n - 6
+            }
+        }
+        op::CHUNK if n <= max && fits(n) => {
+            chunk_fields_agree(n, &b[RECORD_HEAD as usize..], max) == Some(true)
+        }
+        _ => false,
+    }
 }
 
 /// A record's meaning; `start` is where `content` lies in its buffer.

@@ -1208,3 +1208,68 @@ fn hexf(x: f64) -> String {
     };
     format!("{sign}0x{lead}.{mant:013x}p{e:+}")
 }
+
+/// The file with its summary and footer cut off after the data-end record (as a tool that
+/// salvaged the data section would leave it).
+fn without_summary(bytes: &[u8]) -> Vec<u8> {
+    let footer = &bytes[bytes.len() - 8 - 20..bytes.len() - 8];
+    let summary_start = u64::from_le_bytes(footer[..8].try_into().unwrap()) as usize;
+    assert_eq!(
+        bytes[summary_start - 13],
+        0x0f,
+        "a data-end record before the summary"
+    );
+    bytes[..summary_start].to_vec()
+}
+
+#[test]
+fn damage_to_a_chunks_framing_costs_only_that_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let run = write_run(&path, 600, small_chunks());
+    let bytes = std::fs::read(&path).unwrap();
+    let chunks = data_chunks(&bytes);
+    let bad = dir.path().join("bad.mcap");
+    // (byte of the chunk record, xor): the opcode (to an invalid and to a private one), the
+    // record length (low byte, a middle byte, the high byte), the uncompressed size, the
+    // compression string's length and a letter of it, the records length.
+    let flips = [
+        (0, 0x5a),
+        (0, 0x80),
+        (1, 0x5a),
+        (3, 0x01),
+        (8, 0x5a),
+        (9 + 16, 0x5a),
+        (9 + 28, 0x01),
+        (9 + 33, 0x01),
+        (9 + 36, 0x03),
+    ];
+    for summary in [true, false] {
+        let mut first = 0;
+        for (k, &(start, _, held)) in chunks.iter().enumerate() {
+            for &(at, xor) in &flips {
+                let mut damaged = bytes.clone();
+                damaged[start + at] ^= xor;
+                if !summary {
+                    damaged = without_summary(&damaged);
+                }
+                std::fs::write(&bad, &damaged).unwrap();
+                let case = format!("chunk {k}, byte {at} ^ {xor:#x}, summary {summary}");
+                let (_, steps, damage) = read_all_steps(&bad).unwrap();
+                let kept: Vec<&StepFrame> = run.steps[..first]
+                    .iter()
+                    .chain(&run.steps[first + held..])
+                    .collect();
+                assert_eq!(steps.len(), kept.len(), "{case}: {damage:?}");
+                assert!(steps.iter().zip(&kept).all(|(a, b)| a == *b), "{case}");
+                match damage {
+                    Some(LogError::DamagedChunks { lost_steps, .. }) => {
+                        assert_eq!(lost_steps, held as u64, "{case}: {damage:?}")
+                    }
+                    other => panic!("{case}: {other:?}"),
+                }
+            }
+            first += held;
+        }
+    }
+}

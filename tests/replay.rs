@@ -298,6 +298,72 @@ fn a_truncated_log_replays_up_to_the_damage_and_says_where() {
 }
 
 #[test]
+fn a_damaged_chunk_stops_the_replay_unless_it_restarts_after_the_gap() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = std::fs::read(golden_path("exp1")).unwrap();
+    let total = read_all(golden_path("exp1")).unwrap().steps.len() as u64;
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let chunks = &summary.chunk_indexes;
+    assert!(chunks.len() >= 3, "{} chunks", chunks.len());
+    let c = &chunks[chunks.len() / 2];
+    bytes[(c.chunk_start_offset + c.chunk_length / 2) as usize] ^= 0x5a;
+    let path = dir.path().join("bad.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+
+    let stopped = replay::replay_file(&path, None, &[], &ReplayOptions::default()).unwrap();
+    let why = stopped.stopped.clone().expect("stops at the damaged chunk");
+    assert!(why.contains("stops at this gap"), "{why}");
+    assert!(stopped.identical && stopped.restarts.is_empty());
+    let before = stopped.steps;
+
+    let opts = ReplayOptions {
+        restart_after_gap: true,
+        ..ReplayOptions::default()
+    };
+    let r = replay::replay_file(&path, None, &[], &opts).unwrap();
+    assert_eq!(r.stopped, None, "{:?}", r.warnings);
+    assert_eq!(r.restarts.len(), 1, "{:?}", r.restarts);
+    let restart = &r.restarts[0];
+    assert_eq!(
+        restart.after_step + 1,
+        before,
+        "the last step before the gap"
+    );
+    let lost = restart.at_step - restart.after_step - 1;
+    assert!(lost > 0);
+    assert_eq!(r.steps, total - lost, "every intact step replayed");
+    assert!(
+        r.warnings.iter().any(|w| w.contains("restarted at step"))
+            && r.warnings
+                .iter()
+                .any(|w| w.contains(&format!("{lost} steps lost"))),
+        "{:?}",
+        r.warnings
+    );
+    // Up to the gap the replay is the log's, bit for bit.
+    if let Some(f) = &r.torques.first_difference {
+        assert!(f.step >= restart.at_step, "{f:?}");
+    }
+    let out = palpate(
+        dir.path(),
+        &[
+            "replay",
+            "bad.mcap",
+            "--restart-after-gap",
+            "--json",
+            "--quiet",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["restarts"][0]["at_step"], restart.at_step);
+}
+
+#[test]
 fn a_log_of_another_version_warns_and_bad_options_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     let contents = read_all(golden_path("exp2-low-compliance")).unwrap();

@@ -323,7 +323,8 @@ fn max_opt(a: Option<u64>, b: Option<u64>) -> Option<u64> {
 
 enum FileMessages {
     Sqlite(SqliteMessages),
-    Mcap(McapMessages),
+    // Boxed: the MCAP scanner's buffers make it far larger than the SQLite cursor.
+    Mcap(Box<McapMessages>),
 }
 
 /// Streaming iterator over a ROS 2 bag's messages.
@@ -369,7 +370,7 @@ impl Iterator for Ros2Messages<'_> {
                 }
                 let opened = match &file.storage {
                     Storage::Sqlite(s) => s.messages(ids).map(FileMessages::Sqlite),
-                    Storage::Mcap(m) => m.messages(ids).map(FileMessages::Mcap),
+                    Storage::Mcap(m) => m.messages(ids).map(|m| FileMessages::Mcap(Box::new(m))),
                 };
                 match opened {
                     Ok(m) => self.current = Some(m),

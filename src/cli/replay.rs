@@ -49,6 +49,11 @@ pub struct ReplayArgs {
     /// Largest torque difference (N·m) --check accepts.
     #[arg(long, default_value_t = 0.0)]
     tolerance: f64,
+    /// At a gap in the log (a damaged chunk, or missing steps) start a new controller from
+    /// the first logged state after it and go on, instead of stopping at a damaged chunk.
+    /// The torques after a restart are compared but need not match the log's.
+    #[arg(long)]
+    restart_after_gap: bool,
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
@@ -305,6 +310,7 @@ fn replay_set(args: &ReplayArgs) -> Result<(), CliError> {
         out_dir: args.out.clone(),
         jobs: args.jobs.unwrap_or_else(palpate::par::default_jobs),
         shard,
+        restart_after_gap: args.restart_after_gap,
     };
     let report = replay::replay_batch(&set, args.config.as_deref(), &args.set, &opts);
     if args.json {
@@ -360,6 +366,7 @@ pub fn replay(args: ReplayArgs) -> Result<(), CliError> {
         out: args.out.clone(),
         progress: !args.quiet && !args.json,
         watch,
+        restart_after_gap: args.restart_after_gap,
     };
     let report = replay::replay_file(&log, args.config.as_deref(), &args.set, &opts)
         .map_err(|e| CliError::from_err(&e))?;

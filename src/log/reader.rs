@@ -75,7 +75,9 @@ pub struct ChunkGap {
     pub detail: String,
     /// Steps read before it.
     pub after_step: u64,
-    /// Steps it held, from its message indexes (0 when the file has none).
+    /// Steps it held: from its message indexes, or when those were lost with it (the
+    /// scan resynchronised past them), from the step channel's sequence numbers on either
+    /// side (0 when neither tells).
     pub lost_steps: u64,
 }
 
@@ -120,6 +122,11 @@ pub struct LogReader<R: Read = BufReader<File>> {
     counting_gap: bool,
     gaps: Vec<ChunkGap>,
     gaps_reported: bool,
+    /// Sequence number of the last step message.
+    last_step_sequence: Option<u32>,
+    /// Whether gaps were found since that step: the next step's sequence number settles
+    /// their loss.
+    gaps_unsettled: bool,
     topics: BTreeMap<String, u64>,
 }
 
@@ -181,6 +188,8 @@ impl<R: Read> LogReader<R> {
             counting_gap: false,
             gaps: Vec::new(),
             gaps_reported: false,
+            last_step_sequence: None,
+            gaps_unsettled: false,
             topics: BTreeMap::new(),
         };
         loop {
@@ -434,6 +443,12 @@ impl<R: Read> LogReader<R> {
                         continue;
                     }
                     let kind = info.kind;
+                    if kind == Kind::Step {
+                        let prev = self.last_step_sequence.replace(sequence);
+                        if std::mem::replace(&mut self.gaps_unsettled, false) {
+                            settle_gaps(&mut self.gaps, self.steps, prev, sequence);
+                        }
+                    }
                     self.data.clear();
                     self.data.extend_from_slice(data);
                     return Some(Ok(Msg {
@@ -455,6 +470,7 @@ impl<R: Read> LogReader<R> {
                     }
                 }
                 Record::DamagedChunk { offset, detail } => {
+                    self.gaps_unsettled = true;
                     self.gaps.push(ChunkGap {
                         offset,
                         detail,
@@ -603,6 +619,25 @@ struct HeaderRecord {
     header: RunHeader,
     #[serde(default = "json_era")]
     log_format: u32,
+}
+
+/// At a step message of sequence number `sequence` (the last one before it: `prev`) after
+/// gaps found since step `since`: the steps missing in between that the gaps did not count
+/// (their message indexes lost with them) go to the last gap. Steps are numbered from 0 on
+/// their channel.
+fn settle_gaps(gaps: &mut [ChunkGap], since: u64, prev: Option<u32>, sequence: u32) {
+    let missing = match prev {
+        Some(p) => u64::from(sequence.wrapping_sub(p).saturating_sub(1)),
+        None => u64::from(sequence),
+    };
+    let counted: u64 = gaps
+        .iter()
+        .filter(|g| g.after_step == since)
+        .map(|g| g.lost_steps)
+        .sum();
+    if let Some(last) = gaps.last_mut() {
+        last.lost_steps += missing.saturating_sub(counted);
+    }
 }
 
 fn json_era() -> u32 {

@@ -69,6 +69,8 @@ pub struct BatchOptions {
     pub jobs: usize,
     /// Only this shard of the set; default: every log.
     pub shard: Option<Shard>,
+    /// Restart the controller at gaps ([`ReplayOptions::restart_after_gap`]); default false.
+    pub restart_after_gap: bool,
 }
 
 /// One row of the summary: a log's torque differences, or why it could not be replayed.
@@ -200,6 +202,7 @@ pub fn replay_batch(
             tolerance: opts.tolerance,
             out,
             progress: false,
+            restart_after_gap: opts.restart_after_gap,
             ..ReplayOptions::default()
         };
         let report = replay_file(&l.path, config_file, set_options, &ropts)

@@ -32,6 +32,23 @@ pub struct ReplayOptions {
     /// Stream the replayed run live (its log channels, with `/palpate/replay`), and pace it.
     /// With a live server and no [`Self::out`] the replayed log is streamed only.
     pub watch: Watch,
+    /// At a gap in the logged steps (a damaged chunk skipped, or steps the log never had),
+    /// start a new controller from the first logged state after it and go on, instead of
+    /// stopping at a damaged chunk (default false). The controller's state cannot be
+    /// carried across the gap: torques after a restart are compared with the log's, but
+    /// they need not match.
+    pub restart_after_gap: bool,
+}
+
+/// A restart of the controller at a gap ([`ReplayOptions::restart_after_gap`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplayRestart {
+    /// The last step replayed before the gap.
+    pub after_step: u64,
+    /// The step the new controller started at.
+    pub at_step: u64,
+    /// Its time (s).
+    pub t: f64,
 }
 
 /// One changed option.
@@ -66,6 +83,8 @@ pub struct ReplayReport {
     pub passed: bool,
     /// The replay log written, if any.
     pub out: Option<String>,
+    /// The controller's restarts at gaps ([`ReplayOptions::restart_after_gap`]).
+    pub restarts: Vec<ReplayRestart>,
 }
 
 fn check_frame(frame: &StepInputs, n_joints: usize, n_links: usize) -> Result<(), ReplayError> {
@@ -177,6 +196,7 @@ pub fn replay<R: Read>(
     let bar = crate::progress::bar(opts.progress, expected, "steps", "replay");
 
     let mut stopped = None;
+    let mut restarts = Vec::new();
     let mut next = Some(Ok(first));
     let mut prev_step: Option<u64> = None;
     let mut steps = 0u64;
@@ -184,6 +204,12 @@ pub fn replay<R: Read>(
     while let Some(item) = next.take() {
         let frame = match item {
             Ok(f) => f,
+            // With restarts the reader skipped the damage; what it reports at the end is
+            // the loss, every intact step having been replayed.
+            Err(e @ LogError::DamagedChunks { .. }) if opts.restart_after_gap => {
+                ctx.warnings.push(crate::scenario::error_chain(&e));
+                break;
+            }
             Err(e) => {
                 let why = crate::scenario::error_chain(&e);
                 stopped = Some(match e {
@@ -196,8 +222,24 @@ pub fn replay<R: Read>(
             }
         };
         check_frame(&frame, n_joints, n_links)?;
-        if let Some(p) = prev_step {
-            if frame.step != p + 1 {
+        match prev_step {
+            Some(p) if frame.step != p + 1 && opts.restart_after_gap => {
+                policy = ctx.policy(&frame)?;
+                guard = Guard::new(ctx.config.safety.clone(), ctx.limits());
+                ctx.warnings.push(format!(
+                    "steps {} to {} are missing from the log; the controller restarted at step \
+                     {} from the logged state, and its torques from there need not match the log's",
+                    p + 1,
+                    frame.step.saturating_sub(1),
+                    frame.step
+                ));
+                restarts.push(ReplayRestart {
+                    after_step: p,
+                    at_step: frame.step,
+                    t: frame.t,
+                });
+            }
+            Some(p) if frame.step != p + 1 => {
                 ctx.warnings.push(format!(
                     "steps {} to {} are missing from the log; the controller's references \
                      integrate across the gap",
@@ -205,6 +247,7 @@ pub fn replay<R: Read>(
                     frame.step.saturating_sub(1)
                 ));
             }
+            _ => {}
         }
         prev_step = Some(frame.step);
         // The guard is fed the sensor facts the log recorded (fresh data when it recorded
@@ -349,6 +392,7 @@ pub fn replay<R: Read>(
         passed: torques.within_tolerance(),
         torques,
         out,
+        restarts,
     })
 }
 
@@ -361,9 +405,9 @@ pub fn replay_file(
     opts: &ReplayOptions,
 ) -> Result<ReplayReport, ReplayError> {
     // A damaged chunk stops the replay there (the controller's state cannot be carried
-    // across the lost steps) instead of being skipped.
+    // across the lost steps) instead of being skipped, unless the replay restarts at gaps.
     let reader_opts = crate::log::ReaderOptions {
-        skip_damaged_chunks: false,
+        skip_damaged_chunks: opts.restart_after_gap,
         ..Default::default()
     };
     let mut reader = LogReader::open_with(path, reader_opts)?;
