@@ -1273,3 +1273,25 @@ fn damage_to_a_chunks_framing_costs_only_that_chunk() {
         }
     }
 }
+
+#[test]
+fn a_step_encoded_through_a_reused_message_has_the_bytes_of_a_fresh_one() {
+    use palpate::log::proto::{encode_step, encode_step_with, Step};
+    let mut rng = Rng(11);
+    let mut message = Step::default();
+    let (mut reused, mut fresh) = (Vec::new(), Vec::new());
+    // Contacts and desired points growing and shrinking, names changing, the guard's
+    // record coming and going: nothing of an earlier step may leak into a later one.
+    for (i, contacts) in [0usize, 5, 2, 7, 7, 1, 0, 3].into_iter().enumerate() {
+        let mut f = step(&mut rng, i as u64, contacts);
+        f.desired_points.truncate(i % 2);
+        f.phase = ["explore", "approach"][i % 2].into();
+        for c in &mut f.contacts {
+            c.link_name = format!("link{}", c.link * (i + 1));
+        }
+        encode_step(&f, &mut fresh);
+        encode_step_with(&f, &mut message, &mut reused);
+        assert_eq!(reused, fresh, "step {i}");
+        assert_eq!(palpate::log::proto::decode_step(&reused).unwrap(), f);
+    }
+}

@@ -147,6 +147,18 @@ pub fn bench(
             bytes as f64 / 1e6,
             bytes as f64 / 1e3 / r.sim_time
         ))?;
+        let p = &r.profile;
+        let us = |s: f64| s * 1e6 / r.steps.max(1) as f64;
+        super::print_line(&format!(
+            "  per step: physics (mj_step1 + mj_step2, with this run's contacts) {:.1} µs = a ceiling of {:.1}x real time; skin {:.1} µs; model evaluation {:.1} µs; controller {:.1} µs; records and log {:.1} µs; loop total {:.1} µs",
+            us(p.physics),
+            r.sim_time / p.physics,
+            us(p.skin),
+            us(p.model),
+            us(p.controller),
+            us(p.log),
+            us(r.wall_time)
+        ))?;
         let started = std::time::Instant::now();
         let (summary, _) =
             palpate::metrics::summarize_log(&out).map_err(|e| CliError::from_err(&e))?;

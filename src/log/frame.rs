@@ -255,6 +255,30 @@ pub struct StepContacts {
     pub guard: Option<GuardRecord>,
 }
 
+/// The fields of a step record that [`crate::metrics::summarize_log`] reads: each
+/// contact's force and desired flag, and the guard's record. Decoding it skips everything
+/// else, the contacts' names and positions too.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+pub struct StepForces {
+    /// Step index from the start of the run.
+    pub step: u64,
+    /// Tactile contacts.
+    pub contacts: Vec<ContactForce>,
+    /// The safety guard's record, when the step has one.
+    #[serde(default)]
+    pub guard: Option<GuardRecord>,
+}
+
+/// A contact's force and desired flag ([`StepForces`]).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Default)]
+pub struct ContactForce {
+    /// Normal force (N).
+    #[serde(deserialize_with = "lenient")]
+    pub force: f64,
+    /// Whether the link hosts a desired contact point.
+    pub desired: bool,
+}
+
 /// The part of a [`StepFrame`] that a replay reads: the controller's measured inputs and
 /// the logged torques, with the poses for a replay log. Decoding this view skips the other
 /// fields (τ parts, sets, references), about twice as fast as a whole [`StepFrame`]. Fields

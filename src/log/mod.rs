@@ -40,8 +40,9 @@ pub mod writer;
 pub use cloud::TactileCloud;
 pub use error::{LogError, LogResult};
 pub use frame::{
-    BodyPose, ContactRecord, DesiredPointRecord, DynamicsFrame, GuardRecord, ReplayFrame,
-    RunFooter, RunHeader, SceneBody, ScenePrimitive, StepContacts, StepFrame, StepInputs,
+    BodyPose, ContactForce, ContactRecord, DesiredPointRecord, DynamicsFrame, GuardRecord,
+    ReplayFrame, RunFooter, RunHeader, SceneBody, ScenePrimitive, StepContacts, StepForces,
+    StepFrame, StepInputs,
 };
 pub use proto::StepView;
 pub use reader::{

@@ -16,8 +16,8 @@ use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
 use super::frame::{
-    ContactRecord, DesiredPointRecord, DynamicsFrame, GuardRecord, ReplayFrame, StepContacts,
-    StepFrame, StepInputs,
+    ContactForce, ContactRecord, DesiredPointRecord, DynamicsFrame, GuardRecord, ReplayFrame,
+    StepContacts, StepForces, StepFrame, StepInputs,
 };
 use super::topic;
 
@@ -254,10 +254,6 @@ fn fixed<const N: usize>(
     })
 }
 
-fn indices(v: &[usize]) -> Vec<u32> {
-    v.iter().map(|&i| i as u32).collect()
-}
-
 fn usizes(v: Vec<u32>) -> Vec<usize> {
     v.into_iter().map(|i| i as usize).collect()
 }
@@ -271,14 +267,21 @@ fn decode<M: Message + Default>(schema: &'static str, bytes: &[u8]) -> Result<M,
 
 impl From<&ContactRecord> for Contact {
     fn from(c: &ContactRecord) -> Self {
-        Contact {
-            link: c.link as u32,
-            link_name: c.link_name.clone(),
-            pos: c.pos.to_vec(),
-            normal: c.normal.to_vec(),
-            force: c.force,
-            desired: c.desired,
-        }
+        let mut m = Contact::default();
+        m.assign(c);
+        m
+    }
+}
+
+impl Contact {
+    /// Sets the message to `c`, reusing its buffers.
+    fn assign(&mut self, c: &ContactRecord) {
+        self.link = c.link as u32;
+        self.link_name.clone_from(&c.link_name);
+        put(&mut self.pos, &c.pos);
+        put(&mut self.normal, &c.normal);
+        self.force = c.force;
+        self.desired = c.desired;
     }
 }
 
@@ -308,6 +311,16 @@ impl From<&DesiredPointRecord> for DesiredPoint {
 }
 
 impl DesiredPoint {
+    /// Sets the message to `d`, reusing its buffers.
+    fn assign(&mut self, d: &DesiredPointRecord) {
+        self.link = d.link as u32;
+        put(&mut self.pos, &d.pos);
+        put(&mut self.reference, &d.reference);
+        put(&mut self.velocity, &d.velocity);
+    }
+}
+
+impl DesiredPoint {
     fn into_record(self) -> Result<DesiredPointRecord, ProtoError> {
         const S: &str = "palpate.DesiredPoint";
         Ok(DesiredPointRecord {
@@ -321,37 +334,72 @@ impl DesiredPoint {
 
 impl From<&StepFrame> for Step {
     fn from(f: &StepFrame) -> Self {
-        Step {
-            step: f.step,
-            t: f.t,
-            q: f.q.clone(),
-            qd: f.qd.clone(),
-            tau: f.tau.clone(),
-            tau_c: f.tau_c.clone(),
-            tau_d: f.tau_d.clone(),
-            tau_r: f.tau_r.clone(),
-            tau_e: f.tau_e.clone(),
-            tau_null: f.tau_null.clone(),
-            tau_limits: f.tau_limits.clone(),
-            tau_bias: f.tau_bias.clone(),
-            contacts: f.contacts.iter().map(Contact::from).collect(),
-            c_and_d: indices(&f.c_and_d),
-            c_minus_d: indices(&f.c_minus_d),
-            d_minus_c: indices(&f.d_minus_c),
-            blocking: indices(&f.blocking),
-            k: indices(&f.k),
-            desired_points: f.desired_points.iter().map(DesiredPoint::from).collect(),
-            ee_pos: f.ee_pos.to_vec(),
-            ee_quat: f.ee_quat.to_vec(),
-            ee_ref_pos: f.ee_ref_pos.to_vec(),
-            ee_ref_quat: f.ee_ref_quat.to_vec(),
-            median_normal: f.median_normal.to_vec(),
-            waypoint: f.waypoint as u32,
-            phase: f.phase.clone(),
-            object_pos: f.object_pos.to_vec(),
-            object_quat: f.object_quat.to_vec(),
-            guard: f.guard.as_ref().map(Guard::from),
+        let mut m = Step::default();
+        m.assign(f);
+        m
+    }
+}
+
+/// Sets `dst` to `src`, reusing its buffer.
+fn put<T: Copy>(dst: &mut Vec<T>, src: &[T]) {
+    dst.clear();
+    dst.extend_from_slice(src);
+}
+
+/// Sets `dst` to the indices `src`, reusing its buffer.
+fn put_indices(dst: &mut Vec<u32>, src: &[usize]) {
+    dst.clear();
+    dst.extend(src.iter().map(|&i| i as u32));
+}
+
+/// Sets the messages of `dst` to the records of `src`, reusing their buffers.
+fn assign_all<M: Default, R>(dst: &mut Vec<M>, src: &[R], assign: impl Fn(&mut M, &R)) {
+    dst.truncate(src.len());
+    for (i, r) in src.iter().enumerate() {
+        if i == dst.len() {
+            dst.push(M::default());
         }
+        assign(&mut dst[i], r);
+    }
+}
+
+impl Step {
+    /// Sets the message to the frame `f`, reusing its buffers: after a few steps of a run,
+    /// without allocating.
+    pub fn assign(&mut self, f: &StepFrame) {
+        self.step = f.step;
+        self.t = f.t;
+        put(&mut self.q, &f.q);
+        put(&mut self.qd, &f.qd);
+        put(&mut self.tau, &f.tau);
+        put(&mut self.tau_c, &f.tau_c);
+        put(&mut self.tau_d, &f.tau_d);
+        put(&mut self.tau_r, &f.tau_r);
+        put(&mut self.tau_e, &f.tau_e);
+        put(&mut self.tau_null, &f.tau_null);
+        put(&mut self.tau_limits, &f.tau_limits);
+        put(&mut self.tau_bias, &f.tau_bias);
+        assign_all(&mut self.contacts, &f.contacts, Contact::assign);
+        put_indices(&mut self.c_and_d, &f.c_and_d);
+        put_indices(&mut self.c_minus_d, &f.c_minus_d);
+        put_indices(&mut self.d_minus_c, &f.d_minus_c);
+        put_indices(&mut self.blocking, &f.blocking);
+        put_indices(&mut self.k, &f.k);
+        assign_all(
+            &mut self.desired_points,
+            &f.desired_points,
+            DesiredPoint::assign,
+        );
+        put(&mut self.ee_pos, &f.ee_pos);
+        put(&mut self.ee_quat, &f.ee_quat);
+        put(&mut self.ee_ref_pos, &f.ee_ref_pos);
+        put(&mut self.ee_ref_quat, &f.ee_ref_quat);
+        put(&mut self.median_normal, &f.median_normal);
+        self.waypoint = f.waypoint as u32;
+        self.phase.clone_from(&f.phase);
+        put(&mut self.object_pos, &f.object_pos);
+        put(&mut self.object_quat, &f.object_quat);
+        self.guard = f.guard.as_ref().map(Guard::from);
     }
 }
 
@@ -399,8 +447,15 @@ impl Step {
 
 /// Encodes a step frame into `out` (cleared first).
 pub fn encode_step(frame: &StepFrame, out: &mut Vec<u8>) {
+    encode_step_with(frame, &mut Step::default(), out);
+}
+
+/// [`encode_step`] through `message`, a message kept from step to step whose buffers are
+/// reused (the same bytes, without allocating once they have grown).
+pub fn encode_step_with(frame: &StepFrame, message: &mut Step, out: &mut Vec<u8>) {
     out.clear();
-    Step::from(frame).encode_raw(out);
+    message.assign(frame);
+    message.encode_raw(out);
 }
 
 /// Decodes a step frame.
@@ -473,6 +528,46 @@ pub trait StepView: serde::de::DeserializeOwned {
 impl StepView for StepFrame {
     fn decode_protobuf(bytes: &[u8]) -> Result<Self, ProtoError> {
         decode_step(bytes)
+    }
+}
+
+/// The fields of [`Step`] that [`StepForces`] reads.
+#[allow(missing_docs)]
+#[derive(Clone, PartialEq, Message)]
+pub struct StepForcesView {
+    #[prost(uint64, tag = "1")]
+    pub step: u64,
+    #[prost(message, repeated, tag = "13")]
+    pub contacts: Vec<ContactForceView>,
+    #[prost(message, optional, tag = "29")]
+    pub guard: Option<Guard>,
+}
+
+/// The fields of [`Contact`] that [`ContactForce`] reads.
+#[allow(missing_docs)]
+#[derive(Clone, Copy, PartialEq, Message)]
+pub struct ContactForceView {
+    #[prost(double, tag = "5")]
+    pub force: f64,
+    #[prost(bool, tag = "6")]
+    pub desired: bool,
+}
+
+impl StepView for StepForces {
+    fn decode_protobuf(bytes: &[u8]) -> Result<Self, ProtoError> {
+        let v: StepForcesView = decode(topic::STEP_SCHEMA, bytes)?;
+        Ok(StepForces {
+            step: v.step,
+            contacts: v
+                .contacts
+                .iter()
+                .map(|c| ContactForce {
+                    force: c.force,
+                    desired: c.desired,
+                })
+                .collect(),
+            guard: v.guard.map(GuardRecord::from),
+        })
     }
 }
 

@@ -273,24 +273,40 @@ enum Command {
     Flush,
 }
 
-/// Encodes and writes one item; returns the byte buffer for reuse.
+/// What an item leaves for reuse once written.
+enum Spare {
+    Bytes(Vec<u8>),
+    Step(Box<StepFrame>),
+}
+
+/// Encodes and writes one item; returns its buffer (bytes, or the step frame) for reuse.
 fn write_item<W: Write + Seek>(
     sink: &mut Sink<W>,
     item: Item,
-    scratch: &mut Vec<u8>,
-) -> LogResult<Option<Vec<u8>>> {
+    scratch: &mut Scratch,
+) -> LogResult<Spare> {
     match item {
         Item::Bytes(header, data) => {
             sink.write(&header, &data)?;
-            Ok(Some(data))
+            Ok(Spare::Bytes(data))
         }
         Item::Step(header, frame) => {
-            proto::encode_step(&frame, scratch);
-            sink.write(&header, scratch)?;
-            Ok(None)
+            proto::encode_step_with(&frame, &mut scratch.step, &mut scratch.bytes);
+            sink.write(&header, &scratch.bytes)?;
+            Ok(Spare::Step(frame))
         }
     }
 }
+
+/// The buffers a step is encoded through, kept from step to step.
+#[derive(Default)]
+struct Scratch {
+    step: proto::Step,
+    bytes: Vec<u8>,
+}
+
+/// Step frames kept for reuse by the caller's thread, at most: about what is in flight.
+const SPARE_FRAMES: usize = 4 * BATCH;
 
 /// Messages per batch sent to the writer thread.
 const BATCH: usize = 64;
@@ -304,8 +320,13 @@ enum Backend<W: Write + Seek + Send + 'static> {
         /// Messages not yet sent to the writer thread.
         pending: Vec<Item>,
         queue: SyncSender<Command>,
-        /// Buffers coming back from the writer thread, reused for the next messages.
-        spare: Receiver<Vec<u8>>,
+        /// Buffers and step frames coming back from the writer thread, reused for the
+        /// next messages.
+        spare: Receiver<Spare>,
+        /// Step frames back from the writer thread, for [`LogWriter::spare_step`] (boxed,
+        /// as they travel).
+        #[allow(clippy::vec_box)]
+        frames: Vec<Box<StepFrame>>,
         worker: JoinHandle<LogResult<Finished<W>>>,
     },
     /// The writer thread failed and its error has been reported.
@@ -315,22 +336,18 @@ enum Backend<W: Write + Seek + Send + 'static> {
 fn writer_thread<W: Write + Seek>(
     mut sink: Sink<W>,
     queue: Receiver<Command>,
-    spare: Sender<Vec<u8>>,
+    spare: Sender<Spare>,
 ) -> LogResult<Finished<W>> {
-    let mut scratch = Vec::new();
+    let mut scratch = Scratch::default();
     for command in queue {
         match command {
+            // The caller may be gone already; then the buffers are simply freed.
             Command::Message(item) => {
-                // The caller may be gone already; then the buffer is simply freed.
-                if let Some(data) = write_item(&mut sink, item, &mut scratch)? {
-                    let _ = spare.send(data);
-                }
+                let _ = spare.send(write_item(&mut sink, item, &mut scratch)?);
             }
             Command::Batch(messages) => {
                 for item in messages {
-                    if let Some(data) = write_item(&mut sink, item, &mut scratch)? {
-                        let _ = spare.send(data);
-                    }
+                    let _ = spare.send(write_item(&mut sink, item, &mut scratch)?);
                 }
             }
             Command::Metadata(metadata) => sink.metadata(&metadata)?,
@@ -356,6 +373,7 @@ impl<W: Write + Seek + Send + 'static> Backend<W> {
             pending: Vec::with_capacity(BATCH),
             queue,
             spare,
+            frames: Vec::new(),
             worker,
         })
     }
@@ -364,23 +382,49 @@ impl<W: Write + Seek + Send + 'static> Backend<W> {
     fn buffer(&mut self) -> Vec<u8> {
         match self {
             Backend::Inline(_, spare) => std::mem::take(spare),
-            Backend::Thread { spare, .. } => spare.try_recv().unwrap_or_default(),
+            Backend::Thread { spare, frames, .. } => {
+                while let Ok(back) = spare.try_recv() {
+                    match back {
+                        Spare::Bytes(data) => return data,
+                        Spare::Step(f) if frames.len() < SPARE_FRAMES => frames.push(f),
+                        Spare::Step(_) => {}
+                    }
+                }
+                Vec::new()
+            }
             Backend::Failed => Vec::new(),
         }
+    }
+
+    /// A step frame for the next step: one the writer thread is done with, or a new one.
+    fn frame(&mut self) -> Box<StepFrame> {
+        if let Backend::Thread { spare, frames, .. } = self {
+            if let Some(f) = frames.pop() {
+                return f;
+            }
+            while let Ok(back) = spare.try_recv() {
+                match back {
+                    Spare::Step(f) => return f,
+                    // Bytes buffers are plentiful; drop those that come first.
+                    Spare::Bytes(_) => {}
+                }
+            }
+        }
+        Box::default()
     }
 
     fn send(&mut self, path: &Path, command: Command) -> LogResult<()> {
         match self {
             Backend::Inline(sink, spare) => match command {
                 Command::Message(item) => {
-                    let mut scratch = Vec::new();
-                    if let Some(data) = write_item(sink, item, &mut scratch)? {
+                    let mut scratch = Scratch::default();
+                    if let Spare::Bytes(data) = write_item(sink, item, &mut scratch)? {
                         *spare = data;
                     }
                     Ok(())
                 }
                 Command::Batch(messages) => {
-                    let mut scratch = Vec::new();
+                    let mut scratch = Scratch::default();
                     for item in messages {
                         write_item(sink, item, &mut scratch)?;
                     }
@@ -514,6 +558,9 @@ pub struct LogWriter<W: Write + Seek + Send + 'static = BufWriter<File>> {
     footer_written: bool,
     opts: WriterOptions,
     stats: LogStats,
+    /// The contacts of the step in hand, kept for their cloud and arrows once the frame
+    /// is on its way to the writer thread (a buffer reused from step to step).
+    contacts: Vec<super::ContactRecord>,
 }
 
 impl LogWriter<BufWriter<File>> {
@@ -596,6 +643,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
             footer_written: false,
             opts,
             stats,
+            contacts: Vec::new(),
         };
         writer.write_start(header, scene)?;
         Ok(writer)
@@ -669,6 +717,19 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
     /// [`Self::write_step`] taking the frame by value: with the writer thread, the frame is
     /// encoded there, off the caller's loop.
     pub fn write_step_owned(&mut self, frame: StepFrame) -> LogResult<()> {
+        self.write_step_boxed(Box::new(frame))
+    }
+
+    /// A step frame to fill ([`crate::scenario::step_frame_into`]) and pass to
+    /// [`Self::write_step_boxed`]: one the writer thread has encoded, whose buffers are
+    /// reused, so that a run's loop does not allocate a frame per step. Its contents are
+    /// those of an old step.
+    pub fn spare_step(&mut self) -> Box<StepFrame> {
+        self.backend.frame()
+    }
+
+    /// [`Self::write_step_owned`] of a boxed frame (from [`Self::spare_step`]).
+    pub fn write_step_boxed(&mut self, frame: Box<StepFrame>) -> LogResult<()> {
         self.check_open("a step")?;
         let t_ns = nanos(frame.t);
         if matches!(self.backend, Backend::Thread { .. }) {
@@ -678,14 +739,15 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
             // The cloud and arrows only need the contacts and the time; the step goes first,
             // as on the inline path.
             let t = frame.t;
-            let contacts = frame.contacts.clone();
+            let mut contacts = std::mem::take(&mut self.contacts);
+            contacts.clone_from(&frame.contacts);
             let row = StepRow::of(&frame);
-            self.backend.send(
-                &self.path,
-                Command::Message(Item::Step(header, Box::new(frame))),
-            )?;
+            self.backend
+                .send(&self.path, Command::Message(Item::Step(header, frame)))?;
             self.ch.stats = self.put(topic::STATS, self.ch.stats, t_ns, &row)?;
-            self.after_contacts(t, &contacts, t_ns)
+            let done = self.after_contacts(t, &contacts, t_ns);
+            self.contacts = contacts;
+            done
         } else {
             self.write_step(&frame)
         }

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::stats::{Running, Stats};
-use crate::log::{ContactRecord, RunHeader, StepContacts, StepFrame};
+use crate::log::{RunHeader, StepContacts, StepForces, StepFrame};
 
 /// Contacts per step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -111,8 +111,7 @@ impl SummaryBuilder {
 
     /// Adds one step.
     pub fn push(&mut self, f: &StepFrame) {
-        let desired = f.contacts.iter().filter(|c| c.desired).count();
-        self.push_parts(&f.contacts, desired);
+        self.push_parts(f.contacts.iter().map(|c| (c.force, c.desired)));
         self.push_guard(f.guard.as_ref());
     }
 
@@ -129,18 +128,28 @@ impl SummaryBuilder {
     /// Adds one step decoded without its joint-space vectors; its desired contacts are the
     /// contacts flagged `desired` (C∩D, as the run loop writes them).
     pub fn push_contacts(&mut self, f: &StepContacts) {
-        let desired = f.contacts.iter().filter(|c| c.desired).count();
-        self.push_parts(&f.contacts, desired);
+        self.push_parts(f.contacts.iter().map(|c| (c.force, c.desired)));
         self.push_guard(f.guard.as_ref());
     }
 
-    fn push_parts(&mut self, contacts: &[ContactRecord], desired: usize) {
+    /// Adds one step decoded as its contacts' forces only ([`StepForces`]).
+    pub fn push_forces(&mut self, f: &StepForces) {
+        self.push_parts(f.contacts.iter().map(|c| (c.force, c.desired)));
+        self.push_guard(f.guard.as_ref());
+    }
+
+    /// Adds a step of contacts given as (force, desired).
+    fn push_parts(&mut self, contacts: impl Iterator<Item = (f64, bool)> + Clone) {
+        let n = contacts.clone().count();
+        let desired = contacts.clone().filter(|c| c.1).count();
         self.steps += 1;
-        self.contacts.push(contacts.len() as f64);
+        self.contacts.push(n as f64);
         self.desired.push(desired as f64);
-        if let Some((max, avg)) = super::steps::max_and_mean_force(contacts) {
-            self.max_force.push(max);
-            self.avg_force.push(avg);
+        // The same operations as `steps::max_and_mean_force`.
+        if n > 0 {
+            let forces = || contacts.clone().map(|c| c.0);
+            self.max_force.push(forces().fold(f64::MIN, f64::max));
+            self.avg_force.push(forces().sum::<f64>() / n as f64);
         }
     }
 
@@ -263,9 +272,9 @@ pub fn summarize_log(
     let mut reader = crate::log::LogReader::open(path)?;
     let mut builder = SummaryBuilder::new();
     let mut damage = None;
-    while let Some(step) = reader.next_step_as::<StepContacts>() {
+    while let Some(step) = reader.next_step_as::<StepForces>() {
         match step {
-            Ok(f) => builder.push_contacts(&f),
+            Ok(f) => builder.push_forces(&f),
             Err(e) => {
                 damage = Some(e);
                 break;

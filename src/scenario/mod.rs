@@ -15,9 +15,9 @@ pub use cycle::{guarded_cycle, Cycle, CycleError, Measured};
 pub use exp4::Exp4Options;
 pub use method::{Method, UnknownMethod};
 pub use policy::{CupPolicy, GraspHand, GraspPolicy, HandPolicy, Policy};
-pub use record::{dynamics_frame, guard_record, step_frame};
+pub use record::{dynamics_frame, guard_record, step_frame, step_frame_into};
 pub(crate) use run::RunEvents;
 pub use run::{
-    build_policy, error_chain, run, run_watched, setup, start_sim, Plan, RunError, RunRequest,
-    RunResult, Scenario, Setup, TaskRecord, Watch,
+    build_policy, error_chain, run, run_watched, setup, start_sim, Plan, RunError, RunProfile,
+    RunRequest, RunResult, Scenario, Setup, TaskRecord, Watch,
 };

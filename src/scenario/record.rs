@@ -22,60 +22,92 @@ pub fn step_frame(
     out: &ControlOutput,
     snap: &Snapshot,
 ) -> StepFrame {
+    let mut frame = StepFrame::default();
+    step_frame_into(&mut frame, step, robot, input, out, snap);
+    frame
+}
+
+/// [`step_frame`] into `frame`, reusing its buffers (a frame the log writer handed back):
+/// no allocation once they have grown to the run's sizes. Every field is overwritten but
+/// `guard`, which is cleared.
+pub fn step_frame_into(
+    frame: &mut StepFrame,
+    step: u64,
+    robot: &RobotSpec,
+    input: &ControlInput,
+    out: &ControlOutput,
+    snap: &Snapshot,
+) {
+    let set = |dst: &mut Vec<f64>, src: &DVector<f64>| {
+        dst.clear();
+        dst.extend_from_slice(src.as_slice());
+    };
     let desired = &out.sets;
-    let mut contacts: Vec<ContactRecord> = input
-        .contacts
-        .iter()
-        .map(|c| ContactRecord {
+    let contacts = &mut frame.contacts;
+    contacts.truncate(input.contacts.len());
+    for (i, c) in input.contacts.iter().enumerate() {
+        let name = &robot.links[c.link].name;
+        let record = ContactRecord {
             link: c.link,
-            link_name: robot.links[c.link].name.clone(),
+            link_name: String::new(),
             pos: v3(&c.pos),
             normal: v3(&c.normal),
             force: c.force,
             desired: desired.c_and_d.contains(&c.link),
-        })
-        .collect();
-    contacts.sort_by_key(|c| c.link);
-    StepFrame {
-        step,
-        t: input.t,
-        q: vec(&input.q),
-        qd: vec(&input.qd),
-        tau: vec(&out.tau),
-        tau_c: vec(&out.tau_c),
-        tau_d: vec(&out.tau_d),
-        tau_r: vec(&out.tau_r),
-        tau_e: vec(&out.tau_e),
-        tau_null: vec(&out.tau_null),
-        tau_limits: vec(&out.tau_limits),
-        tau_bias: vec(&out.tau_bias),
-        contacts,
-        c_and_d: out.sets.c_and_d.clone(),
-        c_minus_d: out.sets.c_minus_d.clone(),
-        d_minus_c: out.sets.d_minus_c.clone(),
-        blocking: out.blocking.clone(),
-        k: out.sets.k.clone(),
-        desired_points: out
-            .desired_points
-            .iter()
-            .map(|d| DesiredPointRecord {
-                link: d.link,
-                pos: v3(&d.pos),
-                reference: v3(&d.reference),
-                velocity: v3(&d.velocity),
-            })
-            .collect(),
-        ee_pos: v3(&input.ee.pos),
-        ee_quat: crate::sim::quat_of(&input.ee.rot),
-        ee_ref_pos: v3(&out.ee_ref_pos),
-        ee_ref_quat: crate::sim::quat_of(&out.ee_ref_rot),
-        median_normal: out.median_normal.map(|n| v3(&n)).unwrap_or([0.0; 3]),
-        waypoint: out.waypoint,
-        phase: out.phase.name().to_string(),
-        object_pos: snap.object_pos,
-        object_quat: snap.object_quat,
-        guard: None,
+        };
+        match contacts.get_mut(i) {
+            Some(r) => {
+                let mut link_name = std::mem::take(&mut r.link_name);
+                link_name.clone_from(name);
+                *r = ContactRecord {
+                    link_name,
+                    ..record
+                };
+            }
+            None => contacts.push(ContactRecord {
+                link_name: name.clone(),
+                ..record
+            }),
+        }
     }
+    contacts.sort_by_key(|c| c.link);
+    frame.step = step;
+    frame.t = input.t;
+    set(&mut frame.q, &input.q);
+    set(&mut frame.qd, &input.qd);
+    set(&mut frame.tau, &out.tau);
+    set(&mut frame.tau_c, &out.tau_c);
+    set(&mut frame.tau_d, &out.tau_d);
+    set(&mut frame.tau_r, &out.tau_r);
+    set(&mut frame.tau_e, &out.tau_e);
+    set(&mut frame.tau_null, &out.tau_null);
+    set(&mut frame.tau_limits, &out.tau_limits);
+    set(&mut frame.tau_bias, &out.tau_bias);
+    frame.c_and_d.clone_from(&out.sets.c_and_d);
+    frame.c_minus_d.clone_from(&out.sets.c_minus_d);
+    frame.d_minus_c.clone_from(&out.sets.d_minus_c);
+    frame.blocking.clone_from(&out.blocking);
+    frame.k.clone_from(&out.sets.k);
+    frame.desired_points.clear();
+    frame
+        .desired_points
+        .extend(out.desired_points.iter().map(|d| DesiredPointRecord {
+            link: d.link,
+            pos: v3(&d.pos),
+            reference: v3(&d.reference),
+            velocity: v3(&d.velocity),
+        }));
+    frame.ee_pos = v3(&input.ee.pos);
+    frame.ee_quat = crate::sim::quat_of(&input.ee.rot);
+    frame.ee_ref_pos = v3(&out.ee_ref_pos);
+    frame.ee_ref_quat = crate::sim::quat_of(&out.ee_ref_rot);
+    frame.median_normal = out.median_normal.map(|n| v3(&n)).unwrap_or([0.0; 3]);
+    frame.waypoint = out.waypoint;
+    frame.phase.clear();
+    frame.phase.push_str(out.phase.name());
+    frame.object_pos = snap.object_pos;
+    frame.object_quat = snap.object_quat;
+    frame.guard = None;
 }
 
 /// The dynamics record of one control step.

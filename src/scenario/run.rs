@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use super::exp2::{CupDriver, CupPlan};
 use super::exp4::GraspPlan;
 use super::policy::{CupPolicy, GraspHand, GraspPolicy, HandPolicy, Policy};
-use super::{exp1, exp2, exp3, exp4, step_frame, Method, RunConfig};
+use super::{exp1, exp2, exp3, exp4, step_frame_into, Method, RunConfig};
 use crate::control::{
     ArmTask, ControlError, ControlOutput, Controller, DesiredMotion, Enclose, EncloseMode,
     Opposition, Structure, SubChain,
@@ -235,6 +235,34 @@ pub struct RunResult {
     pub warnings: u64,
     /// The run's summary (the same figures `palpate summary` computes from the log).
     pub summary: Summary,
+    /// Where the loop's wall time went.
+    pub profile: RunProfile,
+}
+
+/// Wall time (s) of each part of a run's loop, summed over its steps: what bounds the
+/// real-time factor. Measured around the parts, never fed to the controller or the log.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunProfile {
+    /// MuJoCo's `mj_step1` and `mj_step2`: the physics, contacts included.
+    pub physics: f64,
+    /// Reading the tactile skin from the simulator's contacts.
+    pub skin: f64,
+    /// The controller's input from the model: kinematics, Jacobians, M, bias.
+    pub model: f64,
+    /// The controller (and the safety guard).
+    pub controller: f64,
+    /// Building the step's records (and the running summary) and handing them to the log
+    /// writer, whose encoding and compression run on its own thread.
+    pub log: f64,
+}
+
+impl RunProfile {
+    /// Adds the time since `*mark` to `*part` and moves the mark on.
+    fn lap(part: &mut f64, mark: &mut Instant) {
+        let now = Instant::now();
+        *part += (now - *mark).as_secs_f64();
+        *mark = now;
+    }
 }
 
 /// Why a run failed.
@@ -754,10 +782,15 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
     // The controller's output and phase name, reused from step to step.
     let mut out = ControlOutput::default();
     let mut phase = String::new();
+    let mut profile = RunProfile::default();
+    let mut mark = Instant::now();
     for step in 0..steps {
         let skin = sim.read_skin();
+        RunProfile::lap(&mut profile.skin, &mut mark);
         sim.step1();
+        RunProfile::lap(&mut profile.physics, &mut mark);
         let input = sim.control_input(&skin, &setup.desired);
+        RunProfile::lap(&mut profile.model, &mut mark);
         if let Err(source) = policy.step_into(&input, &mut out, &mut phase) {
             outcome = Err(RunError::Control { t: input.t, source });
             break;
@@ -778,6 +811,7 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
             outcome = Err(e.into());
             break;
         }
+        RunProfile::lap(&mut profile.controller, &mut mark);
         // Exp 2 is over once the hand is back above the cup: the rest would only add idle
         // steps to the statistics.
         if policy.finished(input.t) {
@@ -790,14 +824,15 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
             sim.set_object_wrench(&f, &m);
         }
         let snap = sim.snapshot();
-        let mut frame = step_frame(step, &robot, &input, &out, &snap);
+        let mut frame = writer.spare_step();
+        step_frame_into(&mut frame, step, &robot, &input, &out, &snap);
         frame.phase.clone_from(&phase);
         frame.tau.copy_from_slice(guard.command());
         frame.guard = guard_rec;
         summary.push(&frame);
         events.phase(&mut writer, input.t, &frame.phase)?;
         events.guard(&mut writer, input.t, &guarded)?;
-        writer.write_step_owned(frame)?;
+        writer.write_step_boxed(frame)?;
         if req.config.log.log_dynamics {
             writer.write_dynamics(&policy.dynamics(step, &input, &out))?;
         }
@@ -805,10 +840,12 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
             writer.write_poses(input.t, &sim.body_poses())?;
         }
         done = step + 1;
+        RunProfile::lap(&mut profile.log, &mut mark);
         if let Err(e) = sim.step2() {
             outcome = Err(e.into());
             break;
         }
+        RunProfile::lap(&mut profile.physics, &mut mark);
         events.warnings(&mut writer, input.t, &sim)?;
         if step % 100 == 0 {
             bar.set_position(step);
@@ -844,6 +881,7 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
         wall_time,
         warnings: sim.warnings(),
         summary: summary.finish(&header, Some(wall_time), false),
+        profile,
     };
     Ok(result)
 }
