@@ -28,6 +28,7 @@
 //! Only when no such record follows is the damage the scan's end. This module only parses;
 //! it never decides what a message means.
 use std::io::{self, Read};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
 
 /// The file magic (also at the end of a complete file).
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -324,68 +325,118 @@ impl<R: Read> Read for Source<R> {
     }
 }
 
-/// Reads the records of an MCAP data section front to back (see the module doc).
-pub struct Scanner<R: Read> {
+/// The data section's top level, record by record: what a [`Scanner`] is fed. It reads the
+/// source, decompresses and checks chunks, and resynchronises after damage; the records
+/// inside a chunk are the scanner's.
+struct Framer<R> {
     r: Source<R>,
     opts: ScanOptions,
     /// Bytes of the source consumed.
     pos: u64,
     /// The source's length, when known: lengths are checked against it before reading.
     len: Option<u64>,
+    /// The content of the top-level record in hand.
+    record: Vec<u8>,
+    /// The records of the chunk in hand, decompressed.
+    chunk: Vec<u8>,
+    /// Chunks read whole: after one, an unknown compression is damage, not a file this
+    /// build cannot read.
+    chunks_read: u64,
+}
+
+/// What the framer found at the top level.
+enum Unit {
+    /// A record other than a chunk (a message's bytes are in the framer's `record`).
+    Found(Found),
+    /// A chunk, decompressed into the framer's `chunk`, found at this byte.
+    Chunk(u64),
+    /// The data-end record (or the footer).
+    End,
+}
+
+/// A unit on its way from a read-ahead thread, with the buffer it refers to.
+struct Shipped {
+    unit: Result<Unit, ScanError>,
+    /// The chunk's records ([`Unit::Chunk`]).
+    chunk: Option<Vec<u8>>,
+    /// The top-level message's record ([`Unit::Found`] of a message).
+    record: Option<Vec<u8>>,
+    /// Bytes of the source the framer had consumed.
+    offset: u64,
+}
+
+/// Where the scanner's units come from.
+enum Feed<R> {
+    /// Its own framer, on the caller's thread.
+    Inline(Framer<R>),
+    /// A framer on a read-ahead thread ([`Scanner::read_ahead`]).
+    Thread {
+        units: Receiver<Shipped>,
+        /// Buffers handed back to the thread for reuse.
+        spare: Sender<Vec<u8>>,
+    },
+}
+
+/// Reads the records of an MCAP data section front to back (see the module doc).
+pub struct Scanner<R: Read> {
+    feed: Feed<R>,
+    /// Bytes of the source consumed (by the framer, which may be ahead).
+    offset: u64,
     record: Vec<u8>,
     chunk: Vec<u8>,
     chunk_at: u64,
     chunk_pos: usize,
     in_chunk: bool,
-    /// Chunks read whole: after one, an unknown compression is damage, not a file this
-    /// build cannot read.
-    chunks_read: u64,
     done: bool,
+}
+
+/// Checks the MCAP magic at the start of `r`.
+fn check_magic(r: &mut impl Read) -> Result<(), ScanError> {
+    let mut magic = [0u8; 8];
+    let mut got = 0;
+    while got < 8 {
+        match r.read(&mut magic[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    if got == 0 {
+        return Err(ScanError::NotMcap("the file is empty".into()));
+    }
+    if got < 8 || &magic != MAGIC {
+        return Err(ScanError::NotMcap(format!(
+            "the first {got} bytes are not the MCAP magic"
+        )));
+    }
+    Ok(())
 }
 
 impl<R: Read> Scanner<R> {
     /// Checks the magic and starts after it; `len` is the source's length if known.
-    pub fn new(mut r: R, len: Option<u64>, opts: ScanOptions) -> Result<Self, ScanError> {
-        let mut magic = [0u8; 8];
-        let mut got = 0;
-        while got < 8 {
-            match r.read(&mut magic[got..]) {
-                Ok(0) => break,
-                Ok(n) => got += n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e.into()),
-            }
-        }
-        if got == 0 {
-            return Err(ScanError::NotMcap("the file is empty".into()));
-        }
-        if got < 8 || &magic != MAGIC {
-            return Err(ScanError::NotMcap(format!(
-                "the first {got} bytes are not the MCAP magic"
-            )));
-        }
-        Ok(Scanner {
-            r: Source {
-                r,
-                back: Vec::new(),
-                back_pos: 0,
-            },
-            opts,
-            pos: 8,
-            len,
+    pub fn new(r: R, len: Option<u64>, opts: ScanOptions) -> Result<Self, ScanError> {
+        let framer = Framer::new(r, len, opts)?;
+        Ok(Self::fed(Feed::Inline(framer)))
+    }
+
+    fn fed(feed: Feed<R>) -> Self {
+        Scanner {
+            feed,
+            offset: MAGIC.len() as u64,
             record: Vec::new(),
             chunk: Vec::new(),
             chunk_at: 0,
             chunk_pos: 0,
             in_chunk: false,
-            chunks_read: 0,
             done: false,
-        })
+        }
     }
 
-    /// Bytes of the source consumed so far.
+    /// Bytes of the source consumed so far (with [`Self::read_ahead`], up to a chunk
+    /// ahead of the records returned).
     pub fn offset(&self) -> u64 {
-        self.pos
+        self.offset
     }
 
     /// The next record; `None` at the data-end record (or the footer). After an error,
@@ -429,6 +480,141 @@ impl<R: Read> Scanner<R> {
         }))
     }
 
+    fn step(&mut self) -> Result<Option<Found>, ScanError> {
+        loop {
+            if self.in_chunk {
+                if self.chunk_pos >= self.chunk.len() {
+                    self.in_chunk = false;
+                    continue;
+                }
+                let at = self.chunk_pos;
+                let chunk_at = self.chunk_at;
+                let err = |e: String| {
+                    Framer::<R>::corrupt(chunk_at, format!("record at byte {at} of the chunk: {e}"))
+                };
+                let mut f = Fields::new(&self.chunk[at..]);
+                let op = f.array::<1>("opcode").map_err(err)?[0];
+                let n = f.u64("record length").map_err(err)?;
+                let content = f.take(n, "record").map_err(err)?;
+                let start = at + RECORD_HEAD as usize;
+                self.chunk_pos = start + content.len();
+                if let Some(found) = parse_record(op, content, true, start).map_err(err)? {
+                    return Ok(Some(found));
+                }
+                continue;
+            }
+            match self.next_unit()? {
+                Unit::End => return Ok(None),
+                Unit::Found(found) => return Ok(Some(found)),
+                Unit::Chunk(at) => {
+                    self.chunk_at = at;
+                    self.chunk_pos = 0;
+                    self.in_chunk = true;
+                }
+            }
+        }
+    }
+
+    /// The next top-level unit, its buffer swapped into the scanner's.
+    fn next_unit(&mut self) -> Result<Unit, ScanError> {
+        match &mut self.feed {
+            Feed::Inline(framer) => {
+                let unit = framer.next_unit();
+                self.offset = framer.pos;
+                let unit = unit?;
+                match unit {
+                    Unit::Chunk(_) => std::mem::swap(&mut self.chunk, &mut framer.chunk),
+                    Unit::Found(Found::Message { .. }) => {
+                        std::mem::swap(&mut self.record, &mut framer.record)
+                    }
+                    _ => {}
+                }
+                Ok(unit)
+            }
+            Feed::Thread { units, spare } => {
+                let Ok(shipped) = units.recv() else {
+                    return Err(ScanError::Io(io::Error::other(
+                        "the read-ahead thread stopped",
+                    )));
+                };
+                self.offset = shipped.offset;
+                if let Some(chunk) = shipped.chunk {
+                    let _ = spare.send(std::mem::replace(&mut self.chunk, chunk));
+                }
+                if let Some(record) = shipped.record {
+                    self.record = record;
+                }
+                shipped.unit
+            }
+        }
+    }
+}
+
+impl<R: Read + Send + 'static> Scanner<R> {
+    /// [`Self::new`], with the source read, chunks decompressed and CRCs checked on a
+    /// thread of their own, a chunk ahead of the records returned (at most three chunks in
+    /// memory). The thread ends with the scan, or when the scanner is dropped.
+    pub fn read_ahead(r: R, len: Option<u64>, opts: ScanOptions) -> Result<Self, ScanError> {
+        let framer = Framer::new(r, len, opts)?;
+        let (ship, units) = mpsc::sync_channel(1);
+        let (spare, give_back) = mpsc::channel();
+        std::thread::Builder::new()
+            .name("palpate-scan".into())
+            .spawn(move || framer.ship_all(&ship, &give_back))
+            .map_err(ScanError::Io)?;
+        Ok(Self::fed(Feed::Thread { units, spare }))
+    }
+}
+
+impl<R: Read> Framer<R> {
+    fn new(mut r: R, len: Option<u64>, opts: ScanOptions) -> Result<Self, ScanError> {
+        check_magic(&mut r)?;
+        Ok(Framer {
+            r: Source {
+                r,
+                back: Vec::new(),
+                back_pos: 0,
+            },
+            opts,
+            pos: MAGIC.len() as u64,
+            len,
+            record: Vec::new(),
+            chunk: Vec::new(),
+            chunks_read: 0,
+        })
+    }
+
+    /// Sends every unit to `ship` until the end, an error, or a receiver gone; takes the
+    /// buffers that come back from `give_back` for the next chunks.
+    fn ship_all(mut self, ship: &SyncSender<Shipped>, give_back: &Receiver<Vec<u8>>) {
+        loop {
+            let unit = self.next_unit();
+            let (mut chunk, mut record) = (None, None);
+            match &unit {
+                Ok(Unit::Chunk(_)) => {
+                    chunk = Some(std::mem::take(&mut self.chunk));
+                    if let Ok(b) = give_back.try_recv() {
+                        self.chunk = b;
+                    }
+                }
+                Ok(Unit::Found(Found::Message { .. })) => {
+                    record = Some(std::mem::take(&mut self.record));
+                }
+                _ => {}
+            }
+            let last = matches!(unit, Ok(Unit::End) | Err(_));
+            let shipped = Shipped {
+                unit,
+                chunk,
+                record,
+                offset: self.pos,
+            };
+            if ship.send(shipped).is_err() || last {
+                return;
+            }
+        }
+    }
+
     fn corrupt(offset: u64, detail: impl Into<String>) -> ScanError {
         ScanError::Corrupt {
             offset,
@@ -458,29 +644,9 @@ impl<R: Read> Scanner<R> {
         Ok(())
     }
 
-    fn step(&mut self) -> Result<Option<Found>, ScanError> {
+    /// The next top-level unit.
+    fn next_unit(&mut self) -> Result<Unit, ScanError> {
         loop {
-            if self.in_chunk {
-                if self.chunk_pos >= self.chunk.len() {
-                    self.in_chunk = false;
-                    continue;
-                }
-                let at = self.chunk_pos;
-                let chunk_at = self.chunk_at;
-                let err = |e: String| {
-                    Self::corrupt(chunk_at, format!("record at byte {at} of the chunk: {e}"))
-                };
-                let mut f = Fields::new(&self.chunk[at..]);
-                let op = f.array::<1>("opcode").map_err(err)?[0];
-                let n = f.u64("record length").map_err(err)?;
-                let content = f.take(n, "record").map_err(err)?;
-                let start = at + RECORD_HEAD as usize;
-                self.chunk_pos = start + content.len();
-                if let Some(found) = parse_record(op, content, true, start).map_err(err)? {
-                    return Ok(Some(found));
-                }
-                continue;
-            }
             let at = self.pos;
             let mut head = [0u8; RECORD_HEAD as usize];
             let mut got = 0;
@@ -514,8 +680,8 @@ impl<R: Read> Scanner<R> {
                 return self.damaged(at, &head, e);
             }
             match op {
-                op::DATA_END if n == 4 => return Ok(None),
-                op::FOOTER if n == 20 => return Ok(None),
+                op::DATA_END if n == 4 => return Ok(Unit::End),
+                op::FOOTER if n == 20 => return Ok(Unit::End),
                 op::CHUNK | op::SCHEMA | op::CHANNEL | op::MESSAGE | op::MESSAGE_INDEX => {
                     if n > self.opts.max_record_bytes {
                         let e = Self::corrupt(at, format!("record of {n} bytes, above the limit"));
@@ -526,11 +692,11 @@ impl<R: Read> Scanner<R> {
                     }
                     if op == op::CHUNK {
                         match self.enter_chunk(at) {
-                            Ok(()) => continue,
+                            Ok(()) => return Ok(Unit::Chunk(at)),
                             Err(ChunkDamage::Fatal(e)) => return Err(e),
                             Err(ChunkDamage::Skippable(detail)) => {
                                 if self.opts.skip_damaged_chunks {
-                                    return Ok(Some(Found::DamagedChunk(at, detail)));
+                                    return Ok(Unit::Found(Found::DamagedChunk(at, detail)));
                                 }
                                 return Err(Self::corrupt(at, detail));
                             }
@@ -540,7 +706,7 @@ impl<R: Read> Scanner<R> {
                         }
                     }
                     match parse_record(op, &self.record, false, 0) {
-                        Ok(Some(found)) => return Ok(Some(found)),
+                        Ok(Some(found)) => return Ok(Unit::Found(found)),
                         Ok(None) => continue,
                         Err(e) => return self.damaged(at, &head, Self::corrupt(at, e)),
                     }
@@ -588,7 +754,7 @@ impl<R: Read> Scanner<R> {
         at: u64,
         head: &[u8; RECORD_HEAD as usize],
         err: ScanError,
-    ) -> Result<Option<Found>, ScanError> {
+    ) -> Result<Unit, ScanError> {
         if !self.opts.skip_damaged_chunks {
             return Err(err);
         }
@@ -621,12 +787,11 @@ impl<R: Read> Scanner<R> {
                 self.r.back = window;
                 self.r.back_pos = 0;
                 self.pos = next;
-                self.in_chunk = false;
                 let detail = format!(
                     "{err}; the scan went on at byte {next}, {} bytes on",
                     next - at
                 );
-                return Ok(Some(Found::DamagedChunk(at, detail)));
+                return Ok(Unit::Found(Found::DamagedChunk(at, detail)));
             }
             if eof {
                 return Err(err);
@@ -721,9 +886,6 @@ impl<R: Read> Scanner<R> {
                 )));
             }
         }
-        self.chunk_at = at;
-        self.chunk_pos = 0;
-        self.in_chunk = true;
         self.chunks_read += 1;
         Ok(())
     }

@@ -43,6 +43,9 @@ pub struct ReaderOptions {
     /// [`LogError::DamagedChunks`]); false: the damaged chunk ends the reading
     /// ([`LogError::Corrupt`]). Default true.
     pub skip_damaged_chunks: bool,
+    /// Of a file ([`LogReader::open_with`]): read it and decompress its chunks on a thread
+    /// of their own, a chunk ahead of the decoding ([`Scanner::read_ahead`]). Default true.
+    pub read_ahead: bool,
 }
 
 impl Default for ReaderOptions {
@@ -51,6 +54,7 @@ impl Default for ReaderOptions {
             max_record_bytes: 256 << 20,
             buffer_size: 1 << 16,
             skip_damaged_chunks: true,
+            read_ahead: true,
         }
     }
 }
@@ -145,23 +149,35 @@ impl LogReader<BufReader<File>> {
         })?;
         let len = file.metadata().ok().map(|m| m.len());
         let source = BufReader::with_capacity(opts.buffer_size.max(4096), file);
-        Self::start(source, len, path, opts)
+        let scan = scan_options(&opts);
+        let scanner = if opts.read_ahead {
+            Scanner::read_ahead(source, len, scan)
+        } else {
+            Scanner::new(source, len, scan)
+        };
+        Self::start(scanner, path)
+    }
+}
+
+fn scan_options(opts: &ReaderOptions) -> ScanOptions {
+    ScanOptions {
+        max_record_bytes: opts.max_record_bytes as u64,
+        check_crc: true,
+        skip_damaged_chunks: opts.skip_damaged_chunks,
     }
 }
 
 impl<R: Read> LogReader<R> {
     /// Reads a log from any byte source; `label` names it in errors.
     pub fn from_reader(source: R, label: impl AsRef<Path>, opts: ReaderOptions) -> LogResult<Self> {
-        Self::start(source, None, label.as_ref(), opts)
+        Self::start(
+            Scanner::new(source, None, scan_options(&opts)),
+            label.as_ref(),
+        )
     }
 
-    fn start(source: R, len: Option<u64>, path: &Path, opts: ReaderOptions) -> LogResult<Self> {
-        let scan = ScanOptions {
-            max_record_bytes: opts.max_record_bytes as u64,
-            check_crc: true,
-            skip_damaged_chunks: opts.skip_damaged_chunks,
-        };
-        let scanner = Scanner::new(source, len, scan).map_err(|e| match e {
+    fn start(scanner: Result<Scanner<R>, ScanError>, path: &Path) -> LogResult<Self> {
+        let scanner = scanner.map_err(|e| match e {
             ScanError::NotMcap(detail) => LogError::NotMcap {
                 path: path.to_path_buf(),
                 detail,
