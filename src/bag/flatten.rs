@@ -224,6 +224,31 @@ pub fn leaves<'a>(value: &'a Value, out: &mut Vec<Leaf<'a>>, shape: &mut Vec<usi
     }
 }
 
+/// The *shape* of `value` alone, as [`leaves`] gives it: the length of every array met on
+/// the way, in order (what a first pass over a topic needs to find its columns).
+pub fn shape(value: &Value, shape: &mut Vec<usize>) {
+    match value {
+        Value::Array(items) => {
+            shape.push(items.len());
+            // Arrays of scalars have no arrays inside.
+            if items
+                .first()
+                .is_some_and(|v| matches!(v, Value::Array(_) | Value::Struct(_)))
+            {
+                for v in items {
+                    self::shape(v, shape);
+                }
+            }
+        }
+        Value::Struct(s) => {
+            for (_, v) in s.fields() {
+                self::shape(v, shape);
+            }
+        }
+        _ => {}
+    }
+}
+
 fn child_name(prefix: &str, name: &str) -> String {
     if prefix.is_empty() {
         name.to_string()

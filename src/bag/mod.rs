@@ -51,7 +51,7 @@ mod wire;
 
 pub use decoder::{Decoder, Encoding};
 pub use error::{BagError, BagResult, DecodeError};
-pub use flatten::{flatten, leaves, Column, ColumnType, Leaf, TopicSchema};
+pub use flatten::{flatten, leaves, shape, Column, ColumnType, Leaf, TopicSchema};
 pub use msgdef::Dialect;
 pub use value::{Duration, Struct, StructType, Time, Value};
 

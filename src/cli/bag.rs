@@ -231,9 +231,8 @@ fn topic_schema(b: &Bag, topic: &str) -> Result<(TopicSchema, u64), CliError> {
     let mut count = 0;
     let mut shape = Vec::new();
     for_values(b, topic, |_, v| {
-        let mut leaves = Vec::new();
         shape.clear();
-        bag::leaves(v, &mut leaves, &mut shape);
+        bag::shape(v, &mut shape);
         let ty = type_name(v);
         if !seen.get(ty).is_some_and(|s| s.contains(&shape)) {
             schema.observe(&bag::flatten(v));
@@ -377,6 +376,11 @@ fn export(
     Ok(())
 }
 
+/// The cell of column `i` of a row, if it has one.
+fn cell_at(row: &[Option<Cell>], i: usize) -> Option<&Cell> {
+    row.get(i).and_then(Option::as_ref)
+}
+
 /// The table as a DataFrame: `time_ns` (UInt64), then one column per schema column, typed
 /// after it (integers widened to Int64/UInt64 keeping their sign, byte arrays Binary).
 fn dataframe(
@@ -387,13 +391,12 @@ fn dataframe(
     let mut cols = vec![Column::from(Series::new("time_ns".into(), times))];
     for (i, c) in schema.columns().iter().enumerate() {
         let name = c.name.as_str().into();
-        let get = |r: &Vec<Option<Cell>>| r.get(i).cloned().flatten();
         let s = match c.ty {
             ColumnType::Bool => Series::new(
                 name,
                 rows.iter()
-                    .map(|r| match get(r) {
-                        Some(Cell::Bool(b)) => Some(b),
+                    .map(|r| match cell_at(r, i) {
+                        Some(Cell::Bool(b)) => Some(*b),
                         _ => None,
                     })
                     .collect::<Vec<_>>(),
@@ -401,8 +404,8 @@ fn dataframe(
             ColumnType::I8 | ColumnType::I16 | ColumnType::I32 | ColumnType::I64 => Series::new(
                 name,
                 rows.iter()
-                    .map(|r| match get(r) {
-                        Some(Cell::Int(x)) => Some(x),
+                    .map(|r| match cell_at(r, i) {
+                        Some(Cell::Int(x)) => Some(*x),
                         _ => None,
                     })
                     .collect::<Vec<_>>(),
@@ -410,8 +413,8 @@ fn dataframe(
             ColumnType::U8 | ColumnType::U16 | ColumnType::U32 | ColumnType::U64 => Series::new(
                 name,
                 rows.iter()
-                    .map(|r| match get(r) {
-                        Some(Cell::UInt(x)) => Some(x),
+                    .map(|r| match cell_at(r, i) {
+                        Some(Cell::UInt(x)) => Some(*x),
                         _ => None,
                     })
                     .collect::<Vec<_>>(),
@@ -419,8 +422,8 @@ fn dataframe(
             ColumnType::F32 => Series::new(
                 name,
                 rows.iter()
-                    .map(|r| match get(r) {
-                        Some(Cell::F32(x)) => Some(x),
+                    .map(|r| match cell_at(r, i) {
+                        Some(Cell::F32(x)) => Some(*x),
                         _ => None,
                     })
                     .collect::<Vec<_>>(),
@@ -428,8 +431,8 @@ fn dataframe(
             ColumnType::F64 => Series::new(
                 name,
                 rows.iter()
-                    .map(|r| match get(r) {
-                        Some(Cell::F64(x)) => Some(x),
+                    .map(|r| match cell_at(r, i) {
+                        Some(Cell::F64(x)) => Some(*x),
                         _ => None,
                     })
                     .collect::<Vec<_>>(),
@@ -437,8 +440,8 @@ fn dataframe(
             ColumnType::String => Series::new(
                 name,
                 rows.iter()
-                    .map(|r| match get(r) {
-                        Some(Cell::Str(s)) => Some(s),
+                    .map(|r| match cell_at(r, i) {
+                        Some(Cell::Str(s)) => Some(s.as_str()),
                         _ => None,
                     })
                     .collect::<Vec<_>>(),
@@ -446,8 +449,8 @@ fn dataframe(
             ColumnType::Bytes => Series::new(
                 name,
                 rows.iter()
-                    .map(|r| match get(r) {
-                        Some(Cell::Bytes(b)) => Some(b),
+                    .map(|r| match cell_at(r, i) {
+                        Some(Cell::Bytes(b)) => Some(b.as_slice()),
                         _ => None,
                     })
                     .collect::<Vec<_>>(),
