@@ -37,6 +37,9 @@ pub mod cdr;
 pub mod decoder;
 pub mod error;
 pub mod flatten;
+// The import needs the rest of palpate (log writer, model, simulator); the fuzz crate,
+// which includes this module by path, builds without it.
+#[cfg(not(palpate_fuzz))]
 pub mod import;
 pub mod msgdef;
 pub mod ros1;
