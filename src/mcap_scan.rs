@@ -342,7 +342,13 @@ struct Framer<R> {
     /// Chunks read whole: after one, an unknown compression is damage, not a file this
     /// build cannot read.
     chunks_read: u64,
+    /// The zstd context, kept from chunk to chunk.
+    zstd: Option<zstd::bulk::Decompressor<'static>>,
 }
+
+/// Largest declared chunk size reserved at once for its decompression (bytes); a chunk
+/// declaring more grows its buffer with what it actually holds.
+const BULK_ZSTD_BYTES: u64 = 64 << 20;
 
 /// What the framer found at the top level.
 enum Unit {
@@ -581,6 +587,7 @@ impl<R: Read> Framer<R> {
             record: Vec::new(),
             chunk: Vec::new(),
             chunks_read: 0,
+            zstd: None,
         })
     }
 
@@ -843,8 +850,19 @@ impl<R: Read> Framer<R> {
                 self.chunk.extend_from_slice(data);
                 Ok(0)
             }
+            // One call into a context kept from chunk to chunk, straight into the buffer
+            // (the streaming decoder zeroes and copies through its own), when the declared
+            // size may be reserved at once.
+            "zstd" if size <= BULK_ZSTD_BYTES => {
+                self.chunk.reserve(size as usize);
+                let zstd = match &mut self.zstd {
+                    Some(z) => Ok(z),
+                    None => zstd::bulk::Decompressor::new().map(|z| self.zstd.insert(z)),
+                };
+                zstd.and_then(|z| z.decompress_to_buffer(data, &mut self.chunk))
+            }
             "zstd" => {
-                self.chunk.reserve(size.min(64 << 20) as usize);
+                self.chunk.reserve(size.min(BULK_ZSTD_BYTES) as usize);
                 zstd::stream::read::Decoder::new(data)
                     .and_then(|d| d.take(size + 1).read_to_end(&mut self.chunk))
             }
