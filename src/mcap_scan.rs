@@ -854,7 +854,7 @@ impl<R: Read> Framer<R> {
             // (the streaming decoder zeroes and copies through its own), when the declared
             // size may be reserved at once.
             "zstd" if size <= BULK_ZSTD_BYTES => {
-                self.chunk.reserve(size as usize);
+                self.chunk.reserve_exact(size as usize);
                 let zstd = match &mut self.zstd {
                     Some(z) => Ok(z),
                     None => zstd::bulk::Decompressor::new().map(|z| self.zstd.insert(z)),
