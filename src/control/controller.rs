@@ -141,9 +141,33 @@ fn check_vec(field: &'static str, v: &DVector<f64>, n: usize) -> Result<(), Cont
     Ok(())
 }
 
-/// True when no entry is NaN or infinite (x·0 is 0 for finite x, NaN otherwise).
+/// True when no entry is NaN or infinite. An entry is not finite when all its exponent bits
+/// are set: adding one to its exponent field then carries into the sign bit. The carries are
+/// or-ed eight entries at a time, without a branch or a dependency chain through
+/// floating-point adds (the check runs over every matrix of the input each step).
 fn all_finite(xs: &[f64]) -> bool {
-    xs.iter().fold(0.0, |acc, x| acc + x * 0.0) == 0.0
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    const EXPONENT_ONE: u64 = 0x0010_0000_0000_0000;
+    let carry = |x: &f64| (x.to_bits() & EXPONENT) + EXPONENT_ONE;
+    let mut chunks = xs.chunks_exact(8);
+    let mut lanes = [0u64; 8];
+    for c in &mut chunks {
+        for (l, x) in lanes.iter_mut().zip(c) {
+            *l |= carry(x);
+        }
+    }
+    let tail = chunks.remainder().iter().fold(0, |acc, x| acc | carry(x));
+    lanes.iter().fold(tail, |acc, l| acc | l) >> 63 == 0
+}
+
+/// `out = jacᵀ v` for a 3×N Jacobian, entry by entry as nalgebra's `tr_mul_to` computes it
+/// with a 3-vector (its three-term dot product, `(a + b) + c`), without its generic
+/// dispatch.
+pub(super) fn transpose_times_3(jac: &DMatrix<f64>, v: &Vector3<f64>, out: &mut [f64]) {
+    debug_assert_eq!(jac.nrows(), 3);
+    for (o, col) in out.iter_mut().zip(jac.as_slice().chunks_exact(3)) {
+        *o = col[0] * v[0] + col[1] * v[1] + col[2] * v[2];
+    }
 }
 
 fn check_mat(
@@ -351,7 +375,7 @@ impl Controller {
                 .iter()
                 .find(|c| c.link == link)
                 .expect("contact of a set link");
-            c.jac.tr_mul_to(&c.normal, row);
+            transpose_times_3(&c.jac, &c.normal, row.as_mut_slice());
         };
         for (row, &l) in out.rows_c_and_d.iter_mut().zip(&sets.c_and_d) {
             row_of(l, row);
@@ -515,5 +539,49 @@ impl Controller {
         out.waypoint = state.exploration.waypoint;
         out.phase = state.exploration.phase;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{all_finite, transpose_times_3};
+    use nalgebra::{DMatrix, DVector, Vector3};
+
+    #[test]
+    fn transpose_times_3_is_nalgebras_product() {
+        let jac = DMatrix::from_fn(3, 23, |i, j| ((i * 31 + j * 17) % 19) as f64 / 7.0 - 1.3);
+        let v = Vector3::new(0.3, -1.7, 2.1).normalize();
+        let mut expected = DVector::zeros(23);
+        jac.tr_mul_to(&v, &mut expected);
+        let mut out = vec![0.0; 23];
+        transpose_times_3(&jac, &v, &mut out);
+        for (x, y) in out.iter().zip(expected.iter()) {
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+    }
+
+    #[test]
+    fn all_finite_finds_every_nan_and_infinity() {
+        let finite = [
+            0.0,
+            -0.0,
+            1.0,
+            -2.5,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+        ];
+        for len in [0, 1, 7, 8, 9, 23, 64] {
+            let v: Vec<f64> = (0..len).map(|i| finite[i % finite.len()]).collect();
+            assert!(all_finite(&v), "length {len}");
+            for pos in 0..len {
+                for bad in [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut w = v.clone();
+                    w[pos] = bad;
+                    assert!(!all_finite(&w), "length {len}, {bad} at {pos}");
+                }
+            }
+        }
     }
 }

@@ -146,9 +146,9 @@ pub fn desired_torque_into(
                 pk.jac.mul_to(qd, &mut point_velocity);
                 let xd_e = v - point_velocity;
                 let force = x_e * opts.desired_stiffness + xd_e * opts.desired_damping;
-                // τ += Jᵀ f, entry by entry as `tr_mul` computes it.
-                for (i, x) in tau.iter_mut().enumerate() {
-                    *x += pk.jac.column(i).dot(&force);
+                // τ += Jᵀ f, entry by entry as `tr_mul` computes it (its three-term dot).
+                for (x, col) in tau.iter_mut().zip(pk.jac.as_slice().chunks_exact(3)) {
+                    *x += col[0] * force[0] + col[1] * force[1] + col[2] * force[2];
                 }
                 v
             }

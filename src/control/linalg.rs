@@ -135,10 +135,11 @@ impl Chol {
                 *x *= inv;
             }
         }
-        // L row-major from L column-major (which stays in `lt`).
-        for j in 0..n {
-            for i in j..n {
-                self.l[i * n + j] = self.lt[j * n + i];
+        // L row-major from L column-major (which stays in `lt`): column j's entries L[j..n][j]
+        // go down column j of the row-major copy, n apart.
+        for (j, col) in self.lt.chunks_exact(n).enumerate() {
+            for (dst, &v) in self.l[j * n + j..].iter_mut().step_by(n).zip(&col[j..]) {
+                *dst = v;
             }
         }
         true
@@ -203,40 +204,93 @@ impl Chol {
     }
 
     /// A⁻¹ B in place for the columns of B stored one after the other in `data` (n values
-    /// each). The columns advance together, row by row, so their independent dependency
-    /// chains overlap in the processor.
+    /// each), up to [`LANES`] columns at a time (see [`Chol::solve_selected_in_place`]).
     pub fn solve_columns_in_place(&self, data: &mut [f64]) {
+        let n = self.n;
+        if n == 0 {
+            return;
+        }
+        let k = data.len() / n;
+        let mut start = 0;
+        while start < k {
+            let count = (k - start).min(LANES);
+            let cols: [usize; LANES] = std::array::from_fn(|l| start + l);
+            self.solve_group(data, &cols[..count]);
+            start += count;
+        }
+    }
+
+    /// A⁻¹ x in place for the columns `cols` of `data` (columns of n values one after the
+    /// other; the others are left alone). The arithmetic of each column is that of
+    /// [`Chol::solve_in_place`], so the results are bit-identical to solving them one by one.
+    pub fn solve_selected_in_place(&self, data: &mut [f64], cols: &[usize]) {
+        for group in cols.chunks(LANES) {
+            self.solve_group(data, group);
+        }
+    }
+
+    /// Up to [`LANES`] columns solved together: gathered row by row into a stack buffer, one
+    /// column per lane, so that every row's dot products with the finished rows are vector
+    /// operations across the columns (one register per group of four columns), with the same
+    /// operations per column as [`dot`]. Systems larger than [`LANE_DIM`] are solved column
+    /// by column.
+    fn solve_group(&self, data: &mut [f64], cols: &[usize]) {
+        debug_assert!(cols.len() <= LANES);
+        let n = self.n;
+        if n > LANE_DIM {
+            for &c in cols {
+                self.solve_in_place(&mut data[c * n..(c + 1) * n]);
+            }
+            return;
+        }
+        let mut x = [[0.0; LANES]; LANE_DIM];
+        let x = &mut x[..n];
+        for (l, &c) in cols.iter().enumerate() {
+            for (row, &v) in x.iter_mut().zip(&data[c * n..(c + 1) * n]) {
+                row[l] = v;
+            }
+        }
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            return unsafe { self.solve_columns_avx2(data) };
+            unsafe { self.solve_lanes_avx2(x) };
+        } else {
+            self.solve_lanes(x);
         }
-        self.solve_columns_portable(data)
+        #[cfg(not(target_arch = "x86_64"))]
+        self.solve_lanes(x);
+        for (l, &c) in cols.iter().enumerate() {
+            for (row, v) in x.iter().zip(&mut data[c * n..(c + 1) * n]) {
+                *v = row[l];
+            }
+        }
     }
 
-    /// [`Chol::solve_columns_in_place`] compiled for AVX2 (same operations, see
-    /// [`Chol::factor_avx2`]).
+    /// [`Chol::solve_lanes`] compiled for AVX2 (same operations, see [`Chol::factor_avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn solve_columns_avx2(&self, data: &mut [f64]) {
-        self.solve_columns_portable(data)
+    unsafe fn solve_lanes_avx2(&self, x: &mut [[f64; LANES]]) {
+        self.solve_lanes(x)
     }
 
+    /// L Lᵀ x = b for every lane of `x` (n rows).
     #[inline(always)]
-    fn solve_columns_portable(&self, data: &mut [f64]) {
+    fn solve_lanes(&self, x: &mut [[f64; LANES]]) {
         let n = self.n;
         for i in 0..n {
-            let row = &self.l[i * n..i * n + i];
-            for c in data.chunks_exact_mut(n) {
-                let s = dot(row, &c[..i]);
-                c[i] = (c[i] - s) * self.inv_diag[i];
+            let (done, rest) = x.split_at_mut(i);
+            let s = lane_dot(&self.l[i * n..i * n + i], done);
+            let inv = self.inv_diag[i];
+            for (v, s) in rest[0].iter_mut().zip(s) {
+                *v = (*v - s) * inv;
             }
         }
         for i in (0..n).rev() {
-            let row = &self.lt[i * n + i + 1..(i + 1) * n];
-            for c in data.chunks_exact_mut(n) {
-                let s = dot(row, &c[i + 1..n]);
-                c[i] = (c[i] - s) * self.inv_diag[i];
+            let (head, done) = x.split_at_mut(i + 1);
+            let s = lane_dot(&self.lt[i * n + i + 1..(i + 1) * n], done);
+            let inv = self.inv_diag[i];
+            for (v, s) in head[i].iter_mut().zip(s) {
+                *v = (*v - s) * inv;
             }
         }
     }
@@ -245,6 +299,36 @@ impl Chol {
     pub fn inverse(&self) -> DMatrix<f64> {
         self.solve_columns(DMatrix::identity(self.n, self.n))
     }
+}
+
+/// Columns of one lane-wise solve ([`Chol::solve_selected_in_place`]): two AVX registers.
+pub const LANES: usize = 8;
+
+/// Largest system solved lane-wise (its buffer, `LANE_DIM × LANES` values, is on the stack).
+pub const LANE_DIM: usize = 64;
+
+/// [`dot`] of `row` with each lane of `x` (as many rows as `row` has entries): per lane the
+/// same products, accumulators and sums in the same order.
+#[inline(always)]
+fn lane_dot(row: &[f64], x: &[[f64; LANES]]) -> [f64; LANES] {
+    let mut acc = [[0.0; LANES]; 4];
+    let mut rc = row.chunks_exact(4);
+    let mut xc = x.chunks_exact(4);
+    for (r, xs) in (&mut rc).zip(&mut xc) {
+        for q in 0..4 {
+            for (a, v) in acc[q].iter_mut().zip(&xs[q]) {
+                *a += r[q] * v;
+            }
+        }
+    }
+    // `dot`'s tail is an iterator sum: it starts from the sum of nothing.
+    let mut tail = [std::iter::empty::<f64>().sum::<f64>(); LANES];
+    for (r, xs) in rc.remainder().iter().zip(xc.remainder()) {
+        for (t, v) in tail.iter_mut().zip(xs) {
+            *t += r * v;
+        }
+    }
+    std::array::from_fn(|l| (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]) + tail[l])
 }
 
 /// `col_j[i] -= L[j + i][k] · L[j][k]` for the finished columns `k` of `ks` in turn (`done`
@@ -294,5 +378,40 @@ mod tests {
         let mut bad = a.clone();
         bad[(4, 4)] = -1.0;
         assert!(Chol::new(&bad).is_none());
+    }
+
+    #[test]
+    fn multi_column_solves_are_bit_identical_to_single_solves() {
+        for n in [1, 3, 4, 5, 9, 23] {
+            let b = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j * 11) % 13) as f64 / 13.0 - 0.45);
+            let a = &b * b.transpose() + DMatrix::identity(n, n) * 0.2;
+            let c = Chol::new(&a).unwrap();
+            for k in [1, 7, 8, 9, 17] {
+                let data: Vec<f64> = (0..n * k)
+                    .map(|x| ((x * 7919) % 101) as f64 / 50.0 - 1.0)
+                    .collect();
+                let mut single = data.clone();
+                for col in single.chunks_exact_mut(n) {
+                    c.solve_in_place(col);
+                }
+                let mut all = data.clone();
+                c.solve_columns_in_place(&mut all);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&all), bits(&single), "n {n}, k {k}");
+                // Some columns only, in any order; the others stay as they were.
+                let cols: Vec<usize> = (0..k).rev().step_by(2).collect();
+                let mut some = data.clone();
+                c.solve_selected_in_place(&mut some, &cols);
+                for j in 0..k {
+                    let expected = if cols.contains(&j) { &single } else { &data };
+                    let r = j * n..(j + 1) * n;
+                    assert_eq!(
+                        bits(&some[r.clone()]),
+                        bits(&expected[r]),
+                        "n {n}, column {j}"
+                    );
+                }
+            }
+        }
     }
 }

@@ -43,6 +43,47 @@ pub fn mul_to(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize, n: usiz
     out.copy_from_slice((va * vb).as_slice());
 }
 
+/// The entries on and below the diagonal of `out = a b` for `a` (m×k) and `b` (k×m), each
+/// bit for bit as [`mul_to`] computes it; the entries above the diagonal are left unspecified
+/// (a symmetric product's Cholesky factorisation reads only the lower triangle).
+pub fn mul_lower_to(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize) {
+    debug_assert_eq!(a.len(), m * k);
+    debug_assert_eq!(b.len(), k * m);
+    debug_assert_eq!(out.len(), m * m);
+    #[cfg(target_arch = "x86_64")]
+    if m > SMALL_DIM
+        && k > SMALL_DIM
+        && k <= KC
+        && std::arch::is_x86_feature_detected!("fma")
+        && std::arch::is_x86_feature_detected!("avx2")
+        && !std::arch::is_x86_feature_detected!("avx512f")
+    {
+        // SAFETY: the processor supports AVX2 and FMA (checked just above).
+        unsafe { mul_fused_lower(a, b, out, m, k) };
+        return;
+    }
+    mul_to(a, b, out, m, k, m);
+}
+
+/// [`mul_fused`] for the rows j.. of every column j only.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn mul_fused_lower(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize) {
+    for (j, col) in out.chunks_exact_mut(m).enumerate() {
+        let col = &mut col[j..];
+        col.fill(0.0);
+        for (p, a_col) in a.chunks_exact(m).enumerate() {
+            let bpj = b[j * k + p];
+            for (o, x) in col.iter_mut().zip(&a_col[j..]) {
+                *o = x.mul_add(bpj, *o);
+            }
+        }
+        for o in col.iter_mut() {
+            *o += 0.0;
+        }
+    }
+}
+
 /// Every entry as an FMA chain over the inner dimension from zero, then `+ 0` (which turns
 /// a −0 into +0, as `matrixmultiply`'s last FMA does).
 #[cfg(target_arch = "x86_64")]
@@ -91,6 +132,16 @@ mod tests {
                     .zip(expected.as_slice())
                     .all(|(x, y)| x.to_bits() == y.to_bits());
                 assert!(same, "{m}×{k}×{n}");
+                if m == n {
+                    let mut lower = vec![f64::NAN; m * n];
+                    mul_lower_to(a.as_slice(), b.as_slice(), &mut lower, m, k);
+                    for j in 0..m {
+                        for i in j..m {
+                            let (x, y) = (lower[j * m + i], expected[(i, j)]);
+                            assert_eq!(x.to_bits(), y.to_bits(), "{m}×{k}: ({i}, {j})");
+                        }
+                    }
+                }
             }
         }
     }

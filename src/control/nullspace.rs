@@ -86,18 +86,34 @@ impl TaskInverse {
     /// [`TaskInverse::new`] in place for the m×m matrix stored column-major in `a`. Only
     /// an ill-conditioned A (the eigen-decomposition) allocates.
     pub fn decide(&mut self, a: &[f64], m: usize, tolerance: f64) {
+        if self.decide_from_lower(a, m, tolerance) {
+            return;
+        }
+        self.eigen(a, m, tolerance);
+    }
+
+    /// The decision of [`TaskInverse::decide`] when it needs only the diagonal and the
+    /// lower triangle of A (a well-conditioned A is factored, a zero A gets a zero A⁺); false
+    /// when A is ill conditioned and its eigen-decomposition, which reads the whole matrix,
+    /// is still to be taken ([`TaskInverse::decide`] on the whole matrix).
+    pub fn decide_from_lower(&mut self, a: &[f64], m: usize, tolerance: f64) -> bool {
         self.m = m;
         self.factored = false;
         let diag_max = (0..m).map(|i| a[i * m + i]).fold(0.0_f64, f64::max);
         if !(diag_max > 0.0) || !diag_max.is_finite() {
             self.pinv.clear();
             self.pinv.resize(m * m, 0.0);
-            return;
+            return true;
         }
         if self.chol.factor_slice(a, m) && self.chol.min_pivot() > tolerance.sqrt() * diag_max {
             self.factored = true;
-            return;
+            return true;
         }
+        false
+    }
+
+    /// A⁺ from the eigen-decomposition of A (m×m, column-major in `a`).
+    fn eigen(&mut self, a: &[f64], m: usize, tolerance: f64) {
         let a = DMatrix::from_column_slice(m, m, a);
         let pinv = symmetric_pinv_eigen(&a, tolerance);
         self.pinv.clear();
@@ -239,8 +255,13 @@ impl Projector {
             return;
         }
         let (m, n) = (self.rows, self.dof);
-        matmul::mul_to(&self.jac, &self.minv_jt, &mut self.a, m, n, m);
-        self.a_pinv.decide(&self.a, m, tolerance);
+        // A well-conditioned A needs only its lower triangle; the eigen-decomposition of an
+        // ill-conditioned one gets the whole product.
+        matmul::mul_lower_to(&self.jac, &self.minv_jt, &mut self.a, m, n);
+        if !self.a_pinv.decide_from_lower(&self.a, m, tolerance) {
+            matmul::mul_to(&self.jac, &self.minv_jt, &mut self.a, m, n, m);
+            self.a_pinv.decide(&self.a, m, tolerance);
+        }
     }
 
     /// Number of task rows.
@@ -372,6 +393,8 @@ pub struct ProjectionWorkspace {
     newly: Vec<usize>,
     /// Whether each undesired row's column of `solved` holds its M⁻¹ yet.
     undesired_solved: Vec<bool>,
+    /// Columns of `solved` to solve together in this iteration.
+    to_solve: Vec<usize>,
 }
 
 /// Column `c` of the column-major `data` with `rows` rows.
@@ -388,6 +411,7 @@ impl ProjectionWorkspace {
         reserve_to(&mut self.minv_proj, dof);
         reserve_to(&mut self.newly, rows);
         reserve_to(&mut self.undesired_solved, rows);
+        reserve_to(&mut self.to_solve, rows);
     }
 }
 
@@ -432,15 +456,16 @@ pub fn contact_projection(
     blocking.clear();
     blocking.extend((0..nu).filter(|&i| undesired_rows[i].dot(&minv_tau0) > 0.0));
     loop {
+        ws.to_solve.clear();
         for &i in blocking.iter() {
             if !ws.undesired_solved[i] {
-                let c = nd + 1 + i;
-                inertia
-                    .chol
-                    .solve_in_place(&mut ws.solved[c * dof..(c + 1) * dof]);
+                ws.to_solve.push(nd + 1 + i);
                 ws.undesired_solved[i] = true;
             }
         }
+        inertia
+            .chol
+            .solve_selected_in_place(&mut ws.solved, &ws.to_solve);
         let solved = &ws.solved;
         let column = |c: usize| column_of(solved, c, dof);
         let minv_tau0 = column(nd);
