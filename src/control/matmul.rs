@@ -37,7 +37,7 @@ pub fn mul_to(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize, n: usiz
         && !std::arch::is_x86_feature_detected!("avx512f")
     {
         // SAFETY: the processor supports AVX2 and FMA (checked just above).
-        unsafe { mul_fused(a, b, out, m, k) };
+        unsafe { mul_fused(a, b, out, m, k, false) };
         return;
     }
     out.copy_from_slice((va * vb).as_slice());
@@ -59,46 +59,72 @@ pub fn mul_lower_to(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize) {
         && !std::arch::is_x86_feature_detected!("avx512f")
     {
         // SAFETY: the processor supports AVX2 and FMA (checked just above).
-        unsafe { mul_fused_lower(a, b, out, m, k) };
+        unsafe { mul_fused(a, b, out, m, k, true) };
         return;
     }
     mul_to(a, b, out, m, k, m);
 }
 
-/// [`mul_fused`] for the rows j.. of every column j only.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn mul_fused_lower(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize) {
-    for (j, col) in out.chunks_exact_mut(m).enumerate() {
-        let col = &mut col[j..];
-        col.fill(0.0);
-        for (p, a_col) in a.chunks_exact(m).enumerate() {
-            let bpj = b[j * k + p];
-            for (o, x) in col.iter_mut().zip(&a_col[j..]) {
-                *o = x.mul_add(bpj, *o);
-            }
-        }
-        for o in col.iter_mut() {
-            *o += 0.0;
-        }
-    }
-}
+/// Output rows computed together: two AVX registers per output column.
+const TILE: usize = 8;
 
 /// Every entry as an FMA chain over the inner dimension from zero, then `+ 0` (which turns
-/// a −0 into +0, as `matrixmultiply`'s last FMA does).
+/// a −0 into +0, as `matrixmultiply`'s last FMA does). The output is computed in tiles of
+/// [`TILE`] rows by two columns, one row per lane, so that the short columns of the task
+/// inertias (6 to 12 rows) are vector operations with four independent chains. With
+/// `lower`, only the tiles that reach the diagonal or below it are computed.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn mul_fused(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize) {
-    for (j, col) in out.chunks_exact_mut(m).enumerate() {
-        col.fill(0.0);
-        for (p, a_col) in a.chunks_exact(m).enumerate() {
-            let bpj = b[j * k + p];
-            for (o, x) in col.iter_mut().zip(a_col) {
-                *o = x.mul_add(bpj, *o);
+unsafe fn mul_fused(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize, lower: bool) {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_fmadd_pd, _mm256_loadu_pd};
+    use std::arch::x86_64::{_mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd};
+    let n = out.len() / m;
+    for r0 in (0..m).step_by(TILE) {
+        let w = TILE.min(m - r0);
+        let cols = if lower { n.min(r0 + w) } else { n };
+        for j in (0..cols).step_by(2) {
+            // The second column of the last pair repeats the first when `cols` is odd.
+            let j1 = (j + 1).min(cols - 1);
+            let (b0, b1) = (&b[j * k..(j + 1) * k], &b[j1 * k..(j1 + 1) * k]);
+            let zero = _mm256_setzero_pd();
+            let mut acc = [zero; 4];
+            for p in 0..k {
+                // Rows r0.. of column p of `a`: the lanes past the tile's last row read the
+                // next column (their results are never stored), or zeros past the end.
+                let start = p * m + r0;
+                let mut t = [0.0; TILE];
+                let s = match a.get(start..start + TILE) {
+                    Some(s) => s,
+                    None => {
+                        let s = &a[start..];
+                        t[..s.len()].copy_from_slice(s);
+                        &t
+                    }
+                };
+                // SAFETY: `s` holds TILE values.
+                let (x0, x1) = unsafe {
+                    (
+                        _mm256_loadu_pd(s.as_ptr()),
+                        _mm256_loadu_pd(s.as_ptr().add(4)),
+                    )
+                };
+                let (y0, y1) = (_mm256_set1_pd(b0[p]), _mm256_set1_pd(b1[p]));
+                acc[0] = _mm256_fmadd_pd(x0, y0, acc[0]);
+                acc[1] = _mm256_fmadd_pd(x1, y0, acc[1]);
+                acc[2] = _mm256_fmadd_pd(x0, y1, acc[2]);
+                acc[3] = _mm256_fmadd_pd(x1, y1, acc[3]);
             }
-        }
-        for o in col.iter_mut() {
-            *o += 0.0;
+            let mut tile = [[0.0; TILE]; 2];
+            for (h, t) in tile.iter_mut().enumerate() {
+                // SAFETY: `t` holds TILE values.
+                unsafe {
+                    _mm256_storeu_pd(t.as_mut_ptr(), _mm256_add_pd(acc[2 * h], zero));
+                    _mm256_storeu_pd(t.as_mut_ptr().add(4), _mm256_add_pd(acc[2 * h + 1], zero));
+                }
+            }
+            for (c, t) in [(j, tile[0]), (j1, tile[1])] {
+                out[c * m + r0..c * m + r0 + w].copy_from_slice(&t[..w]);
+            }
         }
     }
 }
@@ -118,6 +144,12 @@ mod tests {
             (5, 23, 5),
             (6, 23, 6),
             (11, 23, 11),
+            (10, 23, 10),
+            (8, 23, 8),
+            (9, 23, 9),
+            (17, 23, 17),
+            (7, 64, 12),
+            (12, 7, 7),
             (6, 7, 6),
             (9, 16, 3),
         ] {
