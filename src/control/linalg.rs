@@ -301,8 +301,9 @@ impl Chol {
     }
 }
 
-/// Columns of one lane-wise solve ([`Chol::solve_selected_in_place`]): two AVX registers.
-pub const LANES: usize = 8;
+/// Columns of one lane-wise solve ([`Chol::solve_selected_in_place`]): three AVX registers,
+/// room for the 11 contact rows and τ_0 of the controller's benchmark in one pass.
+pub const LANES: usize = 12;
 
 /// Largest system solved lane-wise (its buffer, `LANE_DIM × LANES` values, is on the stack).
 pub const LANE_DIM: usize = 64;

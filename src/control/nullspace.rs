@@ -383,7 +383,7 @@ pub struct ProjectionWorkspace {
     /// Indices (into the list of undesired contacts) whose rows were added to J_τ0.
     pub blocking: Vec<usize>,
     /// The desired rows, τ_0 and the undesired rows, one column after the other, each
-    /// replaced by its M⁻¹ (the undesired ones when needed).
+    /// replaced by its M⁻¹.
     solved: Vec<f64>,
     /// The projector N_τ0.
     pub projector: Projector,
@@ -391,10 +391,6 @@ pub struct ProjectionWorkspace {
     minv_proj: Vec<f64>,
     /// Undesired rows found pushed in the last iteration.
     newly: Vec<usize>,
-    /// Whether each undesired row's column of `solved` holds its M⁻¹ yet.
-    undesired_solved: Vec<bool>,
-    /// Columns of `solved` to solve together in this iteration.
-    to_solve: Vec<usize>,
 }
 
 /// Column `c` of the column-major `data` with `rows` rows.
@@ -410,8 +406,6 @@ impl ProjectionWorkspace {
         self.projector.reserve(dof, rows);
         reserve_to(&mut self.minv_proj, dof);
         reserve_to(&mut self.newly, rows);
-        reserve_to(&mut self.undesired_solved, rows);
-        reserve_to(&mut self.to_solve, rows);
     }
 }
 
@@ -436,9 +430,9 @@ pub fn contact_projection(
     let blocking = &mut ws.blocking;
     let dof = tau0.len();
     let (nd, nu) = (desired_rows.len(), undesired_rows.len());
-    // M⁻¹ of every desired row and of τ_0, in one multi-column solve: the iterations below
-    // only recombine them. The undesired rows (after τ_0) are solved only once they join
-    // J_τ0 (column by column, the same arithmetic).
+    // M⁻¹ of every desired row, of τ_0 and of every undesired row, in one multi-column
+    // solve (up to `LANES` columns in a pass cost little more than the desired ones alone):
+    // the iterations below only recombine them.
     let columns = desired_rows
         .iter()
         .chain(std::iter::once(tau0))
@@ -447,25 +441,11 @@ pub fn contact_projection(
     for c in columns {
         ws.solved.extend_from_slice(c.as_slice());
     }
-    inertia
-        .chol
-        .solve_columns_in_place(&mut ws.solved[..(nd + 1) * dof]);
-    ws.undesired_solved.clear();
-    ws.undesired_solved.resize(nu, false);
+    inertia.chol.solve_columns_in_place(&mut ws.solved);
     let minv_tau0 = column_of(&ws.solved, nd, dof);
     blocking.clear();
     blocking.extend((0..nu).filter(|&i| undesired_rows[i].dot(&minv_tau0) > 0.0));
     loop {
-        ws.to_solve.clear();
-        for &i in blocking.iter() {
-            if !ws.undesired_solved[i] {
-                ws.to_solve.push(nd + 1 + i);
-                ws.undesired_solved[i] = true;
-            }
-        }
-        inertia
-            .chol
-            .solve_selected_in_place(&mut ws.solved, &ws.to_solve);
         let solved = &ws.solved;
         let column = |c: usize| column_of(solved, c, dof);
         let minv_tau0 = column(nd);
