@@ -70,61 +70,83 @@ const TILE: usize = 8;
 
 /// Every entry as an FMA chain over the inner dimension from zero, then `+ 0` (which turns
 /// a −0 into +0, as `matrixmultiply`'s last FMA does). The output is computed in tiles of
-/// [`TILE`] rows by two columns, one row per lane, so that the short columns of the task
-/// inertias (6 to 12 rows) are vector operations with four independent chains. With
-/// `lower`, only the tiles that reach the diagonal or below it are computed.
+/// [`TILE`] rows (four for a last block of at most four rows) by two columns, one row per
+/// lane, so that the short columns of the task inertias (6 to 12 rows) are vector
+/// operations with independent chains. With `lower`, only the tiles that reach the diagonal
+/// or below it are computed.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn mul_fused(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize, lower: bool) {
-    use std::arch::x86_64::{_mm256_add_pd, _mm256_fmadd_pd, _mm256_loadu_pd};
-    use std::arch::x86_64::{_mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd};
     let n = out.len() / m;
     for r0 in (0..m).step_by(TILE) {
         let w = TILE.min(m - r0);
         let cols = if lower { n.min(r0 + w) } else { n };
-        for j in (0..cols).step_by(2) {
-            // The second column of the last pair repeats the first when `cols` is odd.
-            let j1 = (j + 1).min(cols - 1);
-            let (b0, b1) = (&b[j * k..(j + 1) * k], &b[j1 * k..(j1 + 1) * k]);
-            let zero = _mm256_setzero_pd();
-            let mut acc = [zero; 4];
-            for p in 0..k {
-                // Rows r0.. of column p of `a`: the lanes past the tile's last row read the
-                // next column (their results are never stored), or zeros past the end.
-                let start = p * m + r0;
-                let mut t = [0.0; TILE];
-                let s = match a.get(start..start + TILE) {
-                    Some(s) => s,
-                    None => {
-                        let s = &a[start..];
-                        t[..s.len()].copy_from_slice(s);
-                        &t
-                    }
-                };
-                // SAFETY: `s` holds TILE values.
-                let (x0, x1) = unsafe {
-                    (
-                        _mm256_loadu_pd(s.as_ptr()),
-                        _mm256_loadu_pd(s.as_ptr().add(4)),
-                    )
-                };
-                let (y0, y1) = (_mm256_set1_pd(b0[p]), _mm256_set1_pd(b1[p]));
-                acc[0] = _mm256_fmadd_pd(x0, y0, acc[0]);
-                acc[1] = _mm256_fmadd_pd(x1, y0, acc[1]);
-                acc[2] = _mm256_fmadd_pd(x0, y1, acc[2]);
-                acc[3] = _mm256_fmadd_pd(x1, y1, acc[3]);
+        // SAFETY: the processor supports AVX2 and FMA (this function's features).
+        unsafe {
+            if w > 4 {
+                tile_rows::<2>(a, b, out, m, k, r0, w, cols);
+            } else {
+                tile_rows::<1>(a, b, out, m, k, r0, w, cols);
             }
-            let mut tile = [[0.0; TILE]; 2];
-            for (h, t) in tile.iter_mut().enumerate() {
-                // SAFETY: `t` holds TILE values.
-                unsafe {
-                    _mm256_storeu_pd(t.as_mut_ptr(), _mm256_add_pd(acc[2 * h], zero));
-                    _mm256_storeu_pd(t.as_mut_ptr().add(4), _mm256_add_pd(acc[2 * h + 1], zero));
+        }
+    }
+}
+
+/// Rows r0..r0 + w (w ≤ 4·R) of the columns 0..cols of `out = a b`, R registers of four rows
+/// per column, two columns at a time.
+///
+/// # Safety
+/// The processor must support AVX2 and FMA (inlined into [`mul_fused`]).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn tile_rows<const R: usize>(
+    a: &[f64],
+    b: &[f64],
+    out: &mut [f64],
+    m: usize,
+    k: usize,
+    r0: usize,
+    w: usize,
+    cols: usize,
+) {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_fmadd_pd, _mm256_loadu_pd};
+    use std::arch::x86_64::{_mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd};
+    debug_assert!(w <= 4 * R && R <= 2);
+    let zero = _mm256_setzero_pd();
+    for j in (0..cols).step_by(2) {
+        // The second column of the last pair repeats the first when `cols` is odd.
+        let j1 = (j + 1).min(cols - 1);
+        let (b0, b1) = (&b[j * k..(j + 1) * k], &b[j1 * k..(j1 + 1) * k]);
+        let (mut acc0, mut acc1) = ([zero; R], [zero; R]);
+        for p in 0..k {
+            // Rows r0.. of column p of `a`: the lanes past the tile's last row read the
+            // next column (their results are never stored), or zeros past the end.
+            let start = p * m + r0;
+            let mut t = [0.0; TILE];
+            let s = match a.get(start..start + 4 * R) {
+                Some(s) => s,
+                None => {
+                    let s = &a[start..];
+                    t[..s.len()].copy_from_slice(s);
+                    &t
                 }
+            };
+            let (y0, y1) = (_mm256_set1_pd(b0[p]), _mm256_set1_pd(b1[p]));
+            for r in 0..R {
+                // SAFETY: `s` holds 4·R values.
+                let x = unsafe { _mm256_loadu_pd(s.as_ptr().add(4 * r)) };
+                acc0[r] = _mm256_fmadd_pd(x, y0, acc0[r]);
+                acc1[r] = _mm256_fmadd_pd(x, y1, acc1[r]);
             }
-            for (c, t) in [(j, tile[0]), (j1, tile[1])] {
-                out[c * m + r0..c * m + r0 + w].copy_from_slice(&t[..w]);
+        }
+        for (c, acc) in [(j, acc0), (j1, acc1)] {
+            let mut t = [0.0; TILE];
+            for (r, v) in acc.iter().enumerate() {
+                // SAFETY: `t` holds 4·R ≤ TILE values.
+                unsafe { _mm256_storeu_pd(t.as_mut_ptr().add(4 * r), _mm256_add_pd(*v, zero)) };
             }
+            out[c * m + r0..c * m + r0 + w].copy_from_slice(&t[..w]);
         }
     }
 }
@@ -150,6 +172,9 @@ mod tests {
             (17, 23, 17),
             (7, 64, 12),
             (12, 7, 7),
+            (6, 23, 6),
+            (12, 23, 12),
+            (13, 9, 13),
             (6, 7, 6),
             (9, 16, 3),
         ] {
