@@ -355,6 +355,34 @@ fn subtract_columns<const G: usize>(
     }
 }
 
+/// `a · b` bit for bit as nalgebra's `dot` computes it for dynamically sized vectors (eight
+/// accumulators over blocks of eight, folded into the sum in pairs, then the rest one by
+/// one), without its views and generic dispatch.
+pub(crate) fn nalgebra_dot(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(
+        a.len(),
+        b.len(),
+        "dot product of vectors of different lengths"
+    );
+    let mut acc = [0.0; 8];
+    let mut ca = a.chunks_exact(8);
+    let mut cb = b.chunks_exact(8);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for q in 0..8 {
+            acc[q] += x[q] * y[q];
+        }
+    }
+    let mut res = 0.0;
+    res += acc[0] + acc[4];
+    res += acc[1] + acc[5];
+    res += acc[2] + acc[6];
+    res += acc[3] + acc[7];
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        res += x * y;
+    }
+    res
+}
+
 /// Gives `v` a capacity of at least `cap`.
 pub(crate) fn reserve_to<T>(v: &mut Vec<T>, cap: usize) {
     if v.capacity() < cap {
@@ -379,6 +407,16 @@ mod tests {
         let mut bad = a.clone();
         bad[(4, 4)] = -1.0;
         assert!(Chol::new(&bad).is_none());
+    }
+
+    #[test]
+    fn dots_are_bit_identical_to_nalgebras() {
+        for n in 0..40 {
+            let a = DVector::from_fn(n, |i, _| ((i * 7919) % 97) as f64 / 13.0 - 3.3);
+            let b = DVector::from_fn(n, |i, _| ((i * 104729) % 89) as f64 / 7.0 - 5.9);
+            let (x, y) = (nalgebra_dot(a.as_slice(), b.as_slice()), a.dot(&b));
+            assert_eq!(x.to_bits(), y.to_bits(), "length {n}");
+        }
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! [`Projector::apply`]) are thin shells around the same code.
 use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, DVectorViewMut, SymmetricEigen};
 
-use super::linalg::{reserve_to, Chol};
+use super::linalg::{nalgebra_dot, reserve_to, Chol};
 use super::matmul;
 
 /// The inertia matrix factorised once per step, used for every M⁻¹ product.
@@ -296,17 +296,14 @@ impl Projector {
             out.copy_from_slice(tau);
             return;
         }
-        let tau_v = DVectorView::from_slice(tau, self.dof);
-        let minv_jt = DMatrixView::from_slice(&self.minv_jt, self.dof, self.rows);
-        minv_jt.tr_mul_to(
-            &tau_v,
-            &mut DVectorViewMut::from_slice(&mut self.task_acc, self.rows),
-        );
+        // (M⁻¹ Jᵀ)ᵀ τ and τ − Jᵀ λ column by column, with nalgebra's dot products.
+        let (dof, rows) = (self.dof, self.rows);
+        for (t, col) in self.task_acc.iter_mut().zip(self.minv_jt.chunks_exact(dof)) {
+            *t = nalgebra_dot(col, tau);
+        }
         self.a_pinv.apply_to(&self.task_acc, &mut self.lambda);
-        let jac = self.jac_view();
-        let lambda = DVectorView::from_slice(&self.lambda, self.rows);
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = tau[i] - jac.column(i).dot(&lambda);
+        for ((o, t), col) in out.iter_mut().zip(tau).zip(self.jac.chunks_exact(rows)) {
+            *o = t - nalgebra_dot(col, &self.lambda);
         }
     }
 
@@ -444,7 +441,9 @@ pub fn contact_projection(
     inertia.chol.solve_columns_in_place(&mut ws.solved);
     let minv_tau0 = column_of(&ws.solved, nd, dof);
     blocking.clear();
-    blocking.extend((0..nu).filter(|&i| undesired_rows[i].dot(&minv_tau0) > 0.0));
+    let minv_tau0 = minv_tau0.as_slice();
+    blocking
+        .extend((0..nu).filter(|&i| nalgebra_dot(undesired_rows[i].as_slice(), minv_tau0) > 0.0));
     loop {
         let solved = &ws.solved;
         let column = |c: usize| column_of(solved, c, dof);
@@ -475,7 +474,8 @@ pub fn contact_projection(
         ws.newly.clear();
         ws.newly
             .extend((0..nu).filter(|i| !blocking.contains(i)).filter(|&i| {
-                undesired_rows[i].dot(&minv_proj) > 1e-12 * scale * undesired_rows[i].amax()
+                let row = undesired_rows[i].as_slice();
+                nalgebra_dot(row, minv_proj.as_slice()) > 1e-12 * scale * undesired_rows[i].amax()
             }));
         if ws.newly.is_empty() {
             return;
