@@ -478,10 +478,9 @@ impl Controller {
         ws.tau_contact.extend(sum);
 
         // Top priority: joint-limit avoidance on the joints near a limit that the lower
-        // levels would accelerate further towards it.
-        ws.acc.clear();
-        ws.acc.extend_from_slice(&ws.tau_contact);
-        ws.inertia.solve_in_place(&mut ws.acc);
+        // levels would accelerate further towards it. The acceleration M⁻¹ (τ_c + N_τ0 τ_0)
+        // is only solved for when some joint is near a limit.
+        let mut acc_solved = false;
         ws.limit_rows.clear();
         zeroed(&mut out.tau_limits, n);
         for i in 0..n {
@@ -495,8 +494,17 @@ impl Controller {
             } else {
                 (to_upper, -1.0)
             };
+            if !(dist < opts.limit_margin) {
+                continue;
+            }
+            if !acc_solved {
+                ws.acc.clear();
+                ws.acc.extend_from_slice(&ws.tau_contact);
+                ws.inertia.solve_in_place(&mut ws.acc);
+                acc_solved = true;
+            }
             let pushed = dir * ws.acc[i] < 0.0 || dir * input.qd[i] < 0.0;
-            if dist < opts.limit_margin && pushed {
+            if pushed {
                 ws.limit_rows.push(i);
                 out.tau_limits[i] =
                     dir * opts.limit_kp * (opts.limit_margin - dist) - opts.limit_kd * input.qd[i];
