@@ -15,7 +15,7 @@
 //! [`Projector::apply`]) are thin shells around the same code.
 use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, DVectorViewMut, SymmetricEigen};
 
-use super::linalg::{reserve_to, Chol};
+use super::linalg::{nalgebra_dot, reserve_to, Chol};
 use super::matmul;
 
 /// The inertia matrix factorised once per step, used for every M⁻¹ product.
@@ -86,18 +86,34 @@ impl TaskInverse {
     /// [`TaskInverse::new`] in place for the m×m matrix stored column-major in `a`. Only
     /// an ill-conditioned A (the eigen-decomposition) allocates.
     pub fn decide(&mut self, a: &[f64], m: usize, tolerance: f64) {
+        if self.decide_from_lower(a, m, tolerance) {
+            return;
+        }
+        self.eigen(a, m, tolerance);
+    }
+
+    /// The decision of [`TaskInverse::decide`] when it needs only the diagonal and the
+    /// lower triangle of A (a well-conditioned A is factored, a zero A gets a zero A⁺); false
+    /// when A is ill conditioned and its eigen-decomposition, which reads the whole matrix,
+    /// is still to be taken ([`TaskInverse::decide`] on the whole matrix).
+    pub fn decide_from_lower(&mut self, a: &[f64], m: usize, tolerance: f64) -> bool {
         self.m = m;
         self.factored = false;
         let diag_max = (0..m).map(|i| a[i * m + i]).fold(0.0_f64, f64::max);
         if !(diag_max > 0.0) || !diag_max.is_finite() {
             self.pinv.clear();
             self.pinv.resize(m * m, 0.0);
-            return;
+            return true;
         }
         if self.chol.factor_slice(a, m) && self.chol.min_pivot() > tolerance.sqrt() * diag_max {
             self.factored = true;
-            return;
+            return true;
         }
+        false
+    }
+
+    /// A⁺ from the eigen-decomposition of A (m×m, column-major in `a`).
+    fn eigen(&mut self, a: &[f64], m: usize, tolerance: f64) {
         let a = DMatrix::from_column_slice(m, m, a);
         let pinv = symmetric_pinv_eigen(&a, tolerance);
         self.pinv.clear();
@@ -239,8 +255,13 @@ impl Projector {
             return;
         }
         let (m, n) = (self.rows, self.dof);
-        matmul::mul_to(&self.jac, &self.minv_jt, &mut self.a, m, n, m);
-        self.a_pinv.decide(&self.a, m, tolerance);
+        // A well-conditioned A needs only its lower triangle; the eigen-decomposition of an
+        // ill-conditioned one gets the whole product.
+        matmul::mul_lower_to(&self.jac, &self.minv_jt, &mut self.a, m, n);
+        if !self.a_pinv.decide_from_lower(&self.a, m, tolerance) {
+            matmul::mul_to(&self.jac, &self.minv_jt, &mut self.a, m, n, m);
+            self.a_pinv.decide(&self.a, m, tolerance);
+        }
     }
 
     /// Number of task rows.
@@ -275,17 +296,14 @@ impl Projector {
             out.copy_from_slice(tau);
             return;
         }
-        let tau_v = DVectorView::from_slice(tau, self.dof);
-        let minv_jt = DMatrixView::from_slice(&self.minv_jt, self.dof, self.rows);
-        minv_jt.tr_mul_to(
-            &tau_v,
-            &mut DVectorViewMut::from_slice(&mut self.task_acc, self.rows),
-        );
+        // (M⁻¹ Jᵀ)ᵀ τ and τ − Jᵀ λ column by column, with nalgebra's dot products.
+        let (dof, rows) = (self.dof, self.rows);
+        for (t, col) in self.task_acc.iter_mut().zip(self.minv_jt.chunks_exact(dof)) {
+            *t = nalgebra_dot(col, tau);
+        }
         self.a_pinv.apply_to(&self.task_acc, &mut self.lambda);
-        let jac = self.jac_view();
-        let lambda = DVectorView::from_slice(&self.lambda, self.rows);
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = tau[i] - jac.column(i).dot(&lambda);
+        for ((o, t), col) in out.iter_mut().zip(tau).zip(self.jac.chunks_exact(rows)) {
+            *o = t - nalgebra_dot(col, &self.lambda);
         }
     }
 
@@ -362,7 +380,7 @@ pub struct ProjectionWorkspace {
     /// Indices (into the list of undesired contacts) whose rows were added to J_τ0.
     pub blocking: Vec<usize>,
     /// The desired rows, τ_0 and the undesired rows, one column after the other, each
-    /// replaced by its M⁻¹ (the undesired ones when needed).
+    /// replaced by its M⁻¹.
     solved: Vec<f64>,
     /// The projector N_τ0.
     pub projector: Projector,
@@ -370,8 +388,6 @@ pub struct ProjectionWorkspace {
     minv_proj: Vec<f64>,
     /// Undesired rows found pushed in the last iteration.
     newly: Vec<usize>,
-    /// Whether each undesired row's column of `solved` holds its M⁻¹ yet.
-    undesired_solved: Vec<bool>,
 }
 
 /// Column `c` of the column-major `data` with `rows` rows.
@@ -387,7 +403,6 @@ impl ProjectionWorkspace {
         self.projector.reserve(dof, rows);
         reserve_to(&mut self.minv_proj, dof);
         reserve_to(&mut self.newly, rows);
-        reserve_to(&mut self.undesired_solved, rows);
     }
 }
 
@@ -412,9 +427,9 @@ pub fn contact_projection(
     let blocking = &mut ws.blocking;
     let dof = tau0.len();
     let (nd, nu) = (desired_rows.len(), undesired_rows.len());
-    // M⁻¹ of every desired row and of τ_0, in one multi-column solve: the iterations below
-    // only recombine them. The undesired rows (after τ_0) are solved only once they join
-    // J_τ0 (column by column, the same arithmetic).
+    // M⁻¹ of every desired row, of τ_0 and of every undesired row, in one multi-column
+    // solve (up to `LANES` columns in a pass cost little more than the desired ones alone):
+    // the iterations below only recombine them.
     let columns = desired_rows
         .iter()
         .chain(std::iter::once(tau0))
@@ -423,24 +438,13 @@ pub fn contact_projection(
     for c in columns {
         ws.solved.extend_from_slice(c.as_slice());
     }
-    inertia
-        .chol
-        .solve_columns_in_place(&mut ws.solved[..(nd + 1) * dof]);
-    ws.undesired_solved.clear();
-    ws.undesired_solved.resize(nu, false);
+    inertia.chol.solve_columns_in_place(&mut ws.solved);
     let minv_tau0 = column_of(&ws.solved, nd, dof);
     blocking.clear();
-    blocking.extend((0..nu).filter(|&i| undesired_rows[i].dot(&minv_tau0) > 0.0));
+    let minv_tau0 = minv_tau0.as_slice();
+    blocking
+        .extend((0..nu).filter(|&i| nalgebra_dot(undesired_rows[i].as_slice(), minv_tau0) > 0.0));
     loop {
-        for &i in blocking.iter() {
-            if !ws.undesired_solved[i] {
-                let c = nd + 1 + i;
-                inertia
-                    .chol
-                    .solve_in_place(&mut ws.solved[c * dof..(c + 1) * dof]);
-                ws.undesired_solved[i] = true;
-            }
-        }
         let solved = &ws.solved;
         let column = |c: usize| column_of(solved, c, dof);
         let minv_tau0 = column(nd);
@@ -470,7 +474,8 @@ pub fn contact_projection(
         ws.newly.clear();
         ws.newly
             .extend((0..nu).filter(|i| !blocking.contains(i)).filter(|&i| {
-                undesired_rows[i].dot(&minv_proj) > 1e-12 * scale * undesired_rows[i].amax()
+                let row = undesired_rows[i].as_slice();
+                nalgebra_dot(row, minv_proj.as_slice()) > 1e-12 * scale * undesired_rows[i].amax()
             }));
         if ws.newly.is_empty() {
             return;
