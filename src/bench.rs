@@ -162,11 +162,15 @@ fn eleven_contacts() -> Result<(crate::scenario::Setup, Sim, ControlInput), Stri
 }
 
 /// Median time (µs) of what an open-loop replay does per step besides the controller: set
-/// the model to a logged state ([`Sim::set_state`]) and evaluate it for the controller's
-/// input ([`Sim::control_input`]: kinematics, Jacobians, M, bias) with [`eleven_contact_input`]'s
+/// its model ([`Sim::kinematic`], as the replay builds it) to a logged state
+/// ([`Sim::set_state`]) and evaluate it for the controller's input ([`Sim::control_input`]: kinematics, Jacobians, M, bias) with [`eleven_contact_input`]'s
 /// 11 contacts. With the controller step it bounds the replay's throughput.
 pub fn model_evaluation(iterations: usize) -> Result<f64, String> {
-    let (setup, mut sim, input) = eleven_contacts()?;
+    let (setup, _, input) = eleven_contacts()?;
+    // The replay's evaluator: the same world, without collision detection.
+    let model = setup.world.load().map_err(|e| e.to_string())?;
+    let mut sim = Sim::kinematic(model, setup.world.robot.clone(), Default::default())
+        .map_err(|e| e.to_string())?;
     let skin: Vec<crate::sim::SkinContact> = input
         .contacts
         .iter()

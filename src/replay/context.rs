@@ -165,8 +165,8 @@ impl ReplayContext {
         };
         let model = MjModel::from_xml_string(&xml)
             .map_err(|e| ReplayError::Model(ModelError::Load(e.to_string())))?;
-        let sim =
-            Sim::new(model, robot.clone(), config.skin.clone()).map_err(ReplayError::Kinematics)?;
+        let sim = Sim::kinematic(model, robot.clone(), config.skin.clone())
+            .map_err(ReplayError::Kinematics)?;
         Ok(ReplayContext {
             header: header.clone(),
             scenario,

@@ -142,7 +142,7 @@ pub fn run_robot(
     let robot = &robot;
     let n = robot.spec.joints.len();
     let model = setup.world.load()?;
-    let mut kin = Sim::new(model, robot.spec.clone(), req.config.skin.clone())?;
+    let mut kin = Sim::kinematic(model, robot.spec.clone(), req.config.skin.clone())?;
 
     if !req.config.safety.enabled {
         return Err(RobotError::File {

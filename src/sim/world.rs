@@ -150,6 +150,21 @@ impl Sim {
         })
     }
 
+    /// [`Sim::new`] for a model that is only evaluated, never stepped: the kinematics and
+    /// dynamics of a replay ([`Sim::set_state`], then [`Sim::control_input`]) or of a robot
+    /// run. Collision detection is disabled (MuJoCo's `mjDSBL_CONTACT`): the contacts come
+    /// from the log or the robot's skin, and nothing [`Sim::control_input`] reads (poses,
+    /// Jacobians, M, the bias forces) depends on the simulator's own contacts, so the bits
+    /// are those of the run, without the cost of the collision pass.
+    pub fn kinematic(
+        mut model: MjModel,
+        robot: RobotSpec,
+        skin: SkinOptions,
+    ) -> Result<Self, SimError> {
+        model.opt_mut().disableflags |= MjtDisableBit::mjDSBL_CONTACT as i32;
+        Self::new(model, robot, skin)
+    }
+
     /// The robot's structure.
     pub fn robot(&self) -> &RobotSpec {
         &self.robot
