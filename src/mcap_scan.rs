@@ -5,7 +5,8 @@
 //! schemas, channels and messages, possibly grouped in chunks (uncompressed, zstd or lz4),
 //! each chunk followed by its message indexes, up to a data-end record; then the summary.
 //! [`Scanner`] reads the data section front to back from any [`Read`], one decompressed
-//! chunk in memory at a time.
+//! chunk in hand at a time; [`Scanner::read_ahead`] reads, decompresses and checks up to
+//! two more on a thread of its own.
 //!
 //! The records are parsed here rather than by the `mcap` crate, whose parser reserves the
 //! length a string field declares before reading it (a damaged length makes it reserve up
