@@ -783,8 +783,10 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
     let mut out = ControlOutput::default();
     let mut phase = String::new();
     let mut profile = RunProfile::default();
-    let mut mark = Instant::now();
+    let mut mark;
     for step in 0..steps {
+        // What follows the physics (warnings, progress, pacing) belongs to no part.
+        mark = Instant::now();
         let skin = sim.read_skin();
         RunProfile::lap(&mut profile.skin, &mut mark);
         sim.step1();
