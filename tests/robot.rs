@@ -424,6 +424,21 @@ fn a_cyclone_dds_robot_drives_the_bridge() {
     std::fs::write(&spec_path, spec.to_string()).unwrap();
     let got_path = dir.path().join("received.json");
     let log = dir.path().join("cyclone.mcap");
+    // Load Cyclone DDS's Python package once before the bridge starts its 10 s wait for the
+    // peer's first states: on a fresh venv the first import (bytecode compilation, the C
+    // library) can take most of that, and the peer then starts too late.
+    let warm = Command::new(Path::new(ROOT).join(".venv/bin/python"))
+        .args([
+            "-c",
+            "import cyclonedds.core, cyclonedds.domain, cyclonedds.idl.types, cyclonedds.pub, cyclonedds.sub, cyclonedds.topic, cyclonedds.util",
+        ])
+        .output()
+        .expect("start the venv's Python (scripts/setup-python.sh makes it)");
+    assert!(
+        warm.status.success(),
+        "importing cyclonedds: {}",
+        String::from_utf8_lossy(&warm.stderr)
+    );
     let br = bridge(
         &dom,
         &log,
