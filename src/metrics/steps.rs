@@ -112,12 +112,17 @@ impl StepRow {
 
 /// The largest and the mean force of a step's contacts; `None` without contact.
 pub fn max_and_mean_force(contacts: &[ContactRecord]) -> Option<(f64, f64)> {
-    if contacts.is_empty() {
+    max_and_mean(contacts.iter().map(|c| c.force))
+}
+
+/// [`max_and_mean_force`] of the forces themselves.
+pub fn max_and_mean(forces: impl Iterator<Item = f64> + Clone) -> Option<(f64, f64)> {
+    let n = forces.clone().count();
+    if n == 0 {
         return None;
     }
-    let forces = || contacts.iter().map(|c| c.force);
-    let max = forces().fold(f64::MIN, f64::max);
-    let avg = forces().sum::<f64>() / contacts.len() as f64;
+    let max = forces.clone().fold(f64::MIN, f64::max);
+    let avg = forces.sum::<f64>() / n as f64;
     Some((max, avg))
 }
 

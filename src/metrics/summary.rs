@@ -145,11 +145,9 @@ impl SummaryBuilder {
         self.steps += 1;
         self.contacts.push(n as f64);
         self.desired.push(desired as f64);
-        // The same operations as `steps::max_and_mean_force`.
-        if n > 0 {
-            let forces = || contacts.clone().map(|c| c.0);
-            self.max_force.push(forces().fold(f64::MIN, f64::max));
-            self.avg_force.push(forces().sum::<f64>() / n as f64);
+        if let Some((max, avg)) = super::steps::max_and_mean(contacts.map(|c| c.0)) {
+            self.max_force.push(max);
+            self.avg_force.push(avg);
         }
     }
 
