@@ -161,11 +161,23 @@ fn eleven_contacts() -> Result<(crate::scenario::Setup, Sim, ControlInput), Stri
     Ok((setup, sim, input))
 }
 
-/// Median time (µs) of what an open-loop replay does per step besides the controller: set
-/// its model ([`Sim::kinematic`], as the replay builds it) to a logged state
-/// ([`Sim::set_state`]) and evaluate it for the controller's input ([`Sim::control_input`]: kinematics, Jacobians, M, bias) with [`eleven_contact_input`]'s
-/// 11 contacts. With the controller step it bounds the replay's throughput.
-pub fn model_evaluation(iterations: usize) -> Result<f64, String> {
+/// What [`model_evaluation`] measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelTiming {
+    /// Median time per evaluation (µs).
+    pub median_us: f64,
+    /// Heap allocations per evaluation after the first, when the counting allocator
+    /// ([`CountingAlloc`]) is the global allocator; else `None`.
+    pub allocations_per_step: Option<f64>,
+}
+
+/// Times what an open-loop replay does per step besides the controller: set its model
+/// ([`Sim::kinematic`], as the replay builds it) to a logged state ([`Sim::set_state`]) and
+/// evaluate it for the controller's input into the same, reused input
+/// ([`Sim::control_input_into`]: kinematics, Jacobians, M, bias) with
+/// [`eleven_contact_input`]'s 11 contacts. With the controller step it bounds the replay's
+/// throughput.
+pub fn model_evaluation(iterations: usize) -> Result<ModelTiming, String> {
     let (setup, _, input) = eleven_contacts()?;
     // The replay's evaluator: the same world, without collision detection.
     let model = setup.world.load().map_err(|e| e.to_string())?;
@@ -183,14 +195,30 @@ pub fn model_evaluation(iterations: usize) -> Result<f64, String> {
         .collect();
     let (q, qd) = (input.q.as_slice(), input.qd.as_slice());
     let mut times = Vec::with_capacity(iterations.max(1));
+    let mut evaluated = ControlInput::default();
+    // A first, untimed evaluation sizes the reused input.
+    sim.set_state(-1e-3, q, qd).map_err(|e| e.to_string())?;
+    sim.control_input_into(&skin, &setup.desired, &mut evaluated);
+    count_allocations(true);
+    let (before, _) = allocations();
+    std::hint::black_box(Vec::<u8>::with_capacity(1));
+    let counting = allocations().0 > before;
+    let (a0, _) = allocations();
     for k in 0..iterations.max(1) {
         let t0 = Instant::now();
         sim.set_state(k as f64 * 1e-3, q, qd)
             .map_err(|e| e.to_string())?;
-        std::hint::black_box(sim.control_input(&skin, &setup.desired));
+        sim.control_input_into(&skin, &setup.desired, &mut evaluated);
+        std::hint::black_box(&evaluated);
         times.push(t0.elapsed().as_secs_f64() * 1e6);
     }
-    Ok(mean_median(times).1)
+    let (a1, _) = allocations();
+    count_allocations(false);
+    let n = times.len() as f64;
+    Ok(ModelTiming {
+        median_us: mean_median(times).1,
+        allocations_per_step: counting.then(|| (a1 - a0) as f64 / n),
+    })
 }
 
 /// Times `iterations` controller steps on [`eleven_contact_input`].

@@ -653,3 +653,69 @@ fn gravity_torques_are_the_bias_at_rest_and_hold_the_robot() {
         .fold(0.0, f64::max);
     assert!(drift < 1e-3, "held robot drifted {drift} rad");
 }
+
+#[test]
+fn the_replays_model_evaluation_gives_the_runs_bits() {
+    // A replay evaluates its model with `Sim::kinematic` (no collision), the partial forward
+    // pass of `set_state` and `control_input_into` into one reused input; the run with
+    // MuJoCo's full `mj_step1` and a fresh input. At random states, with the contacts and
+    // desired links changing in number from one evaluation to the next (storage grown,
+    // shrunk, regrown), both inputs are equal bit for bit.
+    let world = World::with_object(
+        HandKind::Allegro,
+        "sphere",
+        [2.0, 0.0, 0.3],
+        [1.0, 0.0, 0.0, 0.0],
+    )
+    .unwrap();
+    let robot = world.robot.clone();
+    let mut full = Sim::new(world.load().unwrap(), robot.clone(), SkinOptions::default()).unwrap();
+    let mut kin =
+        Sim::kinematic(world.load().unwrap(), robot.clone(), SkinOptions::default()).unwrap();
+    let mut reused = palpate::control::ControlInput::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let links = robot.links.len();
+    for (k, n_contacts) in [3usize, 11, 0, 5, 11].into_iter().enumerate() {
+        let q: Vec<f64> = robot
+            .joints
+            .iter()
+            .map(|j| j.lower + (j.upper - j.lower) * rand::Rng::gen::<f64>(&mut rng))
+            .collect();
+        let qd: Vec<f64> = (0..q.len())
+            .map(|_| rand::Rng::gen_range(&mut rng, -2.0..2.0))
+            .collect();
+        let t = k as f64 * 1e-3;
+        full.set_state(t, &q, &qd).unwrap();
+        full.step1();
+        kin.set_state(t, &q, &qd).unwrap();
+        let skin: Vec<SkinContact> = (0..n_contacts)
+            .map(|c| SkinContact {
+                link: (c * 7 + k) % links,
+                pos: V3::new(
+                    rand::Rng::gen_range(&mut rng, -0.5..0.5),
+                    rand::Rng::gen_range(&mut rng, -0.5..0.5),
+                    rand::Rng::gen_range(&mut rng, 0.0..1.0),
+                ),
+                normal: V3::new(0.0, 0.0, -1.0),
+                force: 0.5 + c as f64,
+            })
+            .collect();
+        let desired: Vec<usize> = (0..links).filter(|l| (l + k) % 3 == 0).collect();
+        let fresh = full.control_input(&skin, &desired);
+        kin.control_input_into(&skin, &desired, &mut reused);
+        assert_eq!(fresh.contacts.len(), n_contacts);
+        assert!(fresh == reused, "evaluation {k}: the inputs differ");
+        for (a, b) in fresh
+            .mass
+            .iter()
+            .chain(fresh.bias.iter())
+            .zip(reused.mass.iter().chain(reused.bias.iter()))
+        {
+            assert_eq!(
+                a.to_bits(),
+                b.to_bits(),
+                "evaluation {k}: M or bias bits differ"
+            );
+        }
+    }
+}

@@ -167,7 +167,9 @@ pub fn bench(
             summary.steps,
             started.elapsed().as_secs_f64()
         ))?;
-        let model_us = palpate::bench::model_evaluation(steps.min(5000)).map_err(CliError)?;
+        let model_us = palpate::bench::model_evaluation(steps.min(5000))
+            .map_err(CliError)?
+            .median_us;
         let bound = 1e6 / (t.median_us + model_us);
         super::print_line(&format!(
             "replay bound: controller step {:.2} µs + model evaluation {model_us:.2} µs (median) per step = {bound:.0} steps/s",

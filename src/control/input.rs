@@ -62,3 +62,25 @@ pub struct ControlInput {
     /// The set D: links that host a desired contact point, chosen by the task.
     pub desired: Vec<usize>,
 }
+
+impl Default for ControlInput {
+    /// An empty input (no joints, contacts or points) for [`crate::sim::Sim::control_input_into`]
+    /// to fill.
+    fn default() -> Self {
+        Self {
+            t: 0.0,
+            q: DVector::zeros(0),
+            qd: DVector::zeros(0),
+            mass: DMatrix::zeros(0, 0),
+            bias: DVector::zeros(0),
+            contacts: Vec::new(),
+            points: Vec::new(),
+            ee: EndEffector {
+                pos: Vector3::zeros(),
+                rot: Matrix3::identity(),
+                jac: DMatrix::zeros(6, 0),
+            },
+            desired: Vec::new(),
+        }
+    }
+}

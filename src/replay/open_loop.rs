@@ -14,7 +14,7 @@ use crate::log::{
 };
 use crate::safety::Guard;
 use crate::scenario::{
-    guard_record, guarded_cycle, step_frame, CycleError, Measured, RunConfig, Watch,
+    guard_record, guarded_cycle, step_frame, Cycle, CycleError, Measured, RunConfig, Watch,
 };
 use crate::sim::{SkinContact, Snapshot};
 
@@ -119,18 +119,15 @@ fn check_frame(frame: &StepInputs, n_joints: usize, n_links: usize) -> Result<()
     Ok(())
 }
 
-fn skin_of(frame: &StepInputs) -> Vec<SkinContact> {
+/// The logged contacts as the skin's, into `skin`.
+fn skin_of(frame: &StepInputs, skin: &mut Vec<SkinContact>) {
     let v = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
-    frame
-        .contacts
-        .iter()
-        .map(|c| SkinContact {
-            link: c.link,
-            pos: v(c.pos),
-            normal: v(c.normal),
-            force: c.force,
-        })
-        .collect()
+    skin.extend(frame.contacts.iter().map(|c| SkinContact {
+        link: c.link,
+        pos: v(c.pos),
+        normal: v(c.normal),
+        force: c.force,
+    }));
 }
 
 /// Replays the log behind `reader` with `config` (`None`: the logged options), comparing
@@ -201,6 +198,7 @@ pub fn replay<R: Read>(
     let mut prev_step: Option<u64> = None;
     let mut steps = 0u64;
     let mut last_t = 0.0;
+    let mut cycle = Cycle::default();
     while let Some(item) = next.take() {
         let frame = match item {
             Ok(f) => f,
@@ -263,13 +261,14 @@ pub fn replay<R: Read>(
             sensor_age,
             deadline_missed,
         };
-        let cycle = guarded_cycle(
+        guarded_cycle(
             &mut ctx.sim,
             &mut policy,
             &mut guard,
             &ctx.setup.desired,
             &measured,
-            |_| skin_of(&frame),
+            |_, skin| skin_of(&frame, skin),
+            &mut cycle,
         )
         .map_err(|e| match e {
             CycleError::Kinematics { source, .. } => ReplayError::Sim {
@@ -299,10 +298,10 @@ pub fn replay<R: Read>(
                 ee_pos: frame.ee_pos,
                 ee_quat: frame.ee_quat,
             };
-            let mut replayed = match &cycle.control {
+            let mut replayed = match cycle.control() {
                 Some((input, out, phase)) => {
                     let mut f = step_frame(frame.step, &ctx.robot, input, out, &snap);
-                    f.phase.clone_from(phase);
+                    f.phase = phase.to_string();
                     f
                 }
                 None => StepFrame {

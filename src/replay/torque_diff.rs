@@ -112,10 +112,14 @@ impl TorqueDiff {
     pub fn push(&mut self, step: u64, t: f64, phase: &str, logged: &[f64], replayed: &[f64]) {
         self.steps += 1;
         let mut any = false;
+        // The phase's entry, its name allocated only the first time it is seen.
+        if !self.phase_acc.contains_key(phase) {
+            self.phase_acc.insert(phase.to_string(), (0, 0.0, 0.0, 0));
+        }
         let acc = self
             .phase_acc
-            .entry(phase.to_string())
-            .or_insert((0, 0.0, 0.0, 0));
+            .get_mut(phase)
+            .expect("inserted above when missing");
         acc.0 += 1;
         for (j, (&a, &b)) in logged.iter().zip(replayed).enumerate().take(self.sq.len()) {
             let d = difference(a, b);

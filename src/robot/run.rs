@@ -13,7 +13,7 @@ use crate::log::{ExtraChannel, LogWriter, RunFooter, RunHeader, StepFrame, Write
 use crate::metrics::{Summary, SummaryBuilder};
 use crate::safety::{hold_torque, Guard, GuardInput, JointLimits};
 use crate::scenario::{
-    build_policy, error_chain, guard_record, guarded_cycle, setup, step_frame, CycleError,
+    build_policy, error_chain, guard_record, guarded_cycle, setup, step_frame, Cycle, CycleError,
     Measured, Method, RunConfig, RunEvents, RunRequest, Scenario, Watch,
 };
 use crate::sim::{Sim, SkinContact, Snapshot};
@@ -244,6 +244,7 @@ pub fn run_robot(
     let (mut held, mut misses) = (0u64, 0u64);
     let mut done = 0u64;
     let mut failure: Option<String> = None;
+    let mut cycle_buf = Cycle::default();
     for step in 0..steps {
         if step > 0 {
             frame = match hw.sense() {
@@ -265,16 +266,19 @@ pub fn run_robot(
             sensor_age: frame.sensor_age,
             deadline_missed: frame.deadline_missed,
         };
-        let skin = |kin: &Sim| contacts_of(&frame, robot, kin);
-        let cycle = match guarded_cycle(
+        let skin = |kin: &Sim, skin: &mut Vec<SkinContact>| {
+            *skin = contacts_of(&frame, robot, kin);
+        };
+        let cycled = match guarded_cycle(
             &mut kin,
             &mut policy,
             &mut guard,
             &setup.desired,
             &measured,
             skin,
+            &mut cycle_buf,
         ) {
-            Ok(c) => Some(c),
+            Ok(()) => true,
             Err(e @ CycleError::Control { .. }) => {
                 // A controller that fails faults the guard: the robot is held from here on.
                 writer.write_log(frame.t, LogLevel::Error, "palpate.robot", e.to_string())?;
@@ -291,7 +295,7 @@ pub fn run_robot(
                     sensor_age: frame.sensor_age,
                     deadline_missed: frame.deadline_missed,
                 });
-                None
+                false
             }
             Err(e) => {
                 return Err(RobotError::Message {
@@ -314,10 +318,11 @@ pub fn run_robot(
             ee_pos: [0.0; 3],
             ee_quat: [1.0, 0.0, 0.0, 0.0],
         };
-        let mut record = match cycle.as_ref().and_then(|c| c.control.as_ref()) {
+        let cycle = cycled.then_some(&cycle_buf);
+        let mut record = match cycle.and_then(Cycle::control) {
             Some((input, out, phase)) => {
                 let mut f = step_frame(step, &robot.spec, input, out, &snap);
-                f.phase.clone_from(phase);
+                f.phase = phase.to_string();
                 f
             }
             None => StepFrame {
@@ -333,7 +338,7 @@ pub fn run_robot(
             },
         };
         record.tau.copy_from_slice(guard.command());
-        if let Some(c) = &cycle {
+        if let Some(c) = cycle {
             record.guard = guard_record(
                 &c.guard,
                 &c.tau_controller,

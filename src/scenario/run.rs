@@ -12,8 +12,8 @@ use super::exp4::GraspPlan;
 use super::policy::{CupPolicy, GraspHand, GraspPolicy, HandPolicy, Policy};
 use super::{exp1, exp2, exp3, exp4, step_frame_into, Method, RunConfig};
 use crate::control::{
-    ArmTask, ControlError, ControlOutput, Controller, DesiredMotion, Enclose, EncloseMode,
-    Opposition, Structure, SubChain,
+    ArmTask, ControlError, ControlInput, ControlOutput, Controller, DesiredMotion, Enclose,
+    EncloseMode, Opposition, Structure, SubChain,
 };
 use crate::live::{LiveTap, Pacer};
 use crate::log::foxglove::LogLevel;
@@ -782,6 +782,8 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
     // The controller's output and phase name, reused from step to step.
     let mut out = ControlOutput::default();
     let mut phase = String::new();
+    // The controller's input too: its Jacobians and M are refilled in place.
+    let mut input = ControlInput::default();
     let mut profile = RunProfile::default();
     let mut mark;
     for step in 0..steps {
@@ -791,7 +793,7 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
         RunProfile::lap(&mut profile.skin, &mut mark);
         sim.step1();
         RunProfile::lap(&mut profile.physics, &mut mark);
-        let input = sim.control_input(&skin, &setup.desired);
+        sim.control_input_into(&skin, &setup.desired, &mut input);
         RunProfile::lap(&mut profile.model, &mut mark);
         if let Err(source) = policy.step_into(&input, &mut out, &mut phase) {
             outcome = Err(RunError::Control { t: input.t, source });

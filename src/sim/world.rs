@@ -17,7 +17,7 @@ use super::tekscan::{read_patches, LinkFrame};
 use super::{
     merge_contacts, BodyState, RawContact, SensorKind, SimError, SkinContact, SkinOptions,
 };
-use crate::control::{Contact, ControlInput, EndEffector, PointKinematics};
+use crate::control::{Contact, ControlInput, PointKinematics};
 use crate::log::BodyPose;
 use crate::model::RobotSpec;
 
@@ -68,6 +68,10 @@ pub struct Sim {
     patches: Vec<super::tekscan::Patch>,
     skin_rng: ChaCha8Rng,
     mass_buf: Vec<f64>,
+    /// Scratch of [`mj_jac_into`]: MuJoCo's positional and rotational Jacobians
+    /// (3×nv each, row-major).
+    jacp_buf: Vec<f64>,
+    jacr_buf: Vec<f64>,
 }
 
 fn find(
@@ -94,6 +98,41 @@ pub fn quat_of(r: &Matrix3<f64>) -> [f64; 4] {
     let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
     let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rot);
     [q.w, q.i, q.j, q.k]
+}
+
+/// MuJoCo's positional Jacobian of `point` on `body` into `jacp` and, when given, its
+/// rotational one into `jacr`: over all of the model's dofs, 3×nv each, row-major.
+fn mj_jac_into(
+    data: &MjData<Box<MjModel>>,
+    point: &Vector3<f64>,
+    body: usize,
+    jacp: &mut Vec<f64>,
+    jacr: Option<&mut Vec<f64>>,
+) {
+    let model = data.model().ffi();
+    let nv = model.nv as usize;
+    assert!(body < model.nbody as usize, "body {body} outside the model");
+    jacp.resize(3 * nv, 0.0);
+    let jacr = match jacr {
+        Some(r) => {
+            r.resize(3 * nv, 0.0);
+            r.as_mut_ptr()
+        }
+        None => std::ptr::null_mut(),
+    };
+    let point = [point.x, point.y, point.z];
+    // SAFETY: `mj_jac` writes 3×nv numbers to each non-null buffer and both hold 3×nv;
+    // `body` is a body of this model (checked above); the data is the model's.
+    unsafe {
+        mujoco_rs::mujoco_c::mj_jac(
+            model,
+            data.ffi(),
+            jacp.as_mut_ptr(),
+            jacr,
+            &point,
+            body as i32,
+        );
+    }
 }
 
 impl Sim {
@@ -147,6 +186,8 @@ impl Sim {
             patches,
             skin_rng: ChaCha8Rng::seed_from_u64(0),
             mass_buf: vec![0.0; nv * nv],
+            jacp_buf: vec![0.0; 3 * nv],
+            jacr_buf: vec![0.0; 3 * nv],
         })
     }
 
@@ -199,7 +240,8 @@ impl Sim {
 
     /// Sets the time and the robot's joint positions and velocities (the object keeps its
     /// state) and recomputes the position- and velocity-dependent quantities, exactly as
-    /// [`Sim::step1`] does for the quantities [`Sim::control_input`] reads. This turns the
+    /// [`Sim::step1`] does for the quantities [`Sim::control_input`] reads (and nothing
+    /// else: the constraints, actuators and passive forces are not computed). This turns the
     /// simulator into the kinematics and dynamics model of a replay: given the same state,
     /// [`Sim::control_input`] gives the same bits as during the run.
     pub fn set_state(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), SimError> {
@@ -222,8 +264,27 @@ impl Sim {
             self.data.qvel_mut()[adr] = qd[k];
         }
         self.data.set_time(t);
-        self.data.fwd_position();
-        self.data.fwd_velocity();
+        // The parts of `mj_fwdPosition` and `mj_fwdVelocity` that [`Sim::control_input`]
+        // and the poses read, each as those two call it: poses and sites, the dofs' motion
+        // axes (Jacobians), tendons, M; the velocity products and the bias torques. What a
+        // replay never reads is left out: the factorisation of M, the constraints (joint
+        // limits, and contacts where collision is on), the actuators' transmission and the
+        // passive forces. `palpate golden check` holds the bits to the run's.
+        self.data.kinematics();
+        self.data.com_pos();
+        self.data.tendon_comp();
+        self.data.make_m();
+        self.data.com_vel();
+        let model: *const mujoco_rs::mujoco_c::mjModel = self.data.model().ffi();
+        // SAFETY: the model is the data's and outlives the call; `mj_rne` writes nv numbers
+        // to `qfrc_bias`, an nv-array of this data, and with `flg_acc` 0 it reads only the
+        // state and the quantities computed above, never its output: this is the call of
+        // `mj_fwdVelocity` (MuJoCo's own code passes the same pointer).
+        unsafe {
+            let data = self.data.ffi_mut();
+            let bias = data.qfrc_bias;
+            mujoco_rs::mujoco_c::mj_rne(model, data, 0, bias);
+        }
         Ok(())
     }
 
@@ -355,86 +416,141 @@ impl Sim {
             .sum()
     }
 
-    /// Positional (3×N) and rotational (3×N) Jacobians restricted to the robot's dofs.
-    fn jacobians(
-        &self,
-        point: &Vector3<f64>,
-        body: usize,
-        rot: bool,
-    ) -> (DMatrix<f64>, DMatrix<f64>) {
-        let nv = self.data.model().ffi().nv as usize;
-        let (jp, jr) = self.data.jac(true, rot, &[point.x, point.y, point.z], body);
-        let n = self.dof_adr.len();
-        let mut p = DMatrix::zeros(3, n);
-        let mut r = DMatrix::zeros(if rot { 3 } else { 0 }, n);
-        for (k, &d) in self.dof_adr.iter().enumerate() {
-            for row in 0..3 {
-                p[(row, k)] = jp[row * nv + d];
-                if rot {
-                    r[(row, k)] = jr[row * nv + d];
-                }
-            }
+    /// The robot's columns of a 3×nv row-major MuJoCo Jacobian into `dst`'s rows
+    /// `row0..row0 + 3`.
+    fn robot_columns(
+        dof_adr: &[usize],
+        nv: usize,
+        src: &[f64],
+        dst: &mut DMatrix<f64>,
+        row0: usize,
+    ) {
+        let rows = dst.nrows();
+        let (x, y, z) = (&src[..nv], &src[nv..2 * nv], &src[2 * nv..3 * nv]);
+        // Column-major: column k of `dst` starts at k × rows.
+        for (col, &d) in dst.as_mut_slice().chunks_exact_mut(rows).zip(dof_adr) {
+            col[row0] = x[d];
+            col[row0 + 1] = y[d];
+            col[row0 + 2] = z[d];
         }
-        (p, r)
+    }
+
+    /// The positional Jacobian (3×N, the robot's dofs) of `point` on `body` into `dst`,
+    /// resized if it is not 3×N.
+    fn point_jacobian_into(&mut self, point: &Vector3<f64>, body: usize, dst: &mut DMatrix<f64>) {
+        let nv = self.data.model().ffi().nv as usize;
+        let n = self.dof_adr.len();
+        if dst.shape() != (3, n) {
+            *dst = DMatrix::zeros(3, n);
+        }
+        mj_jac_into(&self.data, point, body, &mut self.jacp_buf, None);
+        Self::robot_columns(&self.dof_adr, nv, &self.jacp_buf, dst, 0);
     }
 
     /// The controller's input at the current state (call after [`Sim::step1`]).
     pub fn control_input(&mut self, skin: &[SkinContact], desired: &[usize]) -> ControlInput {
+        let mut input = ControlInput::default();
+        self.control_input_into(skin, desired, &mut input);
+        input
+    }
+
+    /// [`Sim::control_input`] into `input`, reusing its storage: once `input` has held a
+    /// step with as many contacts and desired points, this allocates nothing. The values
+    /// are the same bits as [`Sim::control_input`]'s.
+    pub fn control_input_into(
+        &mut self,
+        skin: &[SkinContact],
+        desired: &[usize],
+        input: &mut ControlInput,
+    ) {
         let n = self.dof_adr.len();
         let nv = self.data.model().ffi().nv as usize;
-        let q = DVector::from_iterator(n, self.qpos_adr.iter().map(|&a| self.data.qpos()[a]));
-        let qd = DVector::from_iterator(n, self.dof_adr.iter().map(|&a| self.data.qvel()[a]));
-        let bias =
-            DVector::from_iterator(n, self.dof_adr.iter().map(|&a| self.data.qfrc_bias()[a]));
-        let mut buf = std::mem::take(&mut self.mass_buf);
-        self.data.full_m(&mut buf).expect("mass buffer sized nv×nv");
-        let mass = DMatrix::from_fn(n, n, |r, c| buf[self.dof_adr[r] * nv + self.dof_adr[c]]);
-        self.mass_buf = buf;
-        let contacts = skin
-            .iter()
-            .map(|s| Contact {
-                link: s.link,
-                pos: s.pos,
-                normal: s.normal,
-                force: s.force,
-                jac: self.jacobians(&s.pos, self.link_body[s.link], false).0,
-            })
-            .collect();
-        let mut points = vec![None; self.robot.links.len()];
+        input.t = self.data.time();
+        let (qpos, qvel, bias) = (self.data.qpos(), self.data.qvel(), self.data.qfrc_bias());
+        let gather = |dst: &mut DVector<f64>, src: &[f64], adr: &[usize]| {
+            if dst.len() != n {
+                *dst = DVector::zeros(n);
+            }
+            for (d, &a) in dst.iter_mut().zip(adr) {
+                *d = src[a];
+            }
+        };
+        gather(&mut input.q, qpos, &self.qpos_adr);
+        gather(&mut input.qd, qvel, &self.dof_adr);
+        gather(&mut input.bias, bias, &self.dof_adr);
+        self.data
+            .full_m(&mut self.mass_buf)
+            .expect("mass buffer sized nv×nv");
+        if input.mass.shape() != (n, n) {
+            input.mass = DMatrix::zeros(n, n);
+        }
+        for c in 0..n {
+            for r in 0..n {
+                input.mass[(r, c)] = self.mass_buf[self.dof_adr[r] * nv + self.dof_adr[c]];
+            }
+        }
+        input.contacts.truncate(skin.len());
+        for (k, s) in skin.iter().enumerate() {
+            if k == input.contacts.len() {
+                input.contacts.push(Contact {
+                    link: s.link,
+                    pos: s.pos,
+                    normal: s.normal,
+                    force: s.force,
+                    jac: DMatrix::zeros(3, n),
+                });
+            }
+            let c = &mut input.contacts[k];
+            c.link = s.link;
+            c.pos = s.pos;
+            c.normal = s.normal;
+            c.force = s.force;
+            let mut jac = std::mem::take(&mut c.jac);
+            self.point_jacobian_into(&s.pos, self.link_body[s.link], &mut jac);
+            input.contacts[k].jac = jac;
+        }
+        let links = self.robot.links.len();
+        input.points.resize(links, None);
+        // Only the desired links' entries are kept (others are `None`, as the controller
+        // may not read them); a kept entry's Jacobian storage is reused.
+        for (l, p) in input.points.iter_mut().enumerate() {
+            if !desired.contains(&l) {
+                *p = None;
+            }
+        }
         for &l in desired {
-            if l >= points.len() {
+            if l >= links {
                 continue;
             }
             let x = self.data.site_xpos()[self.center_site[l]];
             let pos = Vector3::new(x[0], x[1], x[2]);
-            points[l] = Some(PointKinematics {
+            let mut point = input.points[l].take().unwrap_or_else(|| PointKinematics {
                 pos,
-                jac: self.jacobians(&pos, self.link_body[l], false).0,
+                jac: DMatrix::zeros(3, n),
             });
+            point.pos = pos;
+            self.point_jacobian_into(&pos, self.link_body[l], &mut point.jac);
+            input.points[l] = Some(point);
         }
         let x = self.data.site_xpos()[self.ee_site];
-        let ee_pos = Vector3::new(x[0], x[1], x[2]);
-        let rot = mat3(&self.data.site_xmat()[self.ee_site]);
+        input.ee.pos = Vector3::new(x[0], x[1], x[2]);
+        input.ee.rot = mat3(&self.data.site_xmat()[self.ee_site]);
         let ee_body = self.data.model().site_bodyid()[self.ee_site] as usize;
-        let (jp, jr) = self.jacobians(&ee_pos, ee_body, true);
-        let mut jac = DMatrix::zeros(6, n);
-        jac.rows_mut(0, 3).copy_from(&jp);
-        jac.rows_mut(3, 3).copy_from(&jr);
-        ControlInput {
-            t: self.data.time(),
-            q,
-            qd,
-            mass,
-            bias,
-            contacts,
-            points,
-            ee: EndEffector {
-                pos: ee_pos,
-                rot,
-                jac,
-            },
-            desired: desired.to_vec(),
+        if input.ee.jac.shape() != (6, n) {
+            input.ee.jac = DMatrix::zeros(6, n);
         }
+        let ee_pos = input.ee.pos;
+        mj_jac_into(
+            &self.data,
+            &ee_pos,
+            ee_body,
+            &mut self.jacp_buf,
+            Some(&mut self.jacr_buf),
+        );
+        Self::robot_columns(&self.dof_adr, nv, &self.jacp_buf, &mut input.ee.jac, 0);
+        Self::robot_columns(&self.dof_adr, nv, &self.jacr_buf, &mut input.ee.jac, 3);
+        input.desired.clear();
+        input.desired.extend_from_slice(desired);
     }
 
     /// Position and orientation (world frame) of robot link `link`'s body at the current
@@ -453,14 +569,24 @@ impl Sim {
         let model = self.data.model();
         let g = model.opt().gravity;
         let nbody = model.ffi().nbody as usize;
+        let nv = model.ffi().nv as usize;
         let mut tau = vec![0.0; self.dof_adr.len()];
+        let mut full = Vec::new();
+        let mut jp = DMatrix::zeros(3, self.dof_adr.len());
         for b in 1..nbody {
             let m = model.body_mass()[b];
             if m == 0.0 {
                 continue;
             }
             let c = self.data.xipos()[b];
-            let (jp, _) = self.jacobians(&Vector3::new(c[0], c[1], c[2]), b, false);
+            mj_jac_into(
+                &self.data,
+                &Vector3::new(c[0], c[1], c[2]),
+                b,
+                &mut full,
+                None,
+            );
+            Self::robot_columns(&self.dof_adr, nv, &full, &mut jp, 0);
             for (k, t) in tau.iter_mut().enumerate() {
                 *t -= m * (jp[(0, k)] * g[0] + jp[(1, k)] * g[1] + jp[(2, k)] * g[2]);
             }
