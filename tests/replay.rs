@@ -168,6 +168,59 @@ fn replay_with_a_tolerance_and_an_output_log_for_foxglove() {
     assert_eq!(differing, report.torques.steps_differing);
 }
 
+#[test]
+fn derived_quantities_are_logged_every_tenth_step_and_the_replay_recomputes_them_all() {
+    // A run logs the τ parts and desired points on every 10th step (`log.derived_every`);
+    // `replay --out` recomputes them on every step, equal bit for bit to the logged ones
+    // where the log has them, and `diff` compares them only there.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("replayed.mcap");
+    let path = golden_path("exp1");
+    let report = replay::replay_file(
+        &path,
+        None,
+        &[],
+        &ReplayOptions {
+            out: Some(out.clone()),
+            ..ReplayOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(report.identical);
+    let logged = read_all(&path).unwrap();
+    let replayed = read_all(&out).unwrap();
+    assert_eq!(logged.steps.len(), replayed.steps.len());
+    for s in &logged.steps {
+        assert_eq!(s.has_derived(), s.step % 10 == 0, "step {}", s.step);
+    }
+    let mut compared = 0;
+    for (a, b) in logged.steps.iter().zip(&replayed.steps) {
+        assert!(b.has_derived(), "replayed step {}", b.step);
+        assert_eq!(b.tau_c.len(), a.q.len());
+        if a.has_derived() {
+            let parts = |f: &StepFrame| {
+                [
+                    f.tau_c.clone(),
+                    f.tau_d.clone(),
+                    f.tau_r.clone(),
+                    f.tau_e.clone(),
+                    f.tau_null.clone(),
+                    f.tau_limits.clone(),
+                    f.tau_bias.clone(),
+                ]
+            };
+            assert_eq!(parts(a), parts(b), "step {}", a.step);
+            assert_eq!(a.desired_points, b.desired_points, "step {}", a.step);
+            compared += 1;
+        } else {
+            assert!(a.tau_c.is_empty() && a.desired_points.is_empty());
+        }
+    }
+    assert_eq!(compared, logged.steps.len().div_ceil(10));
+    let diff = replay::diff_logs(&path, &out).unwrap();
+    assert!(diff.identical_steps, "{:?}", diff.fields);
+}
+
 /// The golden Exp 1 log reduced to what a hardware bridge records: joint states, torques,
 /// tactile contacts and the task; no model, no scenario, no controller internals.
 fn hardware_log(dir: &Path) -> PathBuf {

@@ -193,6 +193,33 @@ pub struct StepFrame {
     pub guard: Option<GuardRecord>,
 }
 
+impl StepFrame {
+    /// Empties the controller's derived quantities, which a log may carry on some steps
+    /// only ([`crate::scenario::LogOptions::derived_every`]): the seven τ parts and the
+    /// desired points. They are recomputed exactly from the step's inputs by a replay. The
+    /// vectors keep their storage.
+    pub fn clear_derived(&mut self) {
+        for v in [
+            &mut self.tau_c,
+            &mut self.tau_d,
+            &mut self.tau_r,
+            &mut self.tau_e,
+            &mut self.tau_null,
+            &mut self.tau_limits,
+            &mut self.tau_bias,
+        ] {
+            v.clear();
+        }
+        self.desired_points.clear();
+    }
+
+    /// Whether the frame carries the derived quantities ([`Self::clear_derived`]): a
+    /// step with joints has a τ_bias.
+    pub fn has_derived(&self) -> bool {
+        !self.tau_bias.is_empty() || self.q.is_empty()
+    }
+}
+
 /// The safety guard's part of a step (see [`crate::safety`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct GuardRecord {

@@ -121,6 +121,15 @@ fn field_diffs(a: &StepFrame, b: &StepFrame) -> [(&'static str, Option<f64>); 16
             vec_diff(&pos(a), &pos(b))
         }
     };
+    // A derived quantity is compared where both logs have it (a log may carry them on
+    // some steps only, `log.derived_every`).
+    let derived = |x: &[f64], y: &[f64]| {
+        if a.has_derived() != b.has_derived() {
+            None
+        } else {
+            vec_diff(x, y)
+        }
+    };
     let sets = |x: &StepFrame| {
         (
             x.c_and_d.clone(),
@@ -134,13 +143,13 @@ fn field_diffs(a: &StepFrame, b: &StepFrame) -> [(&'static str, Option<f64>); 16
         ("q", vec_diff(&a.q, &b.q)),
         ("qd", vec_diff(&a.qd, &b.qd)),
         ("tau", vec_diff(&a.tau, &b.tau)),
-        ("tau_c", vec_diff(&a.tau_c, &b.tau_c)),
-        ("tau_d", vec_diff(&a.tau_d, &b.tau_d)),
-        ("tau_r", vec_diff(&a.tau_r, &b.tau_r)),
-        ("tau_e", vec_diff(&a.tau_e, &b.tau_e)),
-        ("tau_null", vec_diff(&a.tau_null, &b.tau_null)),
-        ("tau_limits", vec_diff(&a.tau_limits, &b.tau_limits)),
-        ("tau_bias", vec_diff(&a.tau_bias, &b.tau_bias)),
+        ("tau_c", derived(&a.tau_c, &b.tau_c)),
+        ("tau_d", derived(&a.tau_d, &b.tau_d)),
+        ("tau_r", derived(&a.tau_r, &b.tau_r)),
+        ("tau_e", derived(&a.tau_e, &b.tau_e)),
+        ("tau_null", derived(&a.tau_null, &b.tau_null)),
+        ("tau_limits", derived(&a.tau_limits, &b.tau_limits)),
+        ("tau_bias", derived(&a.tau_bias, &b.tau_bias)),
         ("contacts", contacts),
         ("sets", (sets(a) != sets(b)).then_some(1.0)),
         ("ee_pos", vec_diff(&a.ee_pos, &b.ee_pos)),

@@ -360,6 +360,9 @@ pub fn run_robot(
         misses += u64::from(frame.deadline_missed);
         summary.push(&record);
         events.phase(&mut writer, frame.t, &record.phase)?;
+        if !req.config.log.logs_derived(step) {
+            record.clear_derived();
+        }
         writer.write_step_owned(record)?;
         if finite && step % viz_every == 0 {
             writer.write_poses(frame.t, &kin.body_poses())?;

@@ -17,6 +17,24 @@ pub struct LogOptions {
     /// zstd level of the log's chunks: 1 (default) is fast, 19 is about a third smaller
     /// and several times slower to write.
     pub compression_level: u32,
+    /// The step channel carries the controller's derived quantities (the seven τ parts and
+    /// the desired points with their references, [`crate::log::StepFrame::clear_derived`])
+    /// on every `derived_every`-th step only (default 10: 100 Hz at 1 kHz; 0 or 1: every
+    /// step, as does [`Self::log_dynamics`]). Everything else (the replay's inputs q, q̇,
+    /// contacts and object, the commanded τ, sets, phase, guard) is on every step, and
+    /// `palpate replay --out` recomputes the derived quantities of every step exactly.
+    /// Nearly halves the log.
+    pub derived_every: u32,
+}
+
+impl LogOptions {
+    /// Whether step `step`'s frame carries the derived quantities
+    /// ([`Self::derived_every`]).
+    pub fn logs_derived(&self, step: u64) -> bool {
+        self.log_dynamics
+            || self.derived_every <= 1
+            || step.is_multiple_of(u64::from(self.derived_every))
+    }
 }
 
 impl Default for LogOptions {
@@ -25,6 +43,7 @@ impl Default for LogOptions {
             viz_rate_hz: 50.0,
             log_dynamics: false,
             compression_level: 1,
+            derived_every: 10,
         }
     }
 }

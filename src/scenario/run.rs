@@ -836,6 +836,9 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
         summary.push(&frame);
         events.phase(&mut writer, input.t, &frame.phase)?;
         events.guard(&mut writer, input.t, &guarded)?;
+        if !req.config.log.logs_derived(step) {
+            frame.clear_derived();
+        }
         writer.write_step_boxed(frame)?;
         if req.config.log.log_dynamics {
             writer.write_dynamics(&policy.dynamics(step, &input, &out))?;
