@@ -1,10 +1,11 @@
 //! Message decoding, CDR and ROS 1, of fuzzed bytes with a few fixed definitions (the first
-//! byte picks one), and of fuzzed definition text.
+//! byte picks one), and of fuzzed definition text; the walk of the same bytes must visit the
+//! decoded value's leaves, or fail with the decoder's error.
 #![no_main]
 use std::sync::OnceLock;
 
 use libfuzzer_sys::fuzz_target;
-use palpate_fuzz::bag::{Decoder, Dialect, Encoding};
+use palpate_fuzz::bag::{Decoder, Dialect, Encoding, Leaf, Visit};
 
 const CUSTOM: &str = "\
 Header header
@@ -48,15 +49,48 @@ fn decoders() -> &'static Vec<Decoder> {
     })
 }
 
+/// What a walk visits: leaves as their `Debug` text (bit-exact floats, NaNs aside) and the
+/// shape.
+#[derive(Default)]
+struct Collect {
+    leaves: Vec<String>,
+    shape: Vec<usize>,
+}
+
+impl Visit for Collect {
+    fn leaf(&mut self, leaf: Leaf<'_>) {
+        self.leaves.push(format!("{leaf:?}"));
+    }
+    fn array(&mut self, len: usize) {
+        self.shape.push(len);
+    }
+}
+
+/// Decodes `data` and walks it: the same leaves and shape, or the same error.
+fn decode_and_walk(d: &Decoder, data: &[u8]) {
+    let mut walked = Collect::default();
+    let walk = d.walk(data, &mut walked);
+    match d.decode(data) {
+        Ok(v) => {
+            let (mut leaves, mut shape) = (Vec::new(), Vec::new());
+            palpate_fuzz::bag::leaves(&v, &mut leaves, &mut shape);
+            let leaves: Vec<String> = leaves.iter().map(|l| format!("{l:?}")).collect();
+            assert_eq!(walk, Ok(()));
+            assert_eq!(walked.leaves, leaves);
+            assert_eq!(walked.shape, shape);
+            let _ = palpate_fuzz::bag::flatten(&v);
+        }
+        Err(e) => assert_eq!(walk, Err(e)),
+    }
+}
+
 fuzz_target!(|data: &[u8]| {
     let Some((&pick, rest)) = data.split_first() else {
         return;
     };
     let ds = decoders();
     if usize::from(pick) < ds.len() {
-        if let Ok(v) = ds[usize::from(pick)].decode(rest) {
-            let _ = palpate_fuzz::bag::flatten(&v);
-        }
+        decode_and_walk(&ds[usize::from(pick)], rest);
     } else if let Ok(text) = std::str::from_utf8(rest) {
         // Fuzzed definitions: parse, compile, decode their own text as data.
         let dialect = if pick % 2 == 0 {
@@ -70,7 +104,7 @@ fuzz_target!(|data: &[u8]| {
             Encoding::Cdr
         };
         if let Ok(d) = Decoder::from_text("f/Fuzz", Some(text), dialect, encoding) {
-            let _ = d.decode(rest);
+            decode_and_walk(&d, rest);
         }
     }
 });

@@ -10,6 +10,7 @@
 use super::decoder::Layout;
 use super::error::DecodeError;
 use super::value::Value;
+use super::walk::Visit;
 use super::wire::Wire;
 
 /// Length of the encapsulation header.
@@ -20,6 +21,35 @@ const MAX_TRAILING: usize = 3;
 
 /// Decodes one CDR message of `layout`, header included.
 pub(crate) fn decode(layout: &Layout, data: &[u8]) -> Result<Value, DecodeError> {
+    if little_endian(data)? {
+        let mut w = Wire::<true, true>::new(data, HEADER_LEN);
+        let s = w.read_struct(layout)?;
+        finish(&w)?;
+        Ok(Value::Struct(s))
+    } else {
+        let mut w = Wire::<true, false>::new(data, HEADER_LEN);
+        let s = w.read_struct(layout)?;
+        finish(&w)?;
+        Ok(Value::Struct(s))
+    }
+}
+
+/// Walks one CDR message of `layout` ([`super::walk`]), with `decode`'s checks.
+pub(crate) fn walk(layout: &Layout, data: &[u8], v: &mut impl Visit) -> Result<(), DecodeError> {
+    if little_endian(data)? {
+        let mut w = Wire::<true, true>::new(data, HEADER_LEN);
+        w.walk_struct(layout, v)?;
+        finish(&w)
+    } else {
+        let mut w = Wire::<true, false>::new(data, HEADER_LEN);
+        w.walk_struct(layout, v)?;
+        finish(&w)
+    }
+}
+
+/// Whether the encapsulation header says little-endian (or big-endian): an error for a
+/// header that is cut or not plain CDR.
+fn little_endian(data: &[u8]) -> Result<bool, DecodeError> {
     let err = |offset, detail: String| DecodeError {
         offset,
         len: data.len(),
@@ -33,8 +63,8 @@ pub(crate) fn decode(layout: &Layout, data: &[u8]) -> Result<Value, DecodeError>
         ));
     };
     match (head[0], head[1]) {
-        (0, 0) => finish(Wire::<true, false>::new(data, HEADER_LEN), layout),
-        (0, 1) => finish(Wire::<true, true>::new(data, HEADER_LEN), layout),
+        (0, 0) => Ok(false),
+        (0, 1) => Ok(true),
         (a, b) => Err(err(
             0,
             format!(
@@ -44,18 +74,15 @@ pub(crate) fn decode(layout: &Layout, data: &[u8]) -> Result<Value, DecodeError>
     }
 }
 
-fn finish<const LE: bool>(
-    mut w: Wire<'_, true, LE>,
-    layout: &Layout,
-) -> Result<Value, DecodeError> {
-    let s = w.read_struct(layout)?;
+/// The end of a message: at most [`MAX_TRAILING`] bytes of padding left.
+fn finish<const LE: bool>(w: &Wire<'_, true, LE>) -> Result<(), DecodeError> {
     if w.remaining() > MAX_TRAILING {
         return Err(w.error(format!(
             "{} bytes left over after the message",
             w.remaining()
         )));
     }
-    Ok(Value::Struct(s))
+    Ok(())
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! [`Decoder`]: a message type compiled once, from its definitions, into a resolved layout
-//! that the ROS 1 ([`super::ros1ser`]) and CDR ([`super::cdr`]) decoders walk per message.
+//! that the ROS 1 ([`super::ros1ser`]) and CDR ([`super::cdr`]) decoders walk per message,
+//! into a [`Value`] or leaf by leaf ([`super::walk`]).
 //!
 //! Compiling resolves every type name (the bag's own definitions first, then the built-in
 //! table of [`super::types`]), rejects cycles, shares each nested type's layout and field
@@ -12,6 +13,7 @@ use super::error::{BagError, BagResult, DecodeError};
 use super::msgdef::{normalize_type_name, ArrayKind, BaseType, Definitions, Dialect, Primitive};
 use super::types::builtin;
 use super::value::{StructType, Value};
+use super::walk::Visit;
 use super::{cdr, ros1ser};
 
 /// How a message's bytes are laid out.
@@ -157,6 +159,16 @@ impl Decoder {
         match self.encoding {
             Encoding::Ros1 => ros1ser::decode(&self.root, data),
             Encoding::Cdr => cdr::decode(&self.root, data),
+        }
+    }
+
+    /// Walks one message's bytes ([`super::walk`]): its leaves and array lengths go to `v`
+    /// as they are read, without a [`Value`]. The checks and errors are [`Self::decode`]'s;
+    /// on an error, `v` has seen the leaves before it.
+    pub fn walk(&self, data: &[u8], v: &mut impl Visit) -> Result<(), DecodeError> {
+        match self.encoding {
+            Encoding::Ros1 => ros1ser::walk(&self.root, data, v),
+            Encoding::Cdr => cdr::walk(&self.root, data, v),
         }
     }
 

@@ -16,7 +16,8 @@
 //! [`Bag::decode`] turns one into a [`Value`] with the [`Decoder`] compiled once per
 //! connection from its definition ([`msgdef`]), falling back to a built-in table of common
 //! types ([`types`]) for bags without definitions. [`mod@flatten`] turns values into leaf
-//! columns for tabular export.
+//! columns for tabular export; [`Bag::walk`] gives the same leaves straight from the bytes,
+//! without the tree ([`mod@walk`]), for exports that need nothing else.
 //!
 //! Order: ROS 1 and MCAP messages come in file order (chunk by chunk), SQLite messages by
 //! time stamp; Python `rosbags` merges every format by time stamp, which gives the same order
@@ -50,6 +51,7 @@ pub mod ros2_sqlite;
 pub mod tactile;
 pub mod types;
 pub mod value;
+pub mod walk;
 mod wire;
 
 pub use decoder::{Decoder, Encoding};
@@ -57,6 +59,7 @@ pub use error::{BagError, BagResult, DecodeError};
 pub use flatten::{flatten, leaves, shape, Column, ColumnType, Leaf, TopicSchema};
 pub use msgdef::Dialect;
 pub use value::{Duration, Struct, StructType, Time, Value};
+pub use walk::{Shape, Visit};
 
 /// The storage format of a bag.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -341,6 +344,18 @@ impl Bag {
     pub fn decode(&self, message: &Message) -> BagResult<Value> {
         let d = self.decoder(message.connection)?;
         d.decode(&message.data).map_err(|source| BagError::Decode {
+            topic: message.topic.to_string(),
+            msgtype: message.msgtype.to_string(),
+            time_ns: message.time_ns,
+            source,
+        })
+    }
+
+    /// Walks a message of this bag ([`mod@walk`]): its leaves and array lengths go to `v`
+    /// as they are read, without a [`Value`]; the errors are [`Self::decode`]'s.
+    pub fn walk(&self, message: &Message, v: &mut impl Visit) -> BagResult<()> {
+        let d = self.decoder(message.connection)?;
+        d.walk(&message.data, v).map_err(|source| BagError::Decode {
             topic: message.topic.to_string(),
             msgtype: message.msgtype.to_string(),
             time_ns: message.time_ns,

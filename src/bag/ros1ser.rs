@@ -4,19 +4,33 @@
 use super::decoder::Layout;
 use super::error::DecodeError;
 use super::value::Value;
+use super::walk::Visit;
 use super::wire::Wire;
 
 /// Decodes one ROS 1 message of `layout`.
 pub(crate) fn decode(layout: &Layout, data: &[u8]) -> Result<Value, DecodeError> {
     let mut w = Wire::<false, true>::new(data, 0);
     let s = w.read_struct(layout)?;
+    finish(&w)?;
+    Ok(Value::Struct(s))
+}
+
+/// Walks one ROS 1 message of `layout` ([`super::walk`]), with `decode`'s checks.
+pub(crate) fn walk(layout: &Layout, data: &[u8], v: &mut impl Visit) -> Result<(), DecodeError> {
+    let mut w = Wire::<false, true>::new(data, 0);
+    w.walk_struct(layout, v)?;
+    finish(&w)
+}
+
+/// The end of a message: no bytes left over.
+fn finish(w: &Wire<'_, false, true>) -> Result<(), DecodeError> {
     if w.remaining() != 0 {
         return Err(w.error(format!(
             "{} bytes left over after the message",
             w.remaining()
         )));
     }
-    Ok(Value::Struct(s))
+    Ok(())
 }
 
 #[cfg(test)]

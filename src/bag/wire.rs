@@ -1,5 +1,7 @@
 //! The walk shared by the two message encodings: reads a value of a compiled [`Layout`]
-//! from bytes, for ROS 1 serialization ([`super::ros1ser`]) and CDR ([`super::cdr`]).
+//! from bytes, for ROS 1 serialization ([`super::ros1ser`]) and CDR ([`super::cdr`]). The
+//! cursor's reads (alignment, lengths, strings, primitives) also serve [`super::walk`],
+//! which visits the same bytes without building a [`Value`].
 //!
 //! The two differ in four rules, fixed per instantiation by the `CDR` and `LE` constants
 //! (so each compiles to its own straight-line code): CDR aligns every primitive, length and
@@ -10,6 +12,7 @@
 //! bytes left before anything is allocated for it.
 use super::decoder::{in_field, FieldLayout, Kind, Layout, MAX_ZERO_SIZE_ELEMENTS};
 use super::error::DecodeError;
+use super::flatten::Leaf;
 use super::msgdef::{ArrayKind, Primitive};
 use super::value::{Duration, Struct, Time, Value};
 
@@ -63,14 +66,14 @@ impl<'a, const CDR: bool, const LE: bool> Wire<'a, CDR, LE> {
         }
     }
 
-    fn align(&mut self, n: usize) {
+    pub(super) fn align(&mut self, n: usize) {
         if CDR {
             let rel = self.pos - self.base;
             self.pos += (n - rel % n) % n;
         }
     }
 
-    fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
+    pub(super) fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
         let end = self.pos.checked_add(n).filter(|&e| e <= self.buf.len());
         match end {
             Some(end) => {
@@ -82,14 +85,14 @@ impl<'a, const CDR: bool, const LE: bool> Wire<'a, CDR, LE> {
         }
     }
 
-    fn u32(&mut self) -> Result<u32, DecodeError> {
+    pub(super) fn u32(&mut self) -> Result<u32, DecodeError> {
         self.align(4);
         let b = self.take(4)?;
         Ok(num!(u32, b, LE))
     }
 
     /// Checks that `n` elements of at least `min` bytes each fit in what is left.
-    fn check_count(&self, n: usize, min: usize) -> Result<(), DecodeError> {
+    pub(super) fn check_count(&self, n: usize, min: usize) -> Result<(), DecodeError> {
         let fits = match self.remaining().checked_div(min) {
             Some(most) => n <= most,
             None => n <= MAX_ZERO_SIZE_ELEMENTS,
@@ -101,6 +104,23 @@ impl<'a, const CDR: bool, const LE: bool> Wire<'a, CDR, LE> {
                 "array of {n} elements of at least {min} bytes, {} bytes left",
                 self.remaining()
             )))
+        }
+    }
+
+    /// A primitive from its bytes (`b` holds at least its size), as a [`Leaf`].
+    pub(super) fn leaf(p: Primitive, b: &[u8]) -> Leaf<'static> {
+        match p {
+            Primitive::Bool => Leaf::Bool(b[0] != 0),
+            Primitive::I8 => Leaf::I8(b[0] as i8),
+            Primitive::U8 => Leaf::U8(b[0]),
+            Primitive::I16 => Leaf::I16(num!(i16, b, LE)),
+            Primitive::U16 => Leaf::U16(num!(u16, b, LE)),
+            Primitive::I32 => Leaf::I32(num!(i32, b, LE)),
+            Primitive::U32 => Leaf::U32(num!(u32, b, LE)),
+            Primitive::I64 => Leaf::I64(num!(i64, b, LE)),
+            Primitive::U64 => Leaf::U64(num!(u64, b, LE)),
+            Primitive::F32 => Leaf::F32(num!(f32, b, LE)),
+            Primitive::F64 => Leaf::F64(num!(f64, b, LE)),
         }
     }
 
@@ -120,24 +140,29 @@ impl<'a, const CDR: bool, const LE: bool> Wire<'a, CDR, LE> {
         }
     }
 
-    fn string(&mut self) -> Result<String, DecodeError> {
+    /// Reads a string's bytes (without CDR's final NUL), not yet checked as UTF-8.
+    pub(super) fn string_bytes(&mut self) -> Result<&'a [u8], DecodeError> {
         let n = self.u32()? as usize;
         if n > self.remaining() {
             return Err(self.error(format!("string of {n} bytes, {} left", self.remaining())));
         }
         let b = self.take(n)?;
-        let b = if CDR {
+        if CDR {
             match b.split_last() {
-                None => b,
-                Some((0, s)) => s,
+                None => Ok(b),
+                Some((0, s)) => Ok(s),
                 Some(_) => {
                     self.pos -= 1;
-                    return Err(self.error("string does not end with a NUL"));
+                    Err(self.error("string does not end with a NUL"))
                 }
             }
         } else {
-            b
-        };
+            Ok(b)
+        }
+    }
+
+    fn string(&mut self) -> Result<String, DecodeError> {
+        let b = self.string_bytes()?;
         Ok(match std::str::from_utf8(b) {
             Ok(s) => s.to_string(),
             Err(_) => String::from_utf8_lossy(b).into_owned(),
