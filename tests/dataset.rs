@@ -212,6 +212,182 @@ fn bag_export_parquet_reads_back_as_the_decoded_values() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("/nope"));
 }
 
+/// Rows of a table: time and cells as the CSV has them (`None`: no cell).
+type TextRows = Vec<(u64, Vec<Option<String>>)>;
+
+/// The table of a topic as the Value tree gives it: every message decoded and flattened,
+/// the columns their union (`bag::TopicSchema`), each row aligned to them. What `bag export`
+/// built before it walked the bytes, and what it must still give.
+fn reference_table(path: &Path, topic: &str) -> (bag::TopicSchema, TextRows) {
+    let b = bag::open(path).unwrap();
+    let values: Vec<(u64, bag::Value)> = b
+        .messages(Some(&[topic]))
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            (m.time_ns, b.decode(&m).unwrap())
+        })
+        .collect();
+    let mut schema = bag::TopicSchema::new();
+    for (_, v) in &values {
+        schema.observe(&bag::flatten(v));
+    }
+    let rows = values
+        .iter()
+        .map(|(t, v)| {
+            let cells = schema
+                .align(&bag::flatten(v))
+                .into_iter()
+                .map(|l| l.map(|l| reference_cell(&l)))
+                .collect();
+            (*t, cells)
+        })
+        .collect();
+    (schema, rows)
+}
+
+/// A cell as the CSV has it: `Display` of numbers and bools, strings quoted as RFC 4180
+/// says, bytes in lowercase hex.
+fn reference_cell(l: &Leaf<'_>) -> String {
+    let field = |s: &str| {
+        if s.contains([',', '"', '\n', '\r']) {
+            format!("\"{}\"", s.replace('"', "\"\""))
+        } else {
+            s.to_string()
+        }
+    };
+    match *l {
+        Leaf::Bool(x) => x.to_string(),
+        Leaf::I8(x) => x.to_string(),
+        Leaf::I16(x) => x.to_string(),
+        Leaf::I32(x) => x.to_string(),
+        Leaf::I64(x) => x.to_string(),
+        Leaf::U8(x) => x.to_string(),
+        Leaf::U16(x) => x.to_string(),
+        Leaf::U32(x) => x.to_string(),
+        Leaf::U64(x) => x.to_string(),
+        Leaf::F32(x) => x.to_string(),
+        Leaf::F64(x) => x.to_string(),
+        Leaf::Str(s) => field(s),
+        Leaf::Bytes(b) => b.iter().map(|x| format!("{x:02x}")).collect(),
+    }
+}
+
+/// A Parquet cell as text in the CSV's form (floats bit-exact through `Display`, which
+/// tells -0 from 0), `None` for a null.
+fn parquet_cell(v: polars::prelude::AnyValue<'_>) -> Option<String> {
+    use polars::prelude::AnyValue as A;
+    let field = |s: &str| reference_cell(&Leaf::Str(s));
+    Some(match v {
+        A::Null => return None,
+        A::Boolean(x) => x.to_string(),
+        A::Int64(x) => x.to_string(),
+        A::UInt64(x) => x.to_string(),
+        A::Float32(x) => x.to_string(),
+        A::Float64(x) => x.to_string(),
+        A::String(s) => field(s),
+        A::StringOwned(s) => field(&s),
+        A::Binary(b) => b.iter().map(|x| format!("{x:02x}")).collect(),
+        A::BinaryOwned(b) => b.iter().map(|x| format!("{x:02x}")).collect(),
+        other => panic!("unexpected cell {other:?}"),
+    })
+}
+
+#[test]
+fn bag_export_of_every_topic_is_the_value_trees_table() {
+    use polars::prelude::DataType;
+    let (dir, _) = fixtures();
+    let tmp = tempfile::tempdir().unwrap();
+    let mut compared = 0;
+    for name in ["ros1_none.bag", "ros1_lz4.bag", "ros2_sqlite", "ros2_mcap"] {
+        let path = dir.join(name);
+        for t in bag::open(&path).unwrap().info().topics {
+            let (schema, rows) = reference_table(&path, &t.name);
+            let mut csv = String::from("time_ns");
+            for c in schema.columns() {
+                csv.push(',');
+                csv.push_str(&reference_cell(&Leaf::Str(&c.name)));
+            }
+            csv.push('\n');
+            for (time, cells) in &rows {
+                csv.push_str(&time.to_string());
+                for c in cells {
+                    csv.push(',');
+                    csv.push_str(c.as_deref().unwrap_or(""));
+                }
+                csv.push('\n');
+            }
+            for row_group in ["8192", "3"] {
+                let export = |format: &str| {
+                    let out = tmp.path().join(format!("t.{format}"));
+                    ok(&palpate(&[
+                        "bag",
+                        "export",
+                        path.to_str().unwrap(),
+                        "--topic",
+                        &t.name,
+                        "--format",
+                        format,
+                        "--out",
+                        out.to_str().unwrap(),
+                        "--row-group",
+                        row_group,
+                    ]));
+                    out
+                };
+                let what = format!("{name} {} in row groups of {row_group}", t.name);
+                let got = std::fs::read_to_string(export("csv")).unwrap();
+                assert!(got == csv, "{what}: CSV\n{got}\n---- expected ----\n{csv}");
+                let df = ParquetReader::new(File::open(export("parquet")).unwrap())
+                    .finish()
+                    .unwrap();
+                assert_eq!(df.height(), rows.len(), "{what}");
+                let names: Vec<String> = df
+                    .get_column_names()
+                    .iter()
+                    .map(|n| n.to_string())
+                    .collect();
+                let mut want = vec!["time_ns".to_string()];
+                want.extend(schema.columns().iter().map(|c| c.name.clone()));
+                assert_eq!(names, want, "{what}");
+                for (j, c) in schema.columns().iter().enumerate() {
+                    let s = df.column(&c.name).unwrap().as_materialized_series();
+                    let dtype = match c.ty {
+                        bag::ColumnType::Bool => DataType::Boolean,
+                        bag::ColumnType::I8
+                        | bag::ColumnType::I16
+                        | bag::ColumnType::I32
+                        | bag::ColumnType::I64 => DataType::Int64,
+                        bag::ColumnType::U8
+                        | bag::ColumnType::U16
+                        | bag::ColumnType::U32
+                        | bag::ColumnType::U64 => DataType::UInt64,
+                        bag::ColumnType::F32 => DataType::Float32,
+                        bag::ColumnType::F64 => DataType::Float64,
+                        bag::ColumnType::String => DataType::String,
+                        bag::ColumnType::Bytes => DataType::Binary,
+                    };
+                    assert_eq!(s.dtype(), &dtype, "{what}: {}", c.name);
+                    for (i, (time, cells)) in rows.iter().enumerate() {
+                        assert_eq!(
+                            parquet_cell(s.get(i).unwrap()),
+                            cells[j],
+                            "{what}: {} of row {i}",
+                            c.name
+                        );
+                        if j == 0 {
+                            let ts = df.column("time_ns").unwrap().as_materialized_series();
+                            assert_eq!(ts.get(i).unwrap().try_extract::<u64>().unwrap(), *time);
+                        }
+                        compared += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(compared > 10_000, "{compared} cells compared");
+}
+
 fn import_bag() -> &'static PathBuf {
     static B: OnceLock<PathBuf> = OnceLock::new();
     B.get_or_init(|| {

@@ -1,11 +1,15 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own file and returns a
 //! [`CliError`]; `main` prints it on one line and exits non-zero.
 mod bag;
+mod bag_csv;
+mod bag_export;
+mod bag_parquet;
 mod bench;
 mod dataset;
 mod experiment;
 mod export;
 mod figure;
+mod float_text;
 mod live;
 mod metrics;
 mod object;

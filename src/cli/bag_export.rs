@@ -1,0 +1,327 @@
+//! `palpate bag export`: one topic of a bag as a table, Parquet ([`super::bag_parquet`]) or
+//! CSV ([`super::bag_csv`]), one row per message: its `time_ns`, then one column per leaf
+//! field (array elements in their own columns, see [`palpate::bag::flatten`]).
+//!
+//! Two passes over the topic keep the memory flat in the bag's size. The first finds the
+//! columns: it walks each message for its *shape* alone (its array lengths,
+//! [`palpate::bag::walk`]) and decodes and flattens, with names, only a message of a shape
+//! not seen before; the columns are the union of those ([`TopicSchema`]). The second walks
+//! each message's bytes once more and hands every leaf straight to its column
+//! ([`Rows`]), placed by the column list of its shape, again built once per shape; no
+//! [`palpate::bag::Value`] is built per message.
+//!
+//! The second pass runs on every core, in batches of messages: this thread reads the bag and
+//! finds each message's shape, workers turn batches into rows (CSV text, Parquet columns),
+//! and a writer writes them to the file in the bag's order, whatever the number of workers,
+//! so the file is the same on any machine. A bounded number of batches are in flight.
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+use std::sync::{mpsc, Arc};
+
+use palpate::bag::{self, Bag, Decoder, Leaf, Message, Shape, TopicSchema, Visit};
+
+use super::bag_csv::CsvTable;
+use super::bag_parquet::ParquetTable;
+use super::CliError;
+
+/// Rows being built, leaf by leaf: one batch, turned into text or columns by a worker.
+pub(super) trait Rows: Send + Sized {
+    /// Room for `rows` rows of `schema`'s columns.
+    fn new(schema: &TopicSchema, rows: usize) -> Self;
+    /// Starts a row. `ordered`: its cells will come in increasing column order.
+    fn begin_row(&mut self, time_ns: u64, ordered: bool);
+    /// A cell of the row being built (at most one per column).
+    fn cell(&mut self, column: usize, leaf: Leaf<'_>);
+    /// Ends the row; columns without a cell are empty.
+    fn end_row(&mut self);
+}
+
+/// What writes the batches of rows, in order, to the file.
+pub(super) trait Table: Send {
+    /// The rows it writes.
+    type Rows: Rows;
+    /// Messages per batch.
+    fn batch(&self) -> usize;
+    /// Writes one batch.
+    fn write(&mut self, rows: Self::Rows) -> Result<(), CliError>;
+    /// Writes the end of the file.
+    fn finish(self) -> Result<(), CliError>;
+}
+
+/// Where each leaf of a message of one shape goes.
+struct Route {
+    /// The column of each leaf, in the walk's order (`None`: not a column of the schema).
+    at: Vec<Option<usize>>,
+    /// Whether the columns increase along the leaves.
+    ordered: bool,
+}
+
+/// Routes a walked message's leaves to the table's columns.
+struct Place<'a, R> {
+    at: &'a [Option<usize>],
+    next: usize,
+    rows: &'a mut R,
+}
+
+impl<R: Rows> Visit for Place<'_, R> {
+    fn leaf(&mut self, leaf: Leaf<'_>) {
+        if let Some(&Some(c)) = self.at.get(self.next) {
+            self.rows.cell(c, leaf);
+        }
+        self.next += 1;
+    }
+}
+
+/// The shapes met so far, per connection, with what each maps to: the last one met first,
+/// since a topic's messages mostly share their shape.
+struct Shapes<V> {
+    last: Option<(usize, Vec<usize>, usize)>,
+    seen: HashMap<(usize, Vec<usize>), usize>,
+    values: Vec<V>,
+}
+
+impl<V> Shapes<V> {
+    fn new() -> Self {
+        Shapes {
+            last: None,
+            seen: HashMap::new(),
+            values: Vec::new(),
+        }
+    }
+
+    /// The value of a connection's shape, made by `make` the first time it is met.
+    fn get(
+        &mut self,
+        connection: usize,
+        shape: &[usize],
+        make: impl FnOnce() -> Result<V, CliError>,
+    ) -> Result<&V, CliError> {
+        let i = match &self.last {
+            Some((c, s, i)) if *c == connection && s == shape => *i,
+            _ => {
+                let key = (connection, shape.to_vec());
+                let i = match self.seen.get(&key) {
+                    Some(&i) => i,
+                    None => {
+                        self.values.push(make()?);
+                        let i = self.values.len() - 1;
+                        self.seen.insert(key.clone(), i);
+                        i
+                    }
+                };
+                self.last = Some((key.0, key.1, i));
+                i
+            }
+        };
+        Ok(&self.values[i])
+    }
+}
+
+/// Most workers of the second pass.
+const MAX_WORKERS: usize = 4;
+
+/// Most messages per batch of CSV lines (a Parquet batch is one row group).
+const CSV_BATCH: usize = 1024;
+
+fn bag_err(e: &bag::BagError) -> CliError {
+    CliError::from_err(e)
+}
+
+/// Calls `f` with every message of `topic` and its shape, in order.
+fn for_messages(
+    b: &Bag,
+    topic: &str,
+    mut f: impl FnMut(Message, &[usize]) -> Result<(), CliError>,
+) -> Result<(), CliError> {
+    let mut shape = Vec::new();
+    for m in b.messages(Some(&[topic])).map_err(|e| bag_err(&e))? {
+        let m = m.map_err(|e| bag_err(&e))?;
+        shape.clear();
+        b.walk(&m, &mut Shape(&mut shape))
+            .map_err(|e| bag_err(&e))?;
+        f(m, &shape)?;
+    }
+    Ok(())
+}
+
+/// First pass: the topic's columns and its number of messages. Only a message of a shape
+/// not met before is decoded and flattened, for its names.
+fn topic_schema(b: &Bag, topic: &str) -> Result<(TopicSchema, u64), CliError> {
+    let mut schema = TopicSchema::new();
+    let mut shapes = Shapes::new();
+    let mut count = 0;
+    for_messages(b, topic, |m, shape| {
+        shapes.get(m.connection, shape, || {
+            let v = b.decode(&m).map_err(|e| bag_err(&e))?;
+            schema.observe(&bag::flatten(&v));
+            Ok(())
+        })?;
+        count += 1;
+        Ok(())
+    })?;
+    Ok((schema, count))
+}
+
+/// A batch of messages, each with the route of its shape.
+type Batch = Vec<(Message, Arc<Route>)>;
+
+/// A worker's part of the second pass: a batch of messages into rows.
+fn rows<R: Rows>(
+    schema: &TopicSchema,
+    decoders: &[Option<Decoder>],
+    batch: Batch,
+) -> Result<R, CliError> {
+    let mut rows = R::new(schema, batch.len());
+    for (m, route) in &batch {
+        // The reading thread walked this message for its shape, with its decoder.
+        let Some(d) = decoders.get(m.connection).and_then(Option::as_ref) else {
+            return Err(CliError(format!("internal: no decoder for {}", m.topic)));
+        };
+        rows.begin_row(m.time_ns, route.ordered);
+        let mut place = Place {
+            at: &route.at,
+            next: 0,
+            rows: &mut rows,
+        };
+        d.walk(&m.data, &mut place).map_err(|source| {
+            bag_err(&bag::BagError::Decode {
+                topic: m.topic.to_string(),
+                msgtype: m.msgtype.to_string(),
+                time_ns: m.time_ns,
+                source,
+            })
+        })?;
+        rows.end_row();
+    }
+    Ok(rows)
+}
+
+/// Second pass: every message of `topic` into `table`, its leaves placed in `schema`'s
+/// columns, by `workers` workers.
+fn fill<T: Table>(
+    b: &Bag,
+    topic: &str,
+    schema: &TopicSchema,
+    table: T,
+    workers: usize,
+) -> Result<(), CliError> {
+    let decoders: Vec<Option<Decoder>> = (0..b.connections().len())
+        .map(|c| b.decoder(c).ok().cloned())
+        .collect();
+    let size = table.batch().max(1);
+    let workers = workers.max(1);
+    std::thread::scope(|s| {
+        let (mut jobs, mut results) = (Vec::new(), Vec::new());
+        for _ in 0..workers {
+            let (job_tx, job_rx) = mpsc::sync_channel::<Batch>(1);
+            let (result_tx, result_rx) = mpsc::sync_channel(1);
+            let decoders = &decoders;
+            s.spawn(move || {
+                for batch in job_rx {
+                    let r = rows::<T::Rows>(schema, decoders, batch);
+                    if result_tx.send(r).is_err() {
+                        break;
+                    }
+                }
+            });
+            jobs.push(job_tx);
+            results.push(result_rx);
+        }
+        // Batch k goes to worker k % workers, so taking the results round the workers
+        // gives them in the bag's order; the first worker without one has no more.
+        let writer = s.spawn(move || {
+            let mut table = table;
+            for k in 0.. {
+                match results[k % workers].recv() {
+                    Ok(rows) => table.write(rows?)?,
+                    Err(_) => break,
+                }
+            }
+            table.finish()
+        });
+        let mut routes = Shapes::new();
+        let mut batch: Batch = Vec::with_capacity(size);
+        let mut sent = 0usize;
+        let mut stopped = false;
+        let read = for_messages(b, topic, |m, shape| {
+            let route = routes.get(m.connection, shape, || {
+                let v = b.decode(&m).map_err(|e| bag_err(&e))?;
+                let at: Vec<Option<usize>> = bag::flatten(&v)
+                    .iter()
+                    .map(|(name, _)| schema.position(name))
+                    .collect();
+                let placed: Vec<usize> = at.iter().flatten().copied().collect();
+                let ordered = placed.windows(2).all(|w| w[0] < w[1]);
+                Ok(Arc::new(Route { at, ordered }))
+            })?;
+            let route = route.clone();
+            batch.push((m, route));
+            if batch.len() == size {
+                let full = std::mem::replace(&mut batch, Vec::with_capacity(size));
+                if jobs[sent % workers].send(full).is_err() {
+                    // The writer stopped: its error says why.
+                    stopped = true;
+                    return Err(CliError("the writer stopped".into()));
+                }
+                sent += 1;
+            }
+            Ok(())
+        });
+        if read.is_ok() && !batch.is_empty() {
+            // A failed send leaves the writer's error to report.
+            let _ = jobs[sent % workers].send(batch);
+        }
+        drop(jobs);
+        let written = writer
+            .join()
+            .unwrap_or_else(|_| Err(CliError("internal: the writer panicked".into())));
+        match read {
+            Err(e) if !stopped => Err(e),
+            _ => written,
+        }
+    })
+}
+
+/// Runs `palpate bag export`.
+pub(super) fn export(
+    path: &Path,
+    topic: &str,
+    format: &str,
+    out: &Path,
+    row_group: usize,
+) -> Result<(), CliError> {
+    if row_group == 0 {
+        return Err(CliError("--row-group must be at least 1".into()));
+    }
+    let parquet = match format {
+        "parquet" => true,
+        "csv" => false,
+        other => {
+            return Err(CliError(format!(
+                "unknown format `{other}`: expected parquet or csv"
+            )))
+        }
+    };
+    let b = bag::open(path).map_err(|e| bag_err(&e))?;
+    let (schema, count) = topic_schema(&b, topic)?;
+    let file = std::fs::File::create(out)
+        .map_err(|e| CliError(format!("cannot create {}: {e}", out.display())))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_WORKERS));
+    if parquet {
+        let table = ParquetTable::new(&mut w, &schema, topic, out, row_group)?;
+        fill(&b, topic, &schema, table, workers)?;
+    } else {
+        let table = CsvTable::new(&mut w, &schema, out, row_group.min(CSV_BATCH))?;
+        fill(&b, topic, &schema, table, workers)?;
+    }
+    w.flush()
+        .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;
+    eprintln!(
+        "{}: {count} messages of {topic}, {} columns",
+        out.display(),
+        schema.columns().len() + 1
+    );
+    Ok(())
+}
