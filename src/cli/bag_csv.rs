@@ -17,7 +17,7 @@ use super::CliError;
 
 /// A CSV field: quoted when it holds a comma, quote or line break (RFC 4180).
 fn push_field(out: &mut Vec<u8>, s: &str) {
-    if s.contains([',', '"', '\n', '\r']) {
+    if s.bytes().any(|c| matches!(c, b',' | b'"' | b'\n' | b'\r')) {
         out.push(b'"');
         out.extend_from_slice(s.replace('"', "\"\"").as_bytes());
         out.push(b'"');
@@ -104,8 +104,10 @@ impl Rows for CsvRows {
             }
         } else if column >= self.next {
             // The fields up to this one.
-            let commas = column + 1 - self.next;
-            self.text.resize(self.text.len() + commas, b',');
+            match column + 1 - self.next {
+                1 => self.text.push(b','),
+                commas => self.text.resize(self.text.len() + commas, b','),
+            }
             push_leaf(&mut self.text, leaf);
             self.next = column + 1;
         }

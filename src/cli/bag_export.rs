@@ -7,7 +7,8 @@
 //! [`palpate::bag::walk`]) and decodes and flattens, with names, only a message of a shape
 //! not seen before; the columns are the union of those ([`TopicSchema`]). The second walks
 //! each message's bytes once more and hands every leaf straight to its column
-//! ([`Rows`]), placed by the column list of its shape, again built once per shape; no
+//! ([`Rows`]), placed by the column list of its shape, again built once per shape (the
+//! messages of a connection that has one shape alone are not walked for it again); no
 //! [`palpate::bag::Value`] is built per message.
 //!
 //! The second pass runs on every core, in batches of messages: this thread reads the bag and
@@ -128,15 +129,22 @@ fn bag_err(e: &bag::BagError) -> CliError {
     CliError::from_err(e)
 }
 
-/// Calls `f` with every message of `topic` and its shape, in order.
+/// Calls `f` with every message of `topic` and its shape, in order. `known`: per
+/// connection, the one shape all its messages have, if the first pass found one (then no
+/// need to walk them for it).
 fn for_messages(
     b: &Bag,
     topic: &str,
+    known: &[Option<Vec<usize>>],
     mut f: impl FnMut(Message, &[usize]) -> Result<(), CliError>,
 ) -> Result<(), CliError> {
     let mut shape = Vec::new();
     for m in b.messages(Some(&[topic])).map_err(|e| bag_err(&e))? {
         let m = m.map_err(|e| bag_err(&e))?;
+        if let Some(Some(known)) = known.get(m.connection) {
+            f(m, known)?;
+            continue;
+        }
         shape.clear();
         b.walk(&m, &mut Shape(&mut shape))
             .map_err(|e| bag_err(&e))?;
@@ -145,35 +153,70 @@ fn for_messages(
     Ok(())
 }
 
-/// First pass: the topic's columns and its number of messages. Only a message of a shape
-/// not met before is decoded and flattened, for its names.
-fn topic_schema(b: &Bag, topic: &str) -> Result<(TopicSchema, u64), CliError> {
+/// What the first pass finds.
+struct Scan {
+    /// The columns.
+    schema: TopicSchema,
+    /// The number of messages.
+    count: u64,
+    /// Per connection, the one shape of all its messages, if they have one.
+    shapes: Vec<Option<Vec<usize>>>,
+}
+
+/// First pass: the topic's columns, its number of messages and the shapes of each
+/// connection's messages. Only a message of a shape not met before is decoded and
+/// flattened, for its names.
+fn scan(b: &Bag, topic: &str) -> Result<Scan, CliError> {
     let mut schema = TopicSchema::new();
     let mut shapes = Shapes::new();
     let mut count = 0;
-    for_messages(b, topic, |m, shape| {
+    // Per connection: its first shape, and whether it has others.
+    let connections = b.connections().len();
+    let mut first: Vec<Option<Vec<usize>>> = vec![None; connections];
+    let mut several = vec![false; connections];
+    for_messages(b, topic, &[], |m, shape| {
         shapes.get(m.connection, shape, || {
             let v = b.decode(&m).map_err(|e| bag_err(&e))?;
             schema.observe(&bag::flatten(&v));
+            match first.get_mut(m.connection) {
+                Some(f @ None) => *f = Some(shape.to_vec()),
+                Some(Some(_)) => several[m.connection] = true,
+                None => {}
+            }
             Ok(())
         })?;
         count += 1;
         Ok(())
     })?;
-    Ok((schema, count))
+    for (f, several) in first.iter_mut().zip(several) {
+        if several {
+            *f = None;
+        }
+    }
+    Ok(Scan {
+        schema,
+        count,
+        shapes: first,
+    })
 }
 
-/// A batch of messages, each with the route of its shape.
-type Batch = Vec<(Message, Arc<Route>)>;
+/// Messages for a worker, each with the route of its shape: a part of one batch of rows.
+struct Job {
+    messages: Vec<(Message, Arc<Route>)>,
+    /// Whether it ends the batch.
+    last: bool,
+}
 
-/// A worker's part of the second pass: a batch of messages into rows.
-fn rows<R: Rows>(
-    schema: &TopicSchema,
+/// Most messages a worker is handed at once (a batch can be larger: a Parquet row group).
+const JOB: usize = 512;
+
+/// A worker's part of the second pass: messages into rows.
+fn add_rows<R: Rows>(
+    rows: &mut R,
     decoders: &[Option<Decoder>],
-    batch: Batch,
-) -> Result<R, CliError> {
-    let mut rows = R::new(schema, batch.len());
-    for (m, route) in &batch {
+    messages: &[(Message, Arc<Route>)],
+) -> Result<(), CliError> {
+    for (m, route) in messages {
         // The reading thread walked this message for its shape, with its decoder.
         let Some(d) = decoders.get(m.connection).and_then(Option::as_ref) else {
             return Err(CliError(format!("internal: no decoder for {}", m.topic)));
@@ -182,7 +225,7 @@ fn rows<R: Rows>(
         let mut place = Place {
             at: &route.at,
             next: 0,
-            rows: &mut rows,
+            rows: &mut *rows,
         };
         d.walk(&m.data, &mut place).map_err(|source| {
             bag_err(&bag::BagError::Decode {
@@ -194,7 +237,7 @@ fn rows<R: Rows>(
         })?;
         rows.end_row();
     }
-    Ok(rows)
+    Ok(())
 }
 
 /// Second pass: every message of `topic` into `table`, its leaves placed in `schema`'s
@@ -202,26 +245,37 @@ fn rows<R: Rows>(
 fn fill<T: Table>(
     b: &Bag,
     topic: &str,
-    schema: &TopicSchema,
+    scan: &Scan,
     table: T,
     workers: usize,
 ) -> Result<(), CliError> {
+    let schema = &scan.schema;
     let decoders: Vec<Option<Decoder>> = (0..b.connections().len())
         .map(|c| b.decoder(c).ok().cloned())
         .collect();
     let size = table.batch().max(1);
+    let job_size = size.min(JOB);
     let workers = workers.max(1);
     std::thread::scope(|s| {
         let (mut jobs, mut results) = (Vec::new(), Vec::new());
         for _ in 0..workers {
-            let (job_tx, job_rx) = mpsc::sync_channel::<Batch>(1);
-            let (result_tx, result_rx) = mpsc::sync_channel(1);
+            let (job_tx, job_rx) = mpsc::sync_channel::<Job>(1);
+            // A worker hands over its batch when the writer takes it.
+            let (result_tx, result_rx) = mpsc::sync_channel(0);
             let decoders = &decoders;
             s.spawn(move || {
-                for batch in job_rx {
-                    let r = rows::<T::Rows>(schema, decoders, batch);
-                    if result_tx.send(r).is_err() {
+                let mut rows: Option<T::Rows> = None;
+                for job in job_rx {
+                    let r = rows.get_or_insert_with(|| T::Rows::new(schema, size));
+                    if let Err(e) = add_rows(r, decoders, &job.messages) {
+                        let _ = result_tx.send(Err(e));
                         break;
+                    }
+                    if job.last {
+                        let done = rows.take().unwrap_or_else(|| T::Rows::new(schema, 0));
+                        if result_tx.send(Ok(done)).is_err() {
+                            break;
+                        }
                     }
                 }
             });
@@ -241,10 +295,11 @@ fn fill<T: Table>(
             table.finish()
         });
         let mut routes = Shapes::new();
-        let mut batch: Batch = Vec::with_capacity(size);
-        let mut sent = 0usize;
+        let mut job = Vec::with_capacity(job_size);
+        // Messages in the current batch, and the batches begun before it.
+        let (mut in_batch, mut batches) = (0usize, 0usize);
         let mut stopped = false;
-        let read = for_messages(b, topic, |m, shape| {
+        let read = for_messages(b, topic, &scan.shapes, |m, shape| {
             let route = routes.get(m.connection, shape, || {
                 let v = b.decode(&m).map_err(|e| bag_err(&e))?;
                 let at: Vec<Option<usize>> = bag::flatten(&v)
@@ -256,21 +311,33 @@ fn fill<T: Table>(
                 Ok(Arc::new(Route { at, ordered }))
             })?;
             let route = route.clone();
-            batch.push((m, route));
-            if batch.len() == size {
-                let full = std::mem::replace(&mut batch, Vec::with_capacity(size));
-                if jobs[sent % workers].send(full).is_err() {
+            job.push((m, route));
+            in_batch += 1;
+            let last = in_batch == size;
+            if last || job.len() == job_size {
+                let messages = std::mem::replace(&mut job, Vec::with_capacity(job_size));
+                if jobs[batches % workers]
+                    .send(Job { messages, last })
+                    .is_err()
+                {
                     // The writer stopped: its error says why.
                     stopped = true;
                     return Err(CliError("the writer stopped".into()));
                 }
-                sent += 1;
+                if last {
+                    batches += 1;
+                    in_batch = 0;
+                }
             }
             Ok(())
         });
-        if read.is_ok() && !batch.is_empty() {
+        if read.is_ok() && in_batch > 0 {
             // A failed send leaves the writer's error to report.
-            let _ = jobs[sent % workers].send(batch);
+            let job = Job {
+                messages: job,
+                last: true,
+            };
+            let _ = jobs[batches % workers].send(job);
         }
         drop(jobs);
         let written = writer
@@ -304,24 +371,26 @@ pub(super) fn export(
         }
     };
     let b = bag::open(path).map_err(|e| bag_err(&e))?;
-    let (schema, count) = topic_schema(&b, topic)?;
+    let scan = scan(&b, topic)?;
     let file = std::fs::File::create(out)
         .map_err(|e| CliError(format!("cannot create {}: {e}", out.display())))?;
-    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    // Batches of CSV lines are larger: they go to the file without a copy.
+    let mut w = std::io::BufWriter::with_capacity(64 << 10, file);
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_WORKERS));
     if parquet {
-        let table = ParquetTable::new(&mut w, &schema, topic, out, row_group)?;
-        fill(&b, topic, &schema, table, workers)?;
+        let table = ParquetTable::new(&mut w, &scan.schema, topic, out, row_group)?;
+        fill(&b, topic, &scan, table, workers)?;
     } else {
-        let table = CsvTable::new(&mut w, &schema, out, row_group.min(CSV_BATCH))?;
-        fill(&b, topic, &schema, table, workers)?;
+        let table = CsvTable::new(&mut w, &scan.schema, out, row_group.min(CSV_BATCH))?;
+        fill(&b, topic, &scan, table, workers)?;
     }
     w.flush()
         .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;
     eprintln!(
-        "{}: {count} messages of {topic}, {} columns",
+        "{}: {} messages of {topic}, {} columns",
         out.display(),
-        schema.columns().len() + 1
+        scan.count,
+        scan.schema.columns().len() + 1
     );
     Ok(())
 }

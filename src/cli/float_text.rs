@@ -85,9 +85,11 @@ pub fn push<F: Float>(out: &mut Vec<u8>, x: F) {
     let text = buf.format_finite(x.abs()).as_bytes();
     // zmij writes `123.45`, `0.00012` and `1200.0` for the usual magnitudes, `1.2345e+30`
     // and `1e-07` beyond them.
-    let (mantissa, exp) = match text.iter().rposition(|&c| c == b'e') {
+    // The exponent, if any, is in the last five bytes (`e+308`).
+    let tail = text.len().saturating_sub(5);
+    let (mantissa, exp) = match text[tail..].iter().position(|&c| c == b'e') {
         None => (text, None),
-        Some(i) => (&text[..i], Some(parse_exp(&text[i + 1..]))),
+        Some(i) => (&text[..tail + i], Some(parse_exp(&text[tail + i + 1..]))),
     };
     if let Some(exact) = short_expansion(x) {
         let mut raised = [0u8; 48];
