@@ -8,6 +8,7 @@
 //! in a column whose type (from the first message that had it) differs.
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use palpate::bag::{Leaf, TopicSchema};
 
@@ -131,7 +132,7 @@ impl Rows for CsvRows {
 
 /// The CSV table: the header, then the lines.
 pub(super) struct CsvTable<W: Write> {
-    w: W,
+    w: Mutex<W>,
     out: PathBuf,
     batch: usize,
 }
@@ -153,31 +154,38 @@ impl<W: Write + Send> CsvTable<W> {
         line.push(b'\n');
         w.write_all(&line).map_err(|e| write_err(out, &e))?;
         Ok(CsvTable {
-            w,
+            w: Mutex::new(w),
             out: out.to_path_buf(),
             batch,
         })
     }
 }
 
-fn write_err(out: &Path, e: &std::io::Error) -> CliError {
+fn write_err(out: &Path, e: &dyn std::fmt::Display) -> CliError {
     CliError(format!("writing {}: {e}", out.display()))
 }
 
 impl<W: Write + Send> Table for CsvTable<W> {
     type Rows = CsvRows;
+    type Part = Vec<u8>;
 
     fn batch(&self) -> usize {
         self.batch
     }
 
-    fn write(&mut self, rows: CsvRows) -> Result<(), CliError> {
-        self.w
-            .write_all(&rows.text)
-            .map_err(|e| write_err(&self.out, &e))
+    fn encode(&self, rows: CsvRows) -> Result<Vec<u8>, CliError> {
+        Ok(rows.text)
     }
 
-    fn finish(self) -> Result<(), CliError> {
+    fn write(&self, text: Vec<u8>) -> Result<(), CliError> {
+        let mut w = self
+            .w
+            .lock()
+            .map_err(|_| write_err(&self.out, &"a writer panicked"))?;
+        w.write_all(&text).map_err(|e| write_err(&self.out, &e))
+    }
+
+    fn finish(&self) -> Result<(), CliError> {
         Ok(())
     }
 }

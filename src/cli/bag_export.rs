@@ -12,9 +12,10 @@
 //! [`palpate::bag::Value`] is built per message.
 //!
 //! The second pass runs on every core, in batches of messages: this thread reads the bag and
-//! finds each message's shape, workers turn batches into rows (CSV text, Parquet columns),
-//! and a writer writes them to the file in the bag's order, whatever the number of workers,
-//! so the file is the same on any machine. A bounded number of batches are in flight.
+//! finds each message's shape, workers turn batches into rows and encode them (CSV text,
+//! Parquet row groups encoded by polars), and a writer writes them to the file in the bag's
+//! order (compressing Parquet pages), whatever the number of workers, so the file is the
+//! same on any machine. A bounded number of batches are in flight.
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::Path;
@@ -38,16 +39,21 @@ pub(super) trait Rows: Send + Sized {
     fn end_row(&mut self);
 }
 
-/// What writes the batches of rows, in order, to the file.
-pub(super) trait Table: Send {
+/// What turns batches of rows into the file: shared by the workers, which encode their
+/// batches, and the writer, which writes them in order.
+pub(super) trait Table: Sync {
     /// The rows it writes.
     type Rows: Rows;
+    /// A batch encoded, ready to be written.
+    type Part: Send;
     /// Messages per batch.
     fn batch(&self) -> usize;
-    /// Writes one batch.
-    fn write(&mut self, rows: Self::Rows) -> Result<(), CliError>;
+    /// Encodes one batch (on a worker).
+    fn encode(&self, rows: Self::Rows) -> Result<Self::Part, CliError>;
+    /// Writes one encoded batch (on the writer, in the bag's order).
+    fn write(&self, part: Self::Part) -> Result<(), CliError>;
     /// Writes the end of the file.
-    fn finish(self) -> Result<(), CliError>;
+    fn finish(&self) -> Result<(), CliError>;
 }
 
 /// Where each leaf of a message of one shape goes.
@@ -246,7 +252,7 @@ fn fill<T: Table>(
     b: &Bag,
     topic: &str,
     scan: &Scan,
-    table: T,
+    table: &T,
     workers: usize,
 ) -> Result<(), CliError> {
     let schema = &scan.schema;
@@ -273,7 +279,7 @@ fn fill<T: Table>(
                     }
                     if job.last {
                         let done = rows.take().unwrap_or_else(|| T::Rows::new(schema, 0));
-                        if result_tx.send(Ok(done)).is_err() {
+                        if result_tx.send(table.encode(done)).is_err() {
                             break;
                         }
                     }
@@ -285,10 +291,9 @@ fn fill<T: Table>(
         // Batch k goes to worker k % workers, so taking the results round the workers
         // gives them in the bag's order; the first worker without one has no more.
         let writer = s.spawn(move || {
-            let mut table = table;
             for k in 0.. {
                 match results[k % workers].recv() {
-                    Ok(rows) => table.write(rows?)?,
+                    Ok(part) => table.write(part?)?,
                     Err(_) => break,
                 }
             }
@@ -379,10 +384,10 @@ pub(super) fn export(
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_WORKERS));
     if parquet {
         let table = ParquetTable::new(&mut w, &scan.schema, topic, out, row_group)?;
-        fill(&b, topic, &scan, table, workers)?;
+        fill(&b, topic, &scan, &table, workers)?;
     } else {
         let table = CsvTable::new(&mut w, &scan.schema, out, row_group.min(CSV_BATCH))?;
-        fill(&b, topic, &scan, table, workers)?;
+        fill(&b, topic, &scan, &table, workers)?;
     }
     w.flush()
         .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;

@@ -1,6 +1,7 @@
 //! The Parquet table of `bag export` ([`super::bag_export`]): one typed column builder per
-//! column, filled as the leaves arrive and written out as one row group every `row_group`
-//! rows (zstd, as palpate's other Parquet files).
+//! column, filled as the leaves arrive, one row group every `row_group` rows, encoded by
+//! polars on the worker that built it and written (its pages compressed with zstd, as
+//! palpate's other Parquet files) in order.
 //!
 //! Column types follow the schema's (from the first message that had the column):
 //! `time_ns` UInt64, integers widened to Int64 or UInt64 keeping their sign, `float32`
@@ -11,7 +12,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use palpate::bag::{ColumnType, Leaf, TopicSchema};
-use polars::io::parquet::write::BatchedWriter;
+use polars::io::parquet::write::{BatchedWriter, RowGroupIterColumns};
 use polars::prelude::{
     BinaryChunkedBuilder, BooleanChunkedBuilder, ChunkedBuilder, Column, DataFrame, Float32Type,
     Float64Type, Int64Type, IntoSeries, NamedFrom, PolarsError, PolarsResult,
@@ -197,19 +198,27 @@ fn write_err(out: &Path, e: PolarsError) -> CliError {
 
 impl<W: Write + Send> Table for ParquetTable<W> {
     type Rows = ParquetRows;
+    type Part = Vec<RowGroupIterColumns<'static, PolarsError>>;
 
     fn batch(&self) -> usize {
         self.group
     }
 
-    fn write(&mut self, rows: ParquetRows) -> Result<(), CliError> {
+    fn encode(&self, rows: ParquetRows) -> Result<Self::Part, CliError> {
         let df = dataframe(rows).map_err(|e| table_err(&self.topic, e))?;
         self.writer
-            .write_batch(&df)
+            .encode_and_compress(&df)
+            .collect::<PolarsResult<_>>()
             .map_err(|e| write_err(&self.out, e))
     }
 
-    fn finish(self) -> Result<(), CliError> {
+    fn write(&self, part: Self::Part) -> Result<(), CliError> {
+        self.writer
+            .write_row_groups(part)
+            .map_err(|e| write_err(&self.out, e))
+    }
+
+    fn finish(&self) -> Result<(), CliError> {
         self.writer.finish().map_err(|e| write_err(&self.out, e))?;
         Ok(())
     }
