@@ -14,21 +14,77 @@ use std::path::{Path, PathBuf};
 use palpate::bag::{ColumnType, Leaf, TopicSchema};
 use polars::io::parquet::write::{BatchedWriter, RowGroupIterColumns};
 use polars::prelude::{
-    BinaryChunkedBuilder, BooleanChunkedBuilder, ChunkedBuilder, Column, DataFrame, Float32Type,
-    Float64Type, Int64Type, IntoSeries, NamedFrom, PolarsError, PolarsResult,
-    PrimitiveChunkedBuilder, Series, StringChunkedBuilder, UInt64Type,
+    BinaryChunkedBuilder, BooleanChunkedBuilder, ChunkedArray, ChunkedBuilder, Column, DataFrame,
+    Float32Type, Float64Type, Int64Type, IntoSeries, NamedFrom, PlSmallStr, PolarsError,
+    PolarsNumericType, PolarsResult, Series, StringChunkedBuilder, UInt64Type,
 };
 
 use super::bag_export::{Rows, Table};
 use super::CliError;
 
+/// A column of numbers: its values, and which are null once one is (a column without
+/// nulls becomes its array without a copy).
+struct Numbers<T> {
+    name: PlSmallStr,
+    values: Vec<T>,
+    valid: Option<Vec<bool>>,
+}
+
+impl<T: Copy + Default> Numbers<T> {
+    fn new(name: PlSmallStr, rows: usize) -> Self {
+        Numbers {
+            name,
+            values: Vec::with_capacity(rows),
+            valid: None,
+        }
+    }
+
+    fn push(&mut self, x: T) {
+        self.values.push(x);
+        if let Some(v) = &mut self.valid {
+            v.push(true);
+        }
+    }
+
+    fn push_null(&mut self) {
+        let n = self.values.len();
+        self.valid.get_or_insert_with(|| vec![true; n]).push(false);
+        self.values.push(T::default());
+    }
+}
+
+impl<T> Numbers<T>
+where
+    T: Copy + Default,
+{
+    fn finish<P>(self) -> Series
+    where
+        P: PolarsNumericType<Native = T>,
+        ChunkedArray<P>: IntoSeries,
+        Series: NamedFrom<Vec<Option<T>>, [Option<T>]>,
+    {
+        match self.valid {
+            None => ChunkedArray::<P>::from_vec(self.name, self.values).into_series(),
+            Some(valid) => {
+                let cells: Vec<Option<T>> = self
+                    .values
+                    .into_iter()
+                    .zip(valid)
+                    .map(|(x, ok)| ok.then_some(x))
+                    .collect();
+                Series::new(self.name, cells)
+            }
+        }
+    }
+}
+
 /// The builder of one column.
 enum Builder {
     Bool(BooleanChunkedBuilder),
-    Int(PrimitiveChunkedBuilder<Int64Type>),
-    UInt(PrimitiveChunkedBuilder<UInt64Type>),
-    F32(PrimitiveChunkedBuilder<Float32Type>),
-    F64(PrimitiveChunkedBuilder<Float64Type>),
+    Int(Numbers<i64>),
+    UInt(Numbers<u64>),
+    F32(Numbers<f32>),
+    F64(Numbers<f64>),
     Str(StringChunkedBuilder),
     Bytes(BinaryChunkedBuilder),
 }
@@ -39,13 +95,13 @@ impl Builder {
         match ty {
             ColumnType::Bool => Builder::Bool(BooleanChunkedBuilder::new(name, rows)),
             ColumnType::I8 | ColumnType::I16 | ColumnType::I32 | ColumnType::I64 => {
-                Builder::Int(PrimitiveChunkedBuilder::new(name, rows))
+                Builder::Int(Numbers::new(name, rows))
             }
             ColumnType::U8 | ColumnType::U16 | ColumnType::U32 | ColumnType::U64 => {
-                Builder::UInt(PrimitiveChunkedBuilder::new(name, rows))
+                Builder::UInt(Numbers::new(name, rows))
             }
-            ColumnType::F32 => Builder::F32(PrimitiveChunkedBuilder::new(name, rows)),
-            ColumnType::F64 => Builder::F64(PrimitiveChunkedBuilder::new(name, rows)),
+            ColumnType::F32 => Builder::F32(Numbers::new(name, rows)),
+            ColumnType::F64 => Builder::F64(Numbers::new(name, rows)),
             ColumnType::String => Builder::Str(StringChunkedBuilder::new(name, rows)),
             ColumnType::Bytes => Builder::Bytes(BinaryChunkedBuilder::new(name, rows)),
         }
@@ -54,18 +110,18 @@ impl Builder {
     /// Appends a leaf, or a null when it does not fit the column.
     fn push(&mut self, leaf: Leaf<'_>) {
         match (self, leaf) {
-            (Builder::Bool(b), Leaf::Bool(x)) => b.append_value(x),
-            (Builder::Int(b), Leaf::I8(x)) => b.append_value(x.into()),
-            (Builder::Int(b), Leaf::I16(x)) => b.append_value(x.into()),
-            (Builder::Int(b), Leaf::I32(x)) => b.append_value(x.into()),
-            (Builder::Int(b), Leaf::I64(x)) => b.append_value(x),
-            (Builder::UInt(b), Leaf::U8(x)) => b.append_value(x.into()),
-            (Builder::UInt(b), Leaf::U16(x)) => b.append_value(x.into()),
-            (Builder::UInt(b), Leaf::U32(x)) => b.append_value(x.into()),
-            (Builder::UInt(b), Leaf::U64(x)) => b.append_value(x),
-            (Builder::F32(b), Leaf::F32(x)) => b.append_value(x),
-            (Builder::F64(b), Leaf::F64(x)) => b.append_value(x),
+            (Builder::F64(b), Leaf::F64(x)) => b.push(x),
             (Builder::Str(b), Leaf::Str(x)) => b.append_value(x),
+            (Builder::Bool(b), Leaf::Bool(x)) => b.append_value(x),
+            (Builder::Int(b), Leaf::I8(x)) => b.push(x.into()),
+            (Builder::Int(b), Leaf::I16(x)) => b.push(x.into()),
+            (Builder::Int(b), Leaf::I32(x)) => b.push(x.into()),
+            (Builder::Int(b), Leaf::I64(x)) => b.push(x),
+            (Builder::UInt(b), Leaf::U8(x)) => b.push(x.into()),
+            (Builder::UInt(b), Leaf::U16(x)) => b.push(x.into()),
+            (Builder::UInt(b), Leaf::U32(x)) => b.push(x.into()),
+            (Builder::UInt(b), Leaf::U64(x)) => b.push(x),
+            (Builder::F32(b), Leaf::F32(x)) => b.push(x),
             (Builder::Bytes(b), Leaf::Bytes(x)) => b.append_value(x),
             (b, _) => b.push_null(),
         }
@@ -74,10 +130,10 @@ impl Builder {
     fn push_null(&mut self) {
         match self {
             Builder::Bool(b) => b.append_null(),
-            Builder::Int(b) => b.append_null(),
-            Builder::UInt(b) => b.append_null(),
-            Builder::F32(b) => b.append_null(),
-            Builder::F64(b) => b.append_null(),
+            Builder::Int(b) => b.push_null(),
+            Builder::UInt(b) => b.push_null(),
+            Builder::F32(b) => b.push_null(),
+            Builder::F64(b) => b.push_null(),
             Builder::Str(b) => b.append_null(),
             Builder::Bytes(b) => b.append_null(),
         }
@@ -86,10 +142,10 @@ impl Builder {
     fn finish(self) -> Column {
         Column::from(match self {
             Builder::Bool(b) => b.finish().into_series(),
-            Builder::Int(b) => b.finish().into_series(),
-            Builder::UInt(b) => b.finish().into_series(),
-            Builder::F32(b) => b.finish().into_series(),
-            Builder::F64(b) => b.finish().into_series(),
+            Builder::Int(b) => b.finish::<Int64Type>(),
+            Builder::UInt(b) => b.finish::<UInt64Type>(),
+            Builder::F32(b) => b.finish::<Float32Type>(),
+            Builder::F64(b) => b.finish::<Float64Type>(),
             Builder::Str(b) => b.finish().into_series(),
             Builder::Bytes(b) => b.finish().into_series(),
         })
