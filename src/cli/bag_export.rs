@@ -11,8 +11,8 @@
 //! messages of a connection that has one shape alone are not walked for it again); no
 //! [`palpate::bag::Value`] is built per message.
 //!
-//! The second pass runs on every core, in batches of messages: this thread reads the bag and
-//! finds each message's shape, workers turn batches into rows and encode them (CSV text,
+//! The second pass runs on every core, in batches of messages: a thread reads the bag (from
+//! the start of the first pass, a few megabytes ahead), this one finds each message's shape, workers turn batches into rows and encode them (CSV text,
 //! Parquet row groups encoded by polars), and a writer writes them to the file in the bag's
 //! order (compressing Parquet pages), whatever the number of workers, so the file is the
 //! same on any machine. A bounded number of batches are in flight.
@@ -135,18 +135,18 @@ fn bag_err(e: &bag::BagError) -> CliError {
     CliError::from_err(e)
 }
 
-/// Calls `f` with every message of `topic` and its shape, in order. `known`: per
-/// connection, the one shape all its messages have, if the first pass found one (then no
-/// need to walk them for it).
+/// Calls `f` with every message and its shape, in order. `known`: per connection, the one
+/// shape all its messages have, if the first pass found one (then no need to walk them for
+/// it).
 fn for_messages(
     b: &Bag,
-    topic: &str,
+    messages: impl Iterator<Item = Result<Message, CliError>>,
     known: &[Option<Vec<usize>>],
     mut f: impl FnMut(Message, &[usize]) -> Result<(), CliError>,
 ) -> Result<(), CliError> {
     let mut shape = Vec::new();
-    for m in b.messages(Some(&[topic])).map_err(|e| bag_err(&e))? {
-        let m = m.map_err(|e| bag_err(&e))?;
+    for m in messages {
+        let m = m?;
         if let Some(Some(known)) = known.get(m.connection) {
             f(m, known)?;
             continue;
@@ -157,6 +157,63 @@ fn for_messages(
         f(m, &shape)?;
     }
     Ok(())
+}
+
+/// The messages of `topic`, read by `b`.
+fn messages<'b>(
+    b: &'b Bag,
+    topic: &str,
+) -> Result<impl Iterator<Item = Result<Message, CliError>> + 'b, CliError> {
+    let messages = b.messages(Some(&[topic])).map_err(|e| bag_err(&e))?;
+    Ok(messages.map(|m| m.map_err(|e| bag_err(&e))))
+}
+
+/// Messages read ahead for the second pass.
+type Chunk = Result<Vec<Message>, CliError>;
+
+/// Bytes of messages in one chunk read ahead (and chunks waiting, below).
+const CHUNK_BYTES: usize = 1 << 20;
+const CHUNKS_AHEAD: usize = 8;
+
+/// Reads the messages of `topic` for the second pass while the first runs, from a bag
+/// opened again at `path`, into `tx` a chunk at a time, until the receiver goes away (at
+/// most [`CHUNKS_AHEAD`] chunks wait in it). An error ends the chunks.
+fn read_ahead(path: &Path, topic: &str, tx: &mpsc::SyncSender<Chunk>) {
+    let b = match bag::open(path) {
+        Ok(b) => b,
+        Err(e) => {
+            let _ = tx.send(Err(bag_err(&e)));
+            return;
+        }
+    };
+    let all = match messages(&b, topic) {
+        Ok(all) => all,
+        Err(e) => {
+            let _ = tx.send(Err(e));
+            return;
+        }
+    };
+    let (mut chunk, mut bytes) = (Vec::new(), 0);
+    for m in all {
+        match m {
+            Ok(m) => {
+                bytes += m.data.len();
+                chunk.push(m);
+                if bytes >= CHUNK_BYTES || chunk.len() >= JOB {
+                    if tx.send(Ok(std::mem::take(&mut chunk))).is_err() {
+                        return;
+                    }
+                    bytes = 0;
+                }
+            }
+            Err(e) => {
+                let _ = tx.send(Ok(chunk));
+                let _ = tx.send(Err(e));
+                return;
+            }
+        }
+    }
+    let _ = tx.send(Ok(chunk));
 }
 
 /// What the first pass finds.
@@ -180,7 +237,7 @@ fn scan(b: &Bag, topic: &str) -> Result<Scan, CliError> {
     let connections = b.connections().len();
     let mut first: Vec<Option<Vec<usize>>> = vec![None; connections];
     let mut several = vec![false; connections];
-    for_messages(b, topic, &[], |m, shape| {
+    for_messages(b, messages(b, topic)?, &[], |m, shape| {
         shapes.get(m.connection, shape, || {
             let v = b.decode(&m).map_err(|e| bag_err(&e))?;
             schema.observe(&bag::flatten(&v));
@@ -250,7 +307,7 @@ fn add_rows<R: Rows>(
 /// columns, by `workers` workers.
 fn fill<T: Table>(
     b: &Bag,
-    topic: &str,
+    read: &mpsc::Receiver<Chunk>,
     scan: &Scan,
     table: &T,
     workers: usize,
@@ -304,7 +361,14 @@ fn fill<T: Table>(
         // Messages in the current batch, and the batches begun before it.
         let (mut in_batch, mut batches) = (0usize, 0usize);
         let mut stopped = false;
-        let read = for_messages(b, topic, &scan.shapes, |m, shape| {
+        let chunks = read.iter().flat_map(|chunk| {
+            let (messages, error) = match chunk {
+                Ok(messages) => (messages, None),
+                Err(e) => (Vec::new(), Some(e)),
+            };
+            messages.into_iter().map(Ok).chain(error.map(Err))
+        });
+        let read = for_messages(b, chunks, &scan.shapes, |m, shape| {
             let route = routes.get(m.connection, shape, || {
                 let v = b.decode(&m).map_err(|e| bag_err(&e))?;
                 let at: Vec<Option<usize>> = bag::flatten(&v)
@@ -376,21 +440,27 @@ pub(super) fn export(
         }
     };
     let b = bag::open(path).map_err(|e| bag_err(&e))?;
-    let scan = scan(&b, topic)?;
-    let file = std::fs::File::create(out)
-        .map_err(|e| CliError(format!("cannot create {}: {e}", out.display())))?;
-    // Batches of CSV lines are larger: they go to the file without a copy.
-    let mut w = std::io::BufWriter::with_capacity(64 << 10, file);
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_WORKERS));
-    if parquet {
-        let table = ParquetTable::new(&mut w, &scan.schema, topic, out, row_group)?;
-        fill(&b, topic, &scan, &table, workers)?;
-    } else {
-        let table = CsvTable::new(&mut w, &scan.schema, out, row_group.min(CSV_BATCH))?;
-        fill(&b, topic, &scan, &table, workers)?;
-    }
-    w.flush()
-        .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;
+    let scan = std::thread::scope(|s| {
+        // The second pass's reading starts with the first pass, on a core it leaves idle.
+        let (tx, rx) = mpsc::sync_channel(CHUNKS_AHEAD);
+        s.spawn(move || read_ahead(path, topic, &tx));
+        let scan = scan(&b, topic)?;
+        let file = std::fs::File::create(out)
+            .map_err(|e| CliError(format!("cannot create {}: {e}", out.display())))?;
+        // Batches of CSV lines are larger: they go to the file without a copy.
+        let mut w = std::io::BufWriter::with_capacity(64 << 10, file);
+        let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_WORKERS));
+        if parquet {
+            let table = ParquetTable::new(&mut w, &scan.schema, topic, out, row_group)?;
+            fill(&b, &rx, &scan, &table, workers)?;
+        } else {
+            let table = CsvTable::new(&mut w, &scan.schema, out, row_group.min(CSV_BATCH))?;
+            fill(&b, &rx, &scan, &table, workers)?;
+        }
+        w.flush()
+            .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;
+        Ok::<_, CliError>(scan)
+    })?;
     eprintln!(
         "{}: {} messages of {topic}, {} columns",
         out.display(),
