@@ -204,13 +204,14 @@ impl Controller {
         };
         state.held.reserve(links, dof);
         reserve_to(&mut state.prev_desired, links);
+        let ws = Workspace::new(&structure);
         Ok(Self {
             structure,
             options,
             task,
             motion: DesiredMotion::Explore,
             state,
-            ws: Workspace::new(dof, links),
+            ws,
         })
     }
 

@@ -26,6 +26,7 @@ mod options;
 mod sets;
 mod structure;
 mod subchain;
+pub mod tree;
 mod workspace;
 
 pub use arm_pose::{arm_pose_torque, joint_pd, ArmPoseOptions};

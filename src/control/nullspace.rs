@@ -17,11 +17,19 @@ use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, DVectorViewMut, Symme
 
 use super::linalg::{nalgebra_dot, reserve_to, Chol};
 use super::matmul;
+use super::tree::{TreeChol, TreePattern};
 
 /// The inertia matrix factorised once per step, used for every M⁻¹ product.
+///
+/// With a kinematic tree's pattern ([`Inertia::for_tree`]), an M that has the tree's zeros
+/// is factorised from the leaves without fill-in ([`TreeChol`]); any other M (or an
+/// inertia without a pattern) gets the dense factor from the root.
 #[derive(Debug, Clone, Default)]
 pub struct Inertia {
     chol: Chol,
+    tree: Option<TreeChol>,
+    /// Whether the last factor is `tree`'s (else `chol`'s).
+    sparse: bool,
 }
 
 impl Inertia {
@@ -31,10 +39,31 @@ impl Inertia {
         inertia.factor(mass).then_some(inertia)
     }
 
+    /// An inertia for the tree of `pattern` (not yet factorised).
+    pub fn for_tree(pattern: TreePattern) -> Self {
+        Self {
+            tree: Some(TreeChol::new(pattern)),
+            ..Default::default()
+        }
+    }
+
     /// Refactorises `self` for M, reusing its buffers; false when M is not symmetric
     /// positive definite.
     pub fn factor(&mut self, mass: &DMatrix<f64>) -> bool {
+        let a = mass.as_slice();
+        self.sparse = false;
+        if let Some(tree) = &mut self.tree {
+            if tree.dim() == mass.nrows() && tree.pattern().fits(a) {
+                self.sparse = true;
+                return tree.factor(a);
+            }
+        }
         self.chol.factor(mass)
+    }
+
+    /// Whether the last factor is the tree's (M had its zeros).
+    pub fn is_sparse(&self) -> bool {
+        self.sparse
     }
 
     /// Makes room for an N×N inertia.
@@ -44,22 +73,36 @@ impl Inertia {
 
     /// M⁻¹ v.
     pub fn solve_vec(&self, v: &DVector<f64>) -> DVector<f64> {
-        self.chol.solve_vec(v)
+        let mut out = v.clone();
+        self.solve_in_place(out.as_mut_slice());
+        out
     }
 
     /// v ← M⁻¹ v.
     pub fn solve_in_place(&self, v: &mut [f64]) {
-        self.chol.solve_in_place(v)
+        match &self.tree {
+            Some(tree) if self.sparse => tree.solve_in_place(v),
+            _ => self.chol.solve_in_place(v),
+        }
+    }
+
+    /// v ← M⁻¹ v for the columns of N values stored one after the other in `data`.
+    pub fn solve_columns_in_place(&self, data: &mut [f64]) {
+        match &self.tree {
+            Some(tree) if self.sparse => tree.solve_columns_in_place(data),
+            _ => self.chol.solve_columns_in_place(data),
+        }
     }
 
     /// M⁻¹ B for every column of B (N×k).
-    pub fn solve_matrix(&self, b: DMatrix<f64>) -> DMatrix<f64> {
-        self.chol.solve_columns(b)
+    pub fn solve_matrix(&self, mut b: DMatrix<f64>) -> DMatrix<f64> {
+        self.solve_columns_in_place(b.as_mut_slice());
+        b
     }
 
     /// M⁻¹ Jᵀ for a task Jacobian J (m×N); returns N×m.
     pub fn solve_jt(&self, jac: &DMatrix<f64>) -> DMatrix<f64> {
-        self.chol.solve_columns(jac.transpose())
+        self.solve_matrix(jac.transpose())
     }
 }
 
@@ -187,7 +230,7 @@ impl Projector {
         p.start(jac.ncols(), jac.nrows());
         p.jac.copy_from_slice(jac.as_slice());
         p.minv_jt.copy_from_slice(jac.transpose().as_slice());
-        inertia.chol.solve_columns_in_place(&mut p.minv_jt);
+        inertia.solve_columns_in_place(&mut p.minv_jt);
         p.finish(tolerance);
         p
     }
@@ -438,7 +481,7 @@ pub fn contact_projection(
     for c in columns {
         ws.solved.extend_from_slice(c.as_slice());
     }
-    inertia.chol.solve_columns_in_place(&mut ws.solved);
+    inertia.solve_columns_in_place(&mut ws.solved);
     let minv_tau0 = column_of(&ws.solved, nd, dof);
     blocking.clear();
     let minv_tau0 = minv_tau0.as_slice();

@@ -7,6 +7,8 @@ use super::linalg::reserve_to;
 
 use super::contact_buffer::ContactBuffer;
 use super::nullspace::{Inertia, ProjectionWorkspace, Projector};
+use super::tree::TreePattern;
+use super::Structure;
 
 /// Buffers of one controller, kept between steps. Their contents carry no state: every
 /// step overwrites what it reads.
@@ -37,10 +39,15 @@ pub struct Workspace {
 }
 
 impl Workspace {
-    /// A workspace with room for a robot of `dof` joints and `links` links (at most one
-    /// contact per link): the steps then allocate nothing.
-    pub fn new(dof: usize, links: usize) -> Self {
+    /// A workspace with room for the robot of `structure` (at most one contact per link):
+    /// the steps then allocate nothing. Its inertia uses the tree pattern of the
+    /// structure's chains when they form one.
+    pub fn new(structure: &Structure) -> Self {
+        let (dof, links) = (structure.dof, structure.links());
         let mut ws = Self::default();
+        if let Some(pattern) = TreePattern::from_chains(dof, &structure.chains) {
+            ws.inertia = Inertia::for_tree(pattern);
+        }
         ws.inertia.reserve(dof);
         ws.contacts.reserve(links, dof);
         ws.sorted_contacts.reserve(links, dof);

@@ -1,0 +1,472 @@
+//! Cholesky factorisation of a kinematic tree's inertia without fill-in.
+//!
+//! The joint-space inertia M of a kinematic tree has M[i][j] = 0 unless one of the joints i,
+//! j is an ancestor of the other (MuJoCo fills only those entries). Factorised from the
+//! leaves to the root (`M = U Uᵀ`, U upper triangular, the order of MuJoCo's `mj_factorM`),
+//! the factor keeps that pattern: U[i][k] ≠ 0 only when i is k or one of its ancestors. For
+//! the 7-DOF arm with four 4-joint fingers that is 180 of the 276 entries of a dense
+//! triangle and about a third of its arithmetic; the dense factor from the root (arm-first)
+//! fills in every finger-to-finger block.
+//!
+//! Each joint's ancestors, root first, are stored with the joint, and the ancestors of its
+//! q-th ancestor are their first q entries: every update of the factorisation is a
+//! contiguous axpy over such a prefix. [`TreePattern::fits`] checks that a matrix has the
+//! pattern's zeros; the controller falls back to the dense [`super::linalg::Chol`] when it
+//! has not.
+use super::linalg::{reserve_to, LANES, LANE_DIM};
+
+/// The ancestors of every joint of a kinematic tree whose joints are numbered root first
+/// (every ancestor before its descendants, as MuJoCo numbers them).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TreePattern {
+    n: usize,
+    /// Joint k's entries are `start[k]..start[k + 1]` of `idx` (and of a factor's values).
+    start: Vec<usize>,
+    /// For each joint, its ancestors root first, then the joint itself.
+    idx: Vec<usize>,
+    /// Ranges of the column-major n×n lower triangle (below the diagonal) outside the
+    /// pattern, which [`TreePattern::fits`] checks for zeros.
+    off: Vec<(usize, usize)>,
+}
+
+impl TreePattern {
+    /// The pattern of `n` joints given kinematic chains (the joints from the base to a link,
+    /// root first, as [`super::Structure::chains`] holds them); `None` when they do not form
+    /// a tree numbered root first, or leave a joint out.
+    pub fn from_chains(n: usize, chains: &[Vec<usize>]) -> Option<Self> {
+        let mut ancestors: Vec<Option<&[usize]>> = vec![None; n];
+        for chain in chains {
+            for (k, &j) in chain.iter().enumerate() {
+                let prefix = &chain[..k];
+                let seen = ancestors.get_mut(j)?;
+                if seen.is_some_and(|s| s != prefix) {
+                    return None;
+                }
+                *seen = Some(prefix);
+            }
+        }
+        let mut start = Vec::with_capacity(n + 1);
+        let mut idx = Vec::new();
+        start.push(0);
+        for (k, anc) in ancestors.iter().enumerate() {
+            let anc = (*anc)?;
+            // Root first and numbered root first; the q-th ancestor's ancestors are the
+            // first q (so that every update stays inside the pattern).
+            let ordered = anc.windows(2).all(|w| w[0] < w[1]) && anc.last().is_none_or(|&a| a < k);
+            if !ordered {
+                return None;
+            }
+            for (q, &a) in anc.iter().enumerate() {
+                if ancestors[a]? != &anc[..q] {
+                    return None;
+                }
+            }
+            idx.extend_from_slice(anc);
+            idx.push(k);
+            start.push(idx.len());
+        }
+        // Below the diagonal of column j, the rows that are not descendants of j.
+        let mut off: Vec<(usize, usize)> = Vec::new();
+        for j in 0..n {
+            for i in j + 1..n {
+                if idx[start[i]..start[i + 1]].contains(&j) {
+                    continue;
+                }
+                let at = j * n + i;
+                match off.last_mut() {
+                    Some((s, len)) if *s + *len == at => *len += 1,
+                    _ => off.push((at, 1)),
+                }
+            }
+        }
+        Some(Self { n, start, idx, off })
+    }
+
+    /// Number of joints.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Entries of the factor (the diagonal included).
+    pub fn nonzeros(&self) -> usize {
+        self.idx.len()
+    }
+
+    /// Whether the n×n matrix stored column-major in `a` is zero below its diagonal outside
+    /// the pattern (its upper triangle is not read).
+    pub fn fits(&self, a: &[f64]) -> bool {
+        a.len() == self.n * self.n
+            && self
+                .off
+                .iter()
+                .all(|&(s, len)| a[s..s + len].iter().all(|&x| x == 0.0))
+    }
+}
+
+/// The factor U of `M = U Uᵀ` for a [`TreePattern`], refactorised in place from step to
+/// step.
+#[derive(Debug, Clone, Default)]
+pub struct TreeChol {
+    pattern: TreePattern,
+    /// Joint k's entries (at the pattern's positions): U[a][k] for its ancestors a, root
+    /// first, then U[k][k]. During the factorisation, row k of M's lower triangle.
+    val: Vec<f64>,
+    /// 1 / U[k][k].
+    inv_diag: Vec<f64>,
+}
+
+impl TreeChol {
+    /// An empty factor for `pattern`, with its buffers allocated.
+    pub fn new(pattern: TreePattern) -> Self {
+        let mut val = Vec::new();
+        reserve_to(&mut val, pattern.nonzeros());
+        let mut inv_diag = Vec::new();
+        reserve_to(&mut inv_diag, pattern.dim());
+        Self {
+            pattern,
+            val,
+            inv_diag,
+        }
+    }
+
+    /// The pattern.
+    pub fn pattern(&self) -> &TreePattern {
+        &self.pattern
+    }
+
+    /// Size n.
+    pub fn dim(&self) -> usize {
+        self.pattern.n
+    }
+
+    /// Factorises the lower triangle of the n×n matrix stored column-major in `a`, which
+    /// must have the pattern's zeros ([`TreePattern::fits`]); false when a pivot is not
+    /// positive or finite (then `self` holds no usable factor).
+    pub fn factor(&mut self, a: &[f64]) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { self.factor_avx2(a) };
+        }
+        self.factor_portable(a)
+    }
+
+    /// [`TreeChol::factor`] compiled for AVX2: wider registers, the same operations in the
+    /// same order (no fused multiply-add), so bit-identical results.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn factor_avx2(&mut self, a: &[f64]) -> bool {
+        self.factor_portable(a)
+    }
+
+    #[inline(always)]
+    fn factor_portable(&mut self, a: &[f64]) -> bool {
+        let TreePattern { n, start, idx, .. } = &self.pattern;
+        let n = *n;
+        debug_assert_eq!(a.len(), n * n);
+        // Row k of the lower triangle: (k, a) at a·n + k in column-major order.
+        self.val.clear();
+        for k in 0..n {
+            let cols = &idx[start[k]..start[k + 1]];
+            self.val.extend(cols.iter().map(|&c| a[c * n + k]));
+        }
+        self.inv_diag.clear();
+        self.inv_diag.resize(n, 0.0);
+        // Leaves first: eliminating joint k subtracts U[i][k] U[j][k] from M[i][j] for every
+        // pair of its ancestors j ≤ i, i.e. from the first q + 1 entries of the q-th
+        // ancestor's row.
+        for k in (0..n).rev() {
+            let (s, e) = (start[k], start[k + 1]);
+            let (head, tail) = self.val.split_at_mut(s);
+            let row = &mut tail[..e - s];
+            let p = row.len() - 1;
+            let d = row[p];
+            if !(d > 0.0) || !d.is_finite() {
+                return false;
+            }
+            let d = d.sqrt();
+            let inv = 1.0 / d;
+            self.inv_diag[k] = inv;
+            row[p] = d;
+            for x in &mut row[..p] {
+                *x *= inv;
+            }
+            for (q, &i) in idx[s..s + p].iter().enumerate() {
+                let target = &mut head[start[i]..start[i] + q + 1];
+                let f = row[q];
+                for (t, &u) in target.iter_mut().zip(&row[..=q]) {
+                    *t -= f * u;
+                }
+            }
+        }
+        true
+    }
+
+    /// Smallest squared pivot U[k][k]².
+    pub fn min_pivot(&self) -> f64 {
+        let start = &self.pattern.start;
+        (0..self.dim())
+            .map(|k| self.val[start[k + 1] - 1].powi(2))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Solves M x = b in place.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        let TreePattern { n, start, idx, .. } = &self.pattern;
+        let n = *n;
+        debug_assert_eq!(b.len(), n);
+        // U y = b, leaves first: y_k is final once its descendants are subtracted.
+        for k in (0..n).rev() {
+            let (s, e) = (start[k], start[k + 1] - 1);
+            let y = b[k] * self.inv_diag[k];
+            b[k] = y;
+            for (&a, &u) in idx[s..e].iter().zip(&self.val[s..e]) {
+                b[a] -= u * y;
+            }
+        }
+        // Uᵀ x = y, root first.
+        for k in 0..n {
+            let (s, e) = (start[k], start[k + 1] - 1);
+            let s = dot_gather(&self.val[s..e], &idx[s..e], b);
+            b[k] = (b[k] - s) * self.inv_diag[k];
+        }
+    }
+
+    /// M⁻¹ B in place for the columns of B stored one after the other in `data` (n values
+    /// each), [`LANES`] columns at a time; each column's arithmetic is that of
+    /// [`TreeChol::solve_in_place`], so the results are bit-identical to solving them one
+    /// by one.
+    pub fn solve_columns_in_place(&self, data: &mut [f64]) {
+        let n = self.dim();
+        if n == 0 {
+            return;
+        }
+        if n > LANE_DIM {
+            for col in data.chunks_exact_mut(n) {
+                self.solve_in_place(col);
+            }
+            return;
+        }
+        for group in data.chunks_mut(LANES * n) {
+            let mut x = [[0.0; LANES]; LANE_DIM];
+            let x = &mut x[..n];
+            for (l, col) in group.chunks_exact(n).enumerate() {
+                for (row, &v) in x.iter_mut().zip(col) {
+                    row[l] = v;
+                }
+            }
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor supports AVX2 (checked just above).
+                unsafe { self.solve_lanes_avx2(x) };
+            } else {
+                self.solve_lanes(x);
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            self.solve_lanes(x);
+            for (l, col) in group.chunks_exact_mut(n).enumerate() {
+                for (row, v) in x.iter().zip(col) {
+                    *v = row[l];
+                }
+            }
+        }
+    }
+
+    /// [`TreeChol::solve_lanes`] compiled for AVX2 (same operations, see
+    /// [`TreeChol::factor_avx2`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn solve_lanes_avx2(&self, x: &mut [[f64; LANES]]) {
+        self.solve_lanes(x)
+    }
+
+    /// M x = b for every lane of `x` (n rows), lane by lane the operations of
+    /// [`TreeChol::solve_in_place`].
+    #[inline(always)]
+    fn solve_lanes(&self, x: &mut [[f64; LANES]]) {
+        let TreePattern { n, start, idx, .. } = &self.pattern;
+        let n = *n;
+        for k in (0..n).rev() {
+            let (s, e) = (start[k], start[k + 1] - 1);
+            let inv = self.inv_diag[k];
+            let y: [f64; LANES] = std::array::from_fn(|l| x[k][l] * inv);
+            x[k] = y;
+            for (&a, &u) in idx[s..e].iter().zip(&self.val[s..e]) {
+                for (v, y) in x[a].iter_mut().zip(&y) {
+                    *v -= u * y;
+                }
+            }
+        }
+        for k in 0..n {
+            let (s, e) = (start[k], start[k + 1] - 1);
+            let mut acc = [0.0; LANES];
+            for (&a, &u) in idx[s..e].iter().zip(&self.val[s..e]) {
+                for (t, v) in acc.iter_mut().zip(&x[a]) {
+                    *t += u * v;
+                }
+            }
+            let inv = self.inv_diag[k];
+            for (v, t) in x[k].iter_mut().zip(&acc) {
+                *v = (*v - t) * inv;
+            }
+        }
+    }
+}
+
+/// Σ u[q] · x[idx[q]] in order from zero (the lanes of [`TreeChol::solve_lanes`] do the
+/// same).
+#[inline(always)]
+fn dot_gather(u: &[f64], idx: &[usize], x: &[f64]) -> f64 {
+    let mut acc = 0.0;
+    for (&a, &v) in idx.iter().zip(u) {
+        acc += v * x[a];
+    }
+    acc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    /// A 7-joint arm carrying four 4-joint fingers on its last link.
+    fn arm_and_hand() -> (usize, Vec<Vec<usize>>) {
+        let arm: Vec<usize> = (0..7).collect();
+        let mut chains: Vec<Vec<usize>> = (1..=7).map(|k| arm[..k].to_vec()).collect();
+        for f in 0..4 {
+            for s in 1..=4 {
+                let mut c = arm.clone();
+                c.extend((0..s).map(|q| 7 + 4 * f + q));
+                chains.push(c);
+            }
+        }
+        (23, chains)
+    }
+
+    /// A random SPD matrix with the zeros of `pattern`: B Bᵀ + I for a B with U's pattern.
+    fn tree_spd(pattern: &TreePattern, seed: usize) -> DMatrix<f64> {
+        let n = pattern.dim();
+        let mut b = DMatrix::zeros(n, n);
+        for k in 0..n {
+            for &a in &pattern.idx[pattern.start[k]..pattern.start[k + 1]] {
+                b[(a, k)] = (((a * 31 + k * 17 + seed * 7) % 23) as f64 / 23.0) - 0.4;
+            }
+        }
+        &b * b.transpose() + DMatrix::identity(n, n)
+    }
+
+    #[test]
+    fn patterns_of_trees_and_of_other_chains() {
+        let (n, chains) = arm_and_hand();
+        let p = TreePattern::from_chains(n, &chains).unwrap();
+        assert_eq!(p.nonzeros(), 7 * 8 / 2 + 4 * (8 + 9 + 10 + 11));
+        // Four fingers: below finger f's columns, the later fingers' rows.
+        let off: usize = p.off.iter().map(|r| r.1).sum();
+        assert_eq!(off, 4 * (12 + 8 + 4));
+        // A joint on no chain, a joint after its descendant, two different parents.
+        assert!(TreePattern::from_chains(3, &[vec![0, 1]]).is_none());
+        assert!(TreePattern::from_chains(2, &[vec![1, 0]]).is_none());
+        assert!(TreePattern::from_chains(3, &[vec![0, 2], vec![1, 2]]).is_none());
+        // Independent chains (the hand alone) are a forest.
+        let hand = TreePattern::from_chains(4, &[vec![0, 1], vec![2, 3]]).unwrap();
+        assert_eq!(hand.nonzeros(), 6);
+    }
+
+    #[test]
+    fn solves_tree_systems_and_rejects_others() {
+        let (n, chains) = arm_and_hand();
+        let p = TreePattern::from_chains(n, &chains).unwrap();
+        let a = tree_spd(&p, 1);
+        assert!(p.fits(a.as_slice()));
+        let mut dense = a.clone();
+        dense[(20, 9)] = 1e-3;
+        assert!(!p.fits(dense.as_slice()));
+        let mut c = TreeChol::new(p.clone());
+        assert!(c.factor(a.as_slice()));
+        let b = DVector::from_fn(n, |i, _| i as f64 - 7.5);
+        let mut x = b.clone();
+        c.solve_in_place(x.as_mut_slice());
+        assert!((&a * &x - &b).amax() < 1e-12);
+        let eig = a.clone().symmetric_eigen().eigenvalues;
+        let min = eig.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!((c.min_pivot() - min).abs() <= c.min_pivot() * 50.0 + 1e-12);
+        let mut bad = a.clone();
+        bad[(4, 4)] = -1.0;
+        assert!(!c.factor(bad.as_slice()));
+        bad[(4, 4)] = f64::NAN;
+        assert!(!c.factor(bad.as_slice()));
+    }
+
+    #[test]
+    fn lane_solves_are_bit_identical_to_single_solves() {
+        let (n, chains) = arm_and_hand();
+        let mut c = TreeChol::new(TreePattern::from_chains(n, &chains).unwrap());
+        assert!(c.factor(tree_spd(c.pattern(), 2).as_slice()));
+        for k in [1, 11, 12, 13, 25] {
+            let data: Vec<f64> = (0..n * k)
+                .map(|x| ((x * 7919) % 101) as f64 / 50.0 - 1.0)
+                .collect();
+            let mut single = data.clone();
+            for col in single.chunks_exact_mut(n) {
+                c.solve_in_place(col);
+            }
+            let mut all = data;
+            c.solve_columns_in_place(&mut all);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&all), bits(&single), "k {k}");
+        }
+    }
+
+    #[test]
+    fn avx2_and_portable_factors_are_bit_identical() {
+        let (n, chains) = arm_and_hand();
+        let mut c = TreeChol::new(TreePattern::from_chains(n, &chains).unwrap());
+        let a = tree_spd(c.pattern(), 3);
+        assert!(c.factor_portable(a.as_slice()));
+        let (val, inv) = (c.val.clone(), c.inv_diag.clone());
+        let data: Vec<f64> = (0..n * 12).map(|x| (x % 17) as f64 - 8.0).collect();
+        let mut lanes = [[0.0; LANES]; LANE_DIM];
+        for (l, col) in data.chunks_exact(n).enumerate() {
+            for (row, &v) in lanes.iter_mut().zip(col) {
+                row[l] = v;
+            }
+        }
+        let mut portable = lanes;
+        c.solve_lanes(&mut portable[..n]);
+        assert!(c.factor(a.as_slice()));
+        assert_eq!(c.val, val);
+        assert_eq!(c.inv_diag, inv);
+        let mut dispatched = data.clone();
+        c.solve_columns_in_place(&mut dispatched);
+        for (l, col) in dispatched.chunks_exact(n).enumerate() {
+            for (row, &v) in portable.iter().zip(col) {
+                assert_eq!(row[l].to_bits(), v.to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn the_inertia_uses_the_tree_factor_only_for_matrices_with_its_zeros() {
+        use crate::control::nullspace::Inertia;
+        let (n, chains) = arm_and_hand();
+        let pattern = TreePattern::from_chains(n, &chains).unwrap();
+        let tree = tree_spd(&pattern, 4);
+        let mut dense = tree.clone();
+        dense[(20, 9)] = 0.01;
+        dense[(9, 20)] = 0.01;
+        let mut inertia = Inertia::for_tree(pattern);
+        let b = DVector::from_fn(n, |i, _| (i % 5) as f64 - 2.0);
+        for (a, sparse) in [(&tree, true), (&dense, false), (&tree, true)] {
+            assert!(inertia.factor(a));
+            assert_eq!(inertia.is_sparse(), sparse);
+            let x = inertia.solve_vec(&b);
+            assert!((a * &x - &b).amax() < 1e-12);
+            let jt = DMatrix::from_fn(n, 3, |i, j| ((i + 2 * j) % 7) as f64 - 3.0);
+            let y = inertia.solve_matrix(jt.clone());
+            assert!((a * y - jt).amax() < 1e-11);
+        }
+        let mut singular = tree.clone();
+        singular[(22, 22)] = 0.0;
+        assert!(!inertia.factor(&singular));
+    }
+}
