@@ -177,17 +177,46 @@ impl Chol {
 
     #[inline(always)]
     fn solve_portable(&self, b: &mut [f64]) {
+        self.forward_portable(b);
+        self.backward_portable(b);
+    }
+
+    /// L y = b.
+    #[inline(always)]
+    fn forward_portable(&self, b: &mut [f64]) {
         let n = self.n;
-        // L y = b.
         for i in 0..n {
             let s = dot(&self.l[i * n..i * n + i], &b[..i]);
             b[i] = (b[i] - s) * self.inv_diag[i];
         }
-        // Lᵀ x = y.
+    }
+
+    /// Lᵀ x = y.
+    #[inline(always)]
+    fn backward_portable(&self, b: &mut [f64]) {
+        let n = self.n;
         for i in (0..n).rev() {
             let s = dot(&self.lt[i * n + i + 1..(i + 1) * n], &b[i + 1..n]);
             b[i] = (b[i] - s) * self.inv_diag[i];
         }
+    }
+
+    /// Solves Lᵀ x = b in place (the second half of [`Chol::solve_in_place`]).
+    pub fn backward_in_place(&self, b: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { self.backward_avx2(b) };
+        }
+        self.backward_portable(b)
+    }
+
+    /// [`Chol::backward_in_place`] compiled for AVX2 (same operations, see
+    /// [`Chol::factor_avx2`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn backward_avx2(&self, b: &mut [f64]) {
+        self.backward_portable(b)
     }
 
     /// A⁻¹ v.
@@ -206,6 +235,17 @@ impl Chol {
     /// A⁻¹ B in place for the columns of B stored one after the other in `data` (n values
     /// each), up to [`LANES`] columns at a time (see [`Chol::solve_selected_in_place`]).
     pub fn solve_columns_in_place(&self, data: &mut [f64]) {
+        self.columns_in_place(data, false);
+    }
+
+    /// L⁻¹ B in place for the columns of B stored one after the other in `data` (n values
+    /// each): the first half of [`Chol::solve_columns_in_place`], so that A⁻¹ = L⁻ᵀ L⁻¹
+    /// splits into the two.
+    pub fn forward_columns_in_place(&self, data: &mut [f64]) {
+        self.columns_in_place(data, true);
+    }
+
+    fn columns_in_place(&self, data: &mut [f64], forward_only: bool) {
         let n = self.n;
         if n == 0 {
             return;
@@ -215,7 +255,7 @@ impl Chol {
         while start < k {
             let count = (k - start).min(LANES);
             let cols: [usize; LANES] = std::array::from_fn(|l| start + l);
-            self.solve_group(data, &cols[..count]);
+            self.solve_group(data, &cols[..count], forward_only);
             start += count;
         }
     }
@@ -225,7 +265,7 @@ impl Chol {
     /// [`Chol::solve_in_place`], so the results are bit-identical to solving them one by one.
     pub fn solve_selected_in_place(&self, data: &mut [f64], cols: &[usize]) {
         for group in cols.chunks(LANES) {
-            self.solve_group(data, group);
+            self.solve_group(data, group, false);
         }
     }
 
@@ -234,12 +274,17 @@ impl Chol {
     /// operations across the columns (one register per group of four columns), with the same
     /// operations per column as [`dot`]. Systems larger than [`LANE_DIM`] are solved column
     /// by column.
-    fn solve_group(&self, data: &mut [f64], cols: &[usize]) {
+    fn solve_group(&self, data: &mut [f64], cols: &[usize], forward_only: bool) {
         debug_assert!(cols.len() <= LANES);
         let n = self.n;
         if n > LANE_DIM {
             for &c in cols {
-                self.solve_in_place(&mut data[c * n..(c + 1) * n]);
+                let col = &mut data[c * n..(c + 1) * n];
+                if forward_only {
+                    self.forward_portable(col);
+                } else {
+                    self.solve_in_place(col);
+                }
             }
             return;
         }
@@ -253,12 +298,12 @@ impl Chol {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            unsafe { self.solve_lanes_avx2(x) };
+            unsafe { self.solve_lanes_avx2(x, forward_only) };
         } else {
-            self.solve_lanes(x);
+            self.solve_lanes(x, forward_only);
         }
         #[cfg(not(target_arch = "x86_64"))]
-        self.solve_lanes(x);
+        self.solve_lanes(x, forward_only);
         for (l, &c) in cols.iter().enumerate() {
             for (row, v) in x.iter().zip(&mut data[c * n..(c + 1) * n]) {
                 *v = row[l];
@@ -269,13 +314,13 @@ impl Chol {
     /// [`Chol::solve_lanes`] compiled for AVX2 (same operations, see [`Chol::factor_avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn solve_lanes_avx2(&self, x: &mut [[f64; LANES]]) {
-        self.solve_lanes(x)
+    unsafe fn solve_lanes_avx2(&self, x: &mut [[f64; LANES]], forward_only: bool) {
+        self.solve_lanes(x, forward_only)
     }
 
-    /// L Lᵀ x = b for every lane of `x` (n rows).
+    /// L Lᵀ x = b for every lane of `x` (n rows), or L x = b only.
     #[inline(always)]
-    fn solve_lanes(&self, x: &mut [[f64; LANES]]) {
+    fn solve_lanes(&self, x: &mut [[f64; LANES]], forward_only: bool) {
         let n = self.n;
         for i in 0..n {
             let (done, rest) = x.split_at_mut(i);
@@ -284,6 +329,9 @@ impl Chol {
             for (v, s) in rest[0].iter_mut().zip(s) {
                 *v = (*v - s) * inv;
             }
+        }
+        if forward_only {
+            return;
         }
         for i in (0..n).rev() {
             let (head, done) = x.split_at_mut(i + 1);
@@ -330,6 +378,61 @@ fn lane_dot(row: &[f64], x: &[[f64; LANES]]) -> [f64; LANES] {
         }
     }
     std::array::from_fn(|l| (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]) + tail[l])
+}
+
+/// The Gram matrix `out = Yᵀ Y` of the k columns of n values stored one after the other in
+/// `data` (out k×k, column-major): every entry the four-accumulator [`dot`] of two columns,
+/// so that `out` is symmetric bit for bit. Up to [`LANES`] columns of Y are taken at a time
+/// as the lanes of a stack buffer (systems larger than [`LANE_DIM`] column by column).
+pub fn gram_into(data: &[f64], n: usize, out: &mut [f64]) {
+    let k = data.len().checked_div(n).unwrap_or(0);
+    debug_assert_eq!(out.len(), k * k);
+    if n == 0 {
+        out.fill(0.0);
+        return;
+    }
+    if n > LANE_DIM {
+        for r in 0..k {
+            for s in 0..k {
+                out[s * k + r] = dot(&data[r * n..(r + 1) * n], &data[s * n..(s + 1) * n]);
+            }
+        }
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (checked just above).
+        return unsafe { gram_lanes_avx2(data, n, k, out) };
+    }
+    gram_lanes(data, n, k, out)
+}
+
+/// [`gram_lanes`] compiled for AVX2 (same operations, see [`Chol::factor_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gram_lanes_avx2(data: &[f64], n: usize, k: usize, out: &mut [f64]) {
+    gram_lanes(data, n, k, out)
+}
+
+#[inline(always)]
+fn gram_lanes(data: &[f64], n: usize, k: usize, out: &mut [f64]) {
+    for b0 in (0..k).step_by(LANES) {
+        let w = LANES.min(k - b0);
+        let mut x = [[0.0; LANES]; LANE_DIM];
+        let x = &mut x[..n];
+        for l in 0..w {
+            let c = b0 + l;
+            for (row, &v) in x.iter_mut().zip(&data[c * n..(c + 1) * n]) {
+                row[l] = v;
+            }
+        }
+        for r in 0..k {
+            let g = lane_dot(&data[r * n..(r + 1) * n], x);
+            for (l, &v) in g[..w].iter().enumerate() {
+                out[(b0 + l) * k + r] = v;
+            }
+        }
+    }
 }
 
 /// `col_j[i] -= L[j + i][k] · L[j][k]` for the finished columns `k` of `ks` in turn (`done`
@@ -407,6 +510,40 @@ mod tests {
         let mut bad = a.clone();
         bad[(4, 4)] = -1.0;
         assert!(Chol::new(&bad).is_none());
+    }
+
+    #[test]
+    fn half_solves_compose_and_gram_matrices_are_symmetric_dots() {
+        for n in [1, 5, 23, 70] {
+            let b = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j * 11) % 13) as f64 / 13.0 - 0.45);
+            let a = &b * b.transpose() + DMatrix::identity(n, n) * 0.2;
+            let c = Chol::new(&a).unwrap();
+            for k in [1, 12, 13, 30] {
+                let data: Vec<f64> = (0..n * k)
+                    .map(|x| ((x * 7919) % 101) as f64 / 50.0 - 1.0)
+                    .collect();
+                let mut full = data.clone();
+                c.solve_columns_in_place(&mut full);
+                let mut half = data.clone();
+                c.forward_columns_in_place(&mut half);
+                let mut gram = vec![f64::NAN; k * k];
+                gram_into(&half, n, &mut gram);
+                for col in half.chunks_exact_mut(n) {
+                    c.backward_in_place(col);
+                }
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&half), bits(&full), "n {n}, k {k}");
+                // Yᵀ Y = Bᵀ A⁻¹ B.
+                let bm = DMatrix::from_column_slice(n, k, &data);
+                let expected = bm.transpose() * DMatrix::from_column_slice(n, k, &full);
+                let g = DMatrix::from_column_slice(k, k, &gram);
+                assert!(
+                    (&g - &expected).amax() < 1e-9 * expected.amax(),
+                    "n {n}, k {k}"
+                );
+                assert_eq!(bits(g.as_slice()), bits(g.transpose().as_slice()));
+            }
+        }
     }
 
     #[test]

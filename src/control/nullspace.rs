@@ -15,7 +15,7 @@
 //! [`Projector::apply`]) are thin shells around the same code.
 use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, DVectorViewMut, SymmetricEigen};
 
-use super::linalg::{nalgebra_dot, reserve_to, Chol};
+use super::linalg::{self, nalgebra_dot, reserve_to, Chol};
 use super::matmul;
 use super::tree::{TreeChol, TreePattern};
 
@@ -91,6 +91,26 @@ impl Inertia {
         match &self.tree {
             Some(tree) if self.sparse => tree.solve_columns_in_place(data),
             _ => self.chol.solve_columns_in_place(data),
+        }
+    }
+
+    /// v ← W⁻¹ v for the columns of N values stored one after the other in `data`, where
+    /// M = W Wᵀ is the factor (U for the tree, L for the dense one): then
+    /// `a M⁻¹ b = (W⁻¹ a) · (W⁻¹ b)` for any a and b, and each column's arithmetic is the
+    /// first half of [`Inertia::solve_in_place`]'s.
+    pub fn half_solve_columns_in_place(&self, data: &mut [f64]) {
+        match &self.tree {
+            Some(tree) if self.sparse => tree.forward_columns_in_place(data),
+            _ => self.chol.forward_columns_in_place(data),
+        }
+    }
+
+    /// v ← W⁻ᵀ v (the second half of [`Inertia::solve_in_place`], see
+    /// [`Inertia::half_solve_columns_in_place`]).
+    pub fn half_solve_t_in_place(&self, v: &mut [f64]) {
+        match &self.tree {
+            Some(tree) if self.sparse => tree.backward_in_place(v),
+            _ => self.chol.backward_in_place(v),
         }
     }
 
@@ -423,28 +443,43 @@ pub struct ProjectionWorkspace {
     /// Indices (into the list of undesired contacts) whose rows were added to J_τ0.
     pub blocking: Vec<usize>,
     /// The desired rows, τ_0 and the undesired rows, one column after the other, each
-    /// replaced by its M⁻¹.
+    /// replaced by W⁻¹ of it (M = W Wᵀ, see [`Inertia::half_solve_columns_in_place`]).
     solved: Vec<f64>,
-    /// The projector N_τ0.
-    pub projector: Projector,
-    /// M⁻¹ N τ_0.
+    /// Their Gram matrix (column-major): entry (r, s) is `x_r M⁻¹ x_s` for the columns r, s.
+    gram: Vec<f64>,
+    /// The columns of J_τ0's rows (into `solved` and `gram`).
+    task: Vec<usize>,
+    /// A = J_τ0 M⁻¹ J_τ0ᵀ (column-major).
+    a: Vec<f64>,
+    /// A⁺.
+    a_pinv: TaskInverse,
+    /// J_τ0 M⁻¹ τ_0.
+    task_acc: Vec<f64>,
+    /// λ = A⁺ J_τ0 M⁻¹ τ_0, so that N_τ0 τ_0 = τ_0 − J_τ0ᵀ λ.
+    lambda: Vec<f64>,
+    /// W⁻¹ N_τ0 τ_0, then M⁻¹ N_τ0 τ_0.
     minv_proj: Vec<f64>,
+    /// Undesired rows' J M⁻¹ N_τ0 τ_0.
+    pushes: Vec<f64>,
     /// Undesired rows found pushed in the last iteration.
     newly: Vec<usize>,
 }
 
-/// Column `c` of the column-major `data` with `rows` rows.
-fn column_of(data: &[f64], c: usize, rows: usize) -> DVectorView<'_, f64> {
-    DVectorView::from_slice(&data[c * rows..(c + 1) * rows], rows)
-}
-
 impl ProjectionWorkspace {
-    /// Makes room for up to `rows` contact rows on `dof` joints.
+    /// Makes room for up to `rows` contact rows on `dof` joints (only an ill-conditioned
+    /// task inertia then allocates, in its eigen-decomposition).
     pub fn reserve(&mut self, dof: usize, rows: usize) {
         reserve_to(&mut self.blocking, rows);
         reserve_to(&mut self.solved, (rows + 1) * dof);
-        self.projector.reserve(dof, rows);
+        reserve_to(&mut self.gram, (rows + 1) * (rows + 1));
+        reserve_to(&mut self.task, rows);
+        reserve_to(&mut self.a, rows * rows);
+        self.a_pinv.chol.reserve(rows);
+        reserve_to(&mut self.a_pinv.pinv, rows * rows);
+        reserve_to(&mut self.task_acc, rows);
+        reserve_to(&mut self.lambda, rows);
         reserve_to(&mut self.minv_proj, dof);
+        reserve_to(&mut self.pushes, rows);
         reserve_to(&mut self.newly, rows);
     }
 }
@@ -455,7 +490,13 @@ impl ProjectionWorkspace {
 /// is repeated on the projected torques until none is pushed, which makes Eq. 9 hold for
 /// the torques actually applied.
 ///
-/// N_τ0 τ_0 goes to `projected` (N entries); N_τ0 and the blocking rows stay in `ws`.
+/// Every product `a M⁻¹ b` it needs is a dot product of half-solved vectors
+/// (`(W⁻¹ a) · (W⁻¹ b)`, M = W Wᵀ): one half solve of the desired rows, τ_0 and the
+/// undesired rows, then their Gram matrix, gives the task inertias J_τ0 M⁻¹ J_τ0ᵀ, the task
+/// accelerations J_τ0 M⁻¹ τ_0 and every undesired row's test, for every iteration. Only the
+/// slack of the iterated test needs M⁻¹ N_τ0 τ_0 itself, and only when a row may be pushed.
+///
+/// N_τ0 τ_0 goes to `projected` (N entries); the blocking rows and λ stay in `ws`.
 #[allow(clippy::too_many_arguments)]
 pub fn contact_projection(
     desired_rows: &[DVector<f64>],
@@ -467,12 +508,11 @@ pub fn contact_projection(
     ws: &mut ProjectionWorkspace,
     projected: &mut DVector<f64>,
 ) {
-    let blocking = &mut ws.blocking;
     let dof = tau0.len();
     let (nd, nu) = (desired_rows.len(), undesired_rows.len());
-    // M⁻¹ of every desired row, of τ_0 and of every undesired row, in one multi-column
-    // solve (up to `LANES` columns in a pass cost little more than the desired ones alone):
-    // the iterations below only recombine them.
+    // Columns: the desired rows 0..nd, τ_0 at nd, the undesired rows after it.
+    let t0 = nd;
+    let k = nd + 1 + nu;
     let columns = desired_rows
         .iter()
         .chain(std::iter::once(tau0))
@@ -481,45 +521,82 @@ pub fn contact_projection(
     for c in columns {
         ws.solved.extend_from_slice(c.as_slice());
     }
-    inertia.solve_columns_in_place(&mut ws.solved);
-    let minv_tau0 = column_of(&ws.solved, nd, dof);
+    inertia.half_solve_columns_in_place(&mut ws.solved);
+    ws.gram.resize(k * k, 0.0);
+    linalg::gram_into(&ws.solved, dof, &mut ws.gram);
+    let gram = &ws.gram;
+    let g = |r: usize, s: usize| gram[s * k + r];
+    let undesired_col = |i: usize| nd + 1 + i;
+    let blocking = &mut ws.blocking;
     blocking.clear();
-    let minv_tau0 = minv_tau0.as_slice();
-    blocking
-        .extend((0..nu).filter(|&i| nalgebra_dot(undesired_rows[i].as_slice(), minv_tau0) > 0.0));
+    blocking.extend((0..nu).filter(|&i| g(undesired_col(i), t0) > 0.0));
     loop {
-        let solved = &ws.solved;
-        let column = |c: usize| column_of(solved, c, dof);
-        let minv_tau0 = column(nd);
-        let p = &mut ws.projector;
-        p.start(dof, nd + blocking.len());
-        for (r, row) in desired_rows.iter().enumerate() {
-            p.set_row(r, row.as_slice(), column(r).as_slice());
+        ws.task.clear();
+        ws.task.extend(0..nd);
+        ws.task.extend(blocking.iter().map(|&i| undesired_col(i)));
+        let m = ws.task.len();
+        ws.lambda.clear();
+        ws.lambda.resize(m, 0.0);
+        if m > 0 {
+            ws.a.clear();
+            for &s in &ws.task {
+                ws.a.extend(ws.task.iter().map(|&r| g(r, s)));
+            }
+            ws.task_acc.clear();
+            ws.task_acc.extend(ws.task.iter().map(|&r| g(r, t0)));
+            ws.a_pinv.decide(&ws.a, m, tolerance);
+            ws.a_pinv.apply_to(&ws.task_acc, &mut ws.lambda);
         }
-        for (r, &i) in blocking.iter().enumerate() {
-            let minv_row = column(nd + 1 + i);
-            p.set_row(nd + r, undesired_rows[i].as_slice(), minv_row.as_slice());
+        // N_τ0 τ_0 = τ_0 − J_τ0ᵀ λ.
+        let out = projected.as_mut_slice();
+        out.copy_from_slice(tau0.as_slice());
+        let rows = desired_rows
+            .iter()
+            .chain(blocking.iter().map(|&i| &undesired_rows[i]));
+        for (row, &l) in rows.zip(&ws.lambda) {
+            for (o, x) in out.iter_mut().zip(row.iter()) {
+                *o -= x * l;
+            }
         }
-        p.finish(tolerance);
-        p.apply_into(tau0.as_slice(), projected.as_mut_slice());
         if !iterate {
             return;
         }
-        // M⁻¹ N τ_0 = M⁻¹ τ_0 − M⁻¹ Jᵀ λ.
-        ws.minv_proj.resize(dof, 0.0);
-        p.acceleration_into(&mut ws.minv_proj);
-        for (x, t) in ws.minv_proj.iter_mut().zip(minv_tau0.iter()) {
-            *x = t - *x;
+        // Each other undesired row's J M⁻¹ N_τ0 τ_0 = J M⁻¹ τ_0 − Σ_r (J M⁻¹ J_rᵀ) λ_r.
+        ws.pushes.clear();
+        ws.pushes.extend((0..nu).map(|i| {
+            let c = undesired_col(i);
+            let along: f64 = ws
+                .task
+                .iter()
+                .zip(&ws.lambda)
+                .map(|(&r, l)| g(c, r) * l)
+                .sum();
+            g(c, t0) - along
+        }));
+        let candidate = |i: usize| !blocking.contains(&i) && ws.pushes[i] > 0.0;
+        if !(0..nu).any(candidate) {
+            return;
         }
+        // A small positive slack keeps round-off from re-adding rows forever: relative to
+        // M⁻¹ N_τ0 τ_0 = W⁻ᵀ (W⁻¹ τ_0 − Σ_r W⁻¹ J_rᵀ λ_r).
+        ws.minv_proj.clear();
+        ws.minv_proj
+            .extend_from_slice(&ws.solved[t0 * dof..(t0 + 1) * dof]);
+        for (&r, &l) in ws.task.iter().zip(&ws.lambda) {
+            let col = &ws.solved[r * dof..(r + 1) * dof];
+            for (x, y) in ws.minv_proj.iter_mut().zip(col) {
+                *x -= y * l;
+            }
+        }
+        inertia.half_solve_t_in_place(&mut ws.minv_proj);
         let minv_proj = DVectorView::from_slice(&ws.minv_proj, dof);
-        // A small positive slack keeps round-off from re-adding rows forever.
         let scale = minv_proj.amax().max(f64::MIN_POSITIVE);
         ws.newly.clear();
-        ws.newly
-            .extend((0..nu).filter(|i| !blocking.contains(i)).filter(|&i| {
-                let row = undesired_rows[i].as_slice();
-                nalgebra_dot(row, minv_proj.as_slice()) > 1e-12 * scale * undesired_rows[i].amax()
-            }));
+        ws.newly.extend(
+            (0..nu)
+                .filter(|&i| candidate(i))
+                .filter(|&i| ws.pushes[i] > 1e-12 * scale * undesired_rows[i].amax()),
+        );
         if ws.newly.is_empty() {
             return;
         }

@@ -212,11 +212,16 @@ impl TreeChol {
 
     /// Solves M x = b in place.
     pub fn solve_in_place(&self, b: &mut [f64]) {
+        self.forward_in_place(b);
+        self.backward_in_place(b);
+    }
+
+    /// Solves U y = b in place (the first half of [`TreeChol::solve_in_place`]).
+    pub fn forward_in_place(&self, b: &mut [f64]) {
         let TreePattern { n, start, idx, .. } = &self.pattern;
-        let n = *n;
-        debug_assert_eq!(b.len(), n);
-        // U y = b, leaves first: y_k is final once its descendants are subtracted.
-        for k in (0..n).rev() {
+        debug_assert_eq!(b.len(), *n);
+        // Leaves first: y_k is final once its descendants are subtracted.
+        for k in (0..*n).rev() {
             let (s, e) = (start[k], start[k + 1] - 1);
             let y = b[k] * self.inv_diag[k];
             b[k] = y;
@@ -224,8 +229,14 @@ impl TreeChol {
                 b[a] -= u * y;
             }
         }
-        // Uᵀ x = y, root first.
-        for k in 0..n {
+    }
+
+    /// Solves Uᵀ x = y in place (the second half of [`TreeChol::solve_in_place`]).
+    pub fn backward_in_place(&self, b: &mut [f64]) {
+        let TreePattern { n, start, idx, .. } = &self.pattern;
+        debug_assert_eq!(b.len(), *n);
+        // Root first.
+        for k in 0..*n {
             let (s, e) = (start[k], start[k + 1] - 1);
             let s = dot_gather(&self.val[s..e], &idx[s..e], b);
             b[k] = (b[k] - s) * self.inv_diag[k];
@@ -237,13 +248,26 @@ impl TreeChol {
     /// [`TreeChol::solve_in_place`], so the results are bit-identical to solving them one
     /// by one.
     pub fn solve_columns_in_place(&self, data: &mut [f64]) {
+        self.columns_in_place(data, false);
+    }
+
+    /// U⁻¹ B in place for the columns of B (see [`TreeChol::solve_columns_in_place`]), each
+    /// bit-identical to [`TreeChol::forward_in_place`]: M⁻¹ = U⁻ᵀ U⁻¹ splits into the two.
+    pub fn forward_columns_in_place(&self, data: &mut [f64]) {
+        self.columns_in_place(data, true);
+    }
+
+    fn columns_in_place(&self, data: &mut [f64], forward_only: bool) {
         let n = self.dim();
         if n == 0 {
             return;
         }
         if n > LANE_DIM {
             for col in data.chunks_exact_mut(n) {
-                self.solve_in_place(col);
+                self.forward_in_place(col);
+                if !forward_only {
+                    self.backward_in_place(col);
+                }
             }
             return;
         }
@@ -258,12 +282,12 @@ impl TreeChol {
             #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the processor supports AVX2 (checked just above).
-                unsafe { self.solve_lanes_avx2(x) };
+                unsafe { self.solve_lanes_avx2(x, forward_only) };
             } else {
-                self.solve_lanes(x);
+                self.solve_lanes(x, forward_only);
             }
             #[cfg(not(target_arch = "x86_64"))]
-            self.solve_lanes(x);
+            self.solve_lanes(x, forward_only);
             for (l, col) in group.chunks_exact_mut(n).enumerate() {
                 for (row, v) in x.iter().zip(col) {
                     *v = row[l];
@@ -276,14 +300,14 @@ impl TreeChol {
     /// [`TreeChol::factor_avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn solve_lanes_avx2(&self, x: &mut [[f64; LANES]]) {
-        self.solve_lanes(x)
+    unsafe fn solve_lanes_avx2(&self, x: &mut [[f64; LANES]], forward_only: bool) {
+        self.solve_lanes(x, forward_only)
     }
 
-    /// M x = b for every lane of `x` (n rows), lane by lane the operations of
-    /// [`TreeChol::solve_in_place`].
+    /// M x = b (or U x = b only) for every lane of `x` (n rows), lane by lane the
+    /// operations of [`TreeChol::solve_in_place`].
     #[inline(always)]
-    fn solve_lanes(&self, x: &mut [[f64; LANES]]) {
+    fn solve_lanes(&self, x: &mut [[f64; LANES]], forward_only: bool) {
         let TreePattern { n, start, idx, .. } = &self.pattern;
         let n = *n;
         for k in (0..n).rev() {
@@ -296,6 +320,9 @@ impl TreeChol {
                     *v -= u * y;
                 }
             }
+        }
+        if forward_only {
+            return;
         }
         for k in 0..n {
             let (s, e) = (start[k], start[k + 1] - 1);
@@ -410,10 +437,16 @@ mod tests {
             for col in single.chunks_exact_mut(n) {
                 c.solve_in_place(col);
             }
-            let mut all = data;
+            let mut all = data.clone();
             c.solve_columns_in_place(&mut all);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&all), bits(&single), "k {k}");
+            let mut half = data;
+            c.forward_columns_in_place(&mut half);
+            for col in half.chunks_exact_mut(n) {
+                c.backward_in_place(col);
+            }
+            assert_eq!(bits(&half), bits(&single), "k {k}");
         }
     }
 
@@ -432,7 +465,7 @@ mod tests {
             }
         }
         let mut portable = lanes;
-        c.solve_lanes(&mut portable[..n]);
+        c.solve_lanes(&mut portable[..n], false);
         assert!(c.factor(a.as_slice()));
         assert_eq!(c.val, val);
         assert_eq!(c.inv_diag, inv);
