@@ -288,8 +288,19 @@ impl Chol {
             }
             return;
         }
-        let mut x = [[0.0; LANES]; LANE_DIM];
-        let x = &mut x[..n];
+        with_lanes(n, |x| self.solve_lanes_of(data, cols, forward_only, x));
+    }
+
+    /// [`Chol::solve_group`] in the lane buffer `x` (n rows, zeroed).
+    #[inline(always)]
+    fn solve_lanes_of(
+        &self,
+        data: &mut [f64],
+        cols: &[usize],
+        forward_only: bool,
+        x: &mut [[f64; LANES]],
+    ) {
+        let n = self.n;
         for (l, &c) in cols.iter().enumerate() {
             for (row, &v) in x.iter_mut().zip(&data[c * n..(c + 1) * n]) {
                 row[l] = v;
@@ -356,6 +367,21 @@ pub const LANES: usize = 12;
 /// Largest system solved lane-wise (its buffer, `LANE_DIM × LANES` values, is on the stack).
 pub const LANE_DIM: usize = 64;
 
+/// Runs `f` on a zeroed lane buffer of `n` ≤ [`LANE_DIM`] rows on the stack, of 24 rows
+/// when that is enough (zeroing all [`LANE_DIM`] rows, 6 KB, took as many instructions as
+/// the solve of the 23-joint robot's columns).
+#[inline(always)]
+pub(crate) fn with_lanes<T>(n: usize, f: impl FnOnce(&mut [[f64; LANES]]) -> T) -> T {
+    debug_assert!(n <= LANE_DIM);
+    if n <= 24 {
+        let mut x = [[0.0; LANES]; 24];
+        f(&mut x[..n])
+    } else {
+        let mut x = [[0.0; LANES]; LANE_DIM];
+        f(&mut x[..n])
+    }
+}
+
 /// [`dot`] of `row` with each lane of `x` (as many rows as `row` has entries): per lane the
 /// same products, accumulators and sums in the same order.
 #[inline(always)]
@@ -399,38 +425,54 @@ pub fn gram_into(data: &[f64], n: usize, out: &mut [f64]) {
         }
         return;
     }
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor supports AVX2 (checked just above).
-        return unsafe { gram_lanes_avx2(data, n, k, out) };
+    for b0 in (0..k).step_by(LANES) {
+        with_lanes(n, |x| {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor supports AVX2 (checked just above).
+                return unsafe { gram_block_avx2(data, n, k, b0, out, x) };
+            }
+            gram_block(data, n, k, b0, out, x)
+        });
     }
-    gram_lanes(data, n, k, out)
 }
 
-/// [`gram_lanes`] compiled for AVX2 (same operations, see [`Chol::factor_avx2`]).
+/// [`gram_block`] compiled for AVX2 (same operations, see [`Chol::factor_avx2`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn gram_lanes_avx2(data: &[f64], n: usize, k: usize, out: &mut [f64]) {
-    gram_lanes(data, n, k, out)
+unsafe fn gram_block_avx2(
+    data: &[f64],
+    n: usize,
+    k: usize,
+    b0: usize,
+    out: &mut [f64],
+    x: &mut [[f64; LANES]],
+) {
+    gram_block(data, n, k, b0, out, x)
 }
 
+/// The columns b0.. (up to [`LANES`]) of [`gram_into`]'s matrix, in the lane buffer `x`
+/// (n rows, zeroed).
 #[inline(always)]
-fn gram_lanes(data: &[f64], n: usize, k: usize, out: &mut [f64]) {
-    for b0 in (0..k).step_by(LANES) {
-        let w = LANES.min(k - b0);
-        let mut x = [[0.0; LANES]; LANE_DIM];
-        let x = &mut x[..n];
-        for l in 0..w {
-            let c = b0 + l;
-            for (row, &v) in x.iter_mut().zip(&data[c * n..(c + 1) * n]) {
-                row[l] = v;
-            }
+fn gram_block(
+    data: &[f64],
+    n: usize,
+    k: usize,
+    b0: usize,
+    out: &mut [f64],
+    x: &mut [[f64; LANES]],
+) {
+    let w = LANES.min(k - b0);
+    for l in 0..w {
+        let c = b0 + l;
+        for (row, &v) in x.iter_mut().zip(&data[c * n..(c + 1) * n]) {
+            row[l] = v;
         }
-        for r in 0..k {
-            let g = lane_dot(&data[r * n..(r + 1) * n], x);
-            for (l, &v) in g[..w].iter().enumerate() {
-                out[(b0 + l) * k + r] = v;
-            }
+    }
+    for r in 0..k {
+        let g = lane_dot(&data[r * n..(r + 1) * n], x);
+        for (l, &v) in g[..w].iter().enumerate() {
+            out[(b0 + l) * k + r] = v;
         }
     }
 }

@@ -13,7 +13,7 @@
 //! contiguous axpy over such a prefix. [`TreePattern::fits`] checks that a matrix has the
 //! pattern's zeros; the controller falls back to the dense [`super::linalg::Chol`] when it
 //! has not.
-use super::linalg::{reserve_to, LANES, LANE_DIM};
+use super::linalg::{reserve_to, with_lanes, LANES, LANE_DIM};
 
 /// The ancestors of every joint of a kinematic tree whose joints are numbered root first
 /// (every ancestor before its descendants, as MuJoCo numbers them).
@@ -272,26 +272,32 @@ impl TreeChol {
             return;
         }
         for group in data.chunks_mut(LANES * n) {
-            let mut x = [[0.0; LANES]; LANE_DIM];
-            let x = &mut x[..n];
-            for (l, col) in group.chunks_exact(n).enumerate() {
-                for (row, &v) in x.iter_mut().zip(col) {
-                    row[l] = v;
-                }
+            with_lanes(n, |x| self.group_in_place(group, forward_only, x));
+        }
+    }
+
+    /// Up to [`LANES`] columns of [`TreeChol::columns_in_place`] in the lane buffer `x` (n
+    /// rows, zeroed).
+    #[inline(always)]
+    fn group_in_place(&self, group: &mut [f64], forward_only: bool, x: &mut [[f64; LANES]]) {
+        let n = self.dim();
+        for (l, col) in group.chunks_exact(n).enumerate() {
+            for (row, &v) in x.iter_mut().zip(col) {
+                row[l] = v;
             }
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the processor supports AVX2 (checked just above).
-                unsafe { self.solve_lanes_avx2(x, forward_only) };
-            } else {
-                self.solve_lanes(x, forward_only);
-            }
-            #[cfg(not(target_arch = "x86_64"))]
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            unsafe { self.solve_lanes_avx2(x, forward_only) };
+        } else {
             self.solve_lanes(x, forward_only);
-            for (l, col) in group.chunks_exact_mut(n).enumerate() {
-                for (row, v) in x.iter().zip(col) {
-                    *v = row[l];
-                }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.solve_lanes(x, forward_only);
+        for (l, col) in group.chunks_exact_mut(n).enumerate() {
+            for (row, v) in x.iter().zip(col) {
+                *v = row[l];
             }
         }
     }
