@@ -143,21 +143,32 @@ fn check_vec(field: &'static str, v: &DVector<f64>, n: usize) -> Result<(), Cont
 
 /// True when no entry is NaN or infinite. An entry is not finite when all its exponent bits
 /// are set: adding one to its exponent field then carries into the sign bit. The carries are
-/// or-ed eight entries at a time, without a branch or a dependency chain through
-/// floating-point adds (the check runs over every matrix of the input each step).
+/// or-ed together in vector lanes (four entries per AVX2 operation), without a branch or a
+/// dependency chain through floating-point adds (the check runs over every matrix of the
+/// input each step).
 fn all_finite(xs: &[f64]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (checked just above).
+        return unsafe { all_finite_avx2(xs) };
+    }
+    all_finite_portable(xs)
+}
+
+/// [`all_finite`] compiled for AVX2: four entries per integer operation instead of two.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn all_finite_avx2(xs: &[f64]) -> bool {
+    all_finite_portable(xs)
+}
+
+#[inline(always)]
+fn all_finite_portable(xs: &[f64]) -> bool {
     const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
     const EXPONENT_ONE: u64 = 0x0010_0000_0000_0000;
     let carry = |x: &f64| (x.to_bits() & EXPONENT) + EXPONENT_ONE;
-    let mut chunks = xs.chunks_exact(8);
-    let mut lanes = [0u64; 8];
-    for c in &mut chunks {
-        for (l, x) in lanes.iter_mut().zip(c) {
-            *l |= carry(x);
-        }
-    }
-    let tail = chunks.remainder().iter().fold(0, |acc, x| acc | carry(x));
-    lanes.iter().fold(tail, |acc, l| acc | l) >> 63 == 0
+    // A plain fold: the compiler splits the or-reduction into vector lanes itself.
+    xs.iter().fold(0, |acc, x| acc | carry(x)) >> 63 == 0
 }
 
 /// `out = jacᵀ v` for a 3×N Jacobian, entry by entry as nalgebra's `tr_mul_to` computes it
@@ -553,7 +564,7 @@ impl Controller {
 
 #[cfg(test)]
 mod tests {
-    use super::{all_finite, transpose_times_3};
+    use super::{all_finite, all_finite_portable, transpose_times_3};
     use nalgebra::{DMatrix, DVector, Vector3};
 
     #[test]
@@ -584,11 +595,13 @@ mod tests {
         for len in [0, 1, 7, 8, 9, 23, 64] {
             let v: Vec<f64> = (0..len).map(|i| finite[i % finite.len()]).collect();
             assert!(all_finite(&v), "length {len}");
+            assert!(all_finite_portable(&v), "length {len}");
             for pos in 0..len {
                 for bad in [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                     let mut w = v.clone();
                     w[pos] = bad;
                     assert!(!all_finite(&w), "length {len}, {bad} at {pos}");
+                    assert!(!all_finite_portable(&w), "length {len}, {bad} at {pos}");
                 }
             }
         }
