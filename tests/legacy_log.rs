@@ -3,7 +3,8 @@
 //! before the binary channels; regenerate with a build of that era:
 //! `palpate run exp1 --seed 0 --duration 0.5 --log-dynamics --out data/legacy/exp1-json.mcap`)
 //! reads, summarises, replays, re-simulates, diffs, reconstructs, exports and indexes, and
-//! its re-simulation in today's format carries the same steps bit for bit.
+//! its re-simulation in today's format carries the same steps up to the round-off of the
+//! controller's later rewrites (the same sets and phases at every step).
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -60,24 +61,43 @@ fn a_json_era_log_replays_resimulates_diffs_and_summarises_like_its_rerun() {
     let old = legacy();
     let old = old.to_str().unwrap();
 
+    // The log was written before the tree-ordered factor of M and the half-solved
+    // Algorithm 1 changed the controller's rounding (it cannot be rewritten: no build writes
+    // format 1 any more): its torques replay within round-off.
     let replay = json(&palpate(
         d,
-        &["replay", old, "--check", "--json", "--quiet"],
+        &[
+            "replay",
+            old,
+            "--check",
+            "--tolerance",
+            "1e-12",
+            "--json",
+            "--quiet",
+        ],
     ));
     assert_eq!(replay["steps"], 500, "{replay}");
 
-    // Re-simulated into today's format: the same steps, bit for bit.
+    // Re-simulated into today's format: the same steps up to that round-off (the same sets
+    // and phases at every step).
     let resim = json(&palpate(
         d,
         &["resim", old, "--out", "new.mcap", "--json", "--quiet"],
     ));
-    assert_eq!(resim["identical_steps"], true, "{resim}");
     assert_eq!(LogReader::open(d.join("new.mcap")).unwrap().log_format(), 2);
     let diff = json(&palpate(d, &["diff", old, "new.mcap", "--json"]));
-    assert_eq!(diff["identical_steps"], true);
     assert_eq!(diff["steps"], serde_json::json!([500, 500]));
+    for report in [&resim["diff"], &diff] {
+        for f in report["fields"].as_array().unwrap() {
+            let max = f["max_abs"].as_f64().unwrap();
+            let exact =
+                ["t", "sets", "phase", "object_pos"].contains(&f["field"].as_str().unwrap());
+            let bound = if exact { 0.0 } else { 1e-9 };
+            assert!(max <= bound, "{f}");
+        }
+    }
 
-    // The same per-run figures and per-step table from both formats.
+    // The same per-run figures and per-step table from both formats, up to round-off.
     let summary = |log: &str| {
         let mut s = json(&palpate(d, &["summary", log, "--json"]));
         s.as_object_mut().unwrap().remove("wall_time_s");
@@ -86,11 +106,39 @@ fn a_json_era_log_replays_resimulates_diffs_and_summarises_like_its_rerun() {
     };
     let old_summary = summary(old);
     assert_eq!(old_summary["steps"], 500);
-    assert_eq!(old_summary, summary("new.mcap"));
-    let export = |log: &str| palpate(d, &["export", log]).stdout;
-    let table = export(old);
-    assert_eq!(String::from_utf8_lossy(&table).lines().count(), 501);
-    assert_eq!(table, export("new.mcap"));
+    assert_close(&old_summary, &summary("new.mcap"));
+    let export = |log: &str| String::from_utf8(palpate(d, &["export", log]).stdout).unwrap();
+    let (table, new_table) = (export(old), export("new.mcap"));
+    assert_eq!(table.lines().count(), 501);
+    for (a, b) in table.lines().zip(new_table.lines()) {
+        let (a, b): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(&b) {
+            match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(x), Ok(y)) => assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{x} vs {y}"),
+                _ => assert_eq!(x, y),
+            }
+        }
+    }
+}
+
+/// Equal JSON values, numbers within a relative 1e-9.
+fn assert_close(a: &Value, b: &Value) {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{x} vs {y}");
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len());
+            x.iter().zip(y).for_each(|(x, y)| assert_close(x, y));
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>());
+            x.iter().for_each(|(k, v)| assert_close(v, &y[k]));
+        }
+        _ => assert_eq!(a, b),
+    }
 }
 
 #[test]
