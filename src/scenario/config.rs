@@ -23,7 +23,7 @@ pub struct LogOptions {
     /// step, as does [`Self::log_dynamics`]). Everything else (the replay's inputs q, q̇,
     /// contacts and object, the commanded τ, sets, phase, guard) is on every step, and
     /// `palpate replay --out` recomputes the derived quantities of every step exactly.
-    /// Nearly halves the log.
+    /// A 50 s Exp 1 log is 62 MB instead of 99 MB with every step.
     pub derived_every: u32,
 }
 
