@@ -605,27 +605,37 @@ fn the_null_space_property_holds_offline_for_undesired_contacts() {
     );
 }
 
-#[test]
-fn gravity_torques_are_the_bias_at_rest_and_hold_the_robot() {
-    // τ_g = −Σ m_b J_bᵀ g equals MuJoCo's bias torque b(q, 0) at zero velocity, at any
-    // posture; and applying it keeps a robot at rest (the hold of a gravity-compensated
-    // device).
-    let world = World::with_object(
+/// The Allegro robot with a sphere out of its reach.
+fn robot_beside_a_far_sphere() -> World {
+    World::with_object(
         HandKind::Allegro,
         "sphere",
         [2.0, 0.0, 0.3],
         [1.0, 0.0, 0.0, 0.0],
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// Joint positions drawn uniformly within each joint's limits.
+fn random_posture(robot: &RobotSpec, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<f64> {
+    robot
+        .joints
+        .iter()
+        .map(|j| j.lower + (j.upper - j.lower) * rand::Rng::gen::<f64>(rng))
+        .collect()
+}
+
+#[test]
+fn gravity_torques_are_the_bias_at_rest_and_hold_the_robot() {
+    // τ_g = −Σ m_b J_bᵀ g equals MuJoCo's bias torque b(q, 0) at zero velocity, at any
+    // posture; and applying it keeps a robot at rest (the hold of a gravity-compensated
+    // device).
+    let world = robot_beside_a_far_sphere();
     let robot = world.robot.clone();
     let mut sim = Sim::new(world.load().unwrap(), robot.clone(), SkinOptions::default()).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     for _ in 0..5 {
-        let q: Vec<f64> = robot
-            .joints
-            .iter()
-            .map(|j| j.lower + (j.upper - j.lower) * rand::Rng::gen::<f64>(&mut rng))
-            .collect();
+        let q = random_posture(&robot, &mut rng);
         sim.set_state(0.0, &q, &vec![0.0; q.len()]).unwrap();
         let g = sim.gravity_torques();
         let bias = sim.control_input(&[], &[]).bias;
@@ -661,13 +671,7 @@ fn the_replays_model_evaluation_gives_the_runs_bits() {
     // MuJoCo's full `mj_step1` and a fresh input. At random states, with the contacts and
     // desired links changing in number from one evaluation to the next (storage grown,
     // shrunk, regrown), both inputs are equal bit for bit.
-    let world = World::with_object(
-        HandKind::Allegro,
-        "sphere",
-        [2.0, 0.0, 0.3],
-        [1.0, 0.0, 0.0, 0.0],
-    )
-    .unwrap();
+    let world = robot_beside_a_far_sphere();
     let robot = world.robot.clone();
     let mut full = Sim::new(world.load().unwrap(), robot.clone(), SkinOptions::default()).unwrap();
     let mut kin =
@@ -676,11 +680,7 @@ fn the_replays_model_evaluation_gives_the_runs_bits() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let links = robot.links.len();
     for (k, n_contacts) in [3usize, 11, 0, 5, 11].into_iter().enumerate() {
-        let q: Vec<f64> = robot
-            .joints
-            .iter()
-            .map(|j| j.lower + (j.upper - j.lower) * rand::Rng::gen::<f64>(&mut rng))
-            .collect();
+        let q = random_posture(&robot, &mut rng);
         let qd: Vec<f64> = (0..q.len())
             .map(|_| rand::Rng::gen_range(&mut rng, -2.0..2.0))
             .collect();

@@ -125,11 +125,7 @@ impl<'a, const CDR: bool, const LE: bool> Wire<'a, CDR, LE> {
         match kind {
             Kind::Prim(p) => {
                 let size = p.size();
-                self.check_count(n, size)?;
-                if n > 0 {
-                    self.align(size);
-                }
-                let b = self.take(n * size)?;
+                let b = self.prim_run(*p, n)?;
                 if *p == Primitive::U8 {
                     if V::LEAVES {
                         v.leaf(Leaf::Bytes(b));
@@ -145,12 +141,7 @@ impl<'a, const CDR: bool, const LE: bool> Wire<'a, CDR, LE> {
                 Ok(())
             }
             _ => {
-                let min = match kind {
-                    Kind::Struct(l) if CDR => l.min_cdr,
-                    Kind::Struct(l) => l.min_ros1,
-                    _ => 4,
-                };
-                self.check_count(n, min)?;
+                self.check_count(n, Self::min_element(kind))?;
                 v.array(n);
                 for i in 0..n {
                     self.walk_one(kind, v)

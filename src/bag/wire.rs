@@ -91,6 +91,27 @@ impl<'a, const CDR: bool, const LE: bool> Wire<'a, CDR, LE> {
         Ok(num!(u32, b, LE))
     }
 
+    /// The bytes of `n` consecutive `p`s (aligned to `p`'s size first when there are any),
+    /// checked to fit before they are taken.
+    pub(super) fn prim_run(&mut self, p: Primitive, n: usize) -> Result<&'a [u8], DecodeError> {
+        let size = p.size();
+        self.check_count(n, size)?;
+        if n > 0 {
+            self.align(size);
+        }
+        self.take(n * size)
+    }
+
+    /// The fewest bytes an array element of `kind`, other than a primitive, takes in this
+    /// encoding (a string or time: 4).
+    pub(super) fn min_element(kind: &Kind) -> usize {
+        match kind {
+            Kind::Struct(l) if CDR => l.min_cdr,
+            Kind::Struct(l) => l.min_ros1,
+            _ => 4,
+        }
+    }
+
     /// Checks that `n` elements of at least `min` bytes each fit in what is left.
     pub(super) fn check_count(&self, n: usize, min: usize) -> Result<(), DecodeError> {
         let fits = match self.remaining().checked_div(min) {
@@ -195,11 +216,7 @@ impl<'a, const CDR: bool, const LE: bool> Wire<'a, CDR, LE> {
         match kind {
             Kind::Prim(p) => {
                 let size = p.size();
-                self.check_count(n, size)?;
-                if n > 0 {
-                    self.align(size);
-                }
-                let b = self.take(n * size)?;
+                let b = self.prim_run(*p, n)?;
                 if *p == Primitive::U8 {
                     return Ok(Value::Bytes(b.to_vec()));
                 }
@@ -208,12 +225,7 @@ impl<'a, const CDR: bool, const LE: bool> Wire<'a, CDR, LE> {
                 ))
             }
             _ => {
-                let min = match kind {
-                    Kind::Struct(l) if CDR => l.min_cdr,
-                    Kind::Struct(l) => l.min_ros1,
-                    _ => 4,
-                };
-                self.check_count(n, min)?;
+                self.check_count(n, Self::min_element(kind))?;
                 let mut out = Vec::with_capacity(n);
                 for i in 0..n {
                     out.push(self.one(kind).map_err(|e| in_field(e, &i.to_string()))?);
