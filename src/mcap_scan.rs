@@ -5,8 +5,8 @@
 //! schemas, channels and messages, possibly grouped in chunks (uncompressed, zstd or lz4),
 //! each chunk followed by its message indexes, up to a data-end record; then the summary.
 //! [`Scanner`] reads the data section front to back from any [`Read`], one decompressed
-//! chunk in hand at a time; [`Scanner::read_ahead`] reads, decompresses and checks up to
-//! two more on a thread of its own.
+//! chunk in hand at a time; [`Scanner::read_ahead`] reads, decompresses and checks the
+//! chunks ahead on a thread of its own, with at most six buffers in memory.
 //!
 //! The records are parsed here rather than by the `mcap` crate, whose parser reserves the
 //! length a string field declares before reading it (a damaged length makes it reserve up
@@ -347,6 +347,15 @@ struct Framer<R> {
     zstd: Option<zstd::bulk::Decompressor<'static>>,
 }
 
+/// Buffers a read-ahead thread may allocate beyond the two it starts with and the two the
+/// receiver hands back first: a read-ahead scan holds at most six, each no larger than a
+/// chunk's records or a top-level record.
+const READ_AHEAD_SPARE: usize = 2;
+
+/// Units a read-ahead thread may have sent ahead of the receiver. Only the buffers above
+/// can be in them; the rest are small records (message indexes, schemas, channels).
+const READ_AHEAD_UNITS: usize = 64;
+
 /// Largest declared chunk size reserved at once for its decompression (bytes); a chunk
 /// declaring more grows its buffer with what it actually holds.
 const BULK_ZSTD_BYTES: u64 = 64 << 20;
@@ -545,11 +554,13 @@ impl<R: Read> Scanner<R> {
                     )));
                 };
                 self.offset = shipped.offset;
+                // Every buffer replaced goes back to the thread, which waits for them when
+                // it has none left (see `Framer::ship_all`).
                 if let Some(chunk) = shipped.chunk {
                     let _ = spare.send(std::mem::replace(&mut self.chunk, chunk));
                 }
                 if let Some(record) = shipped.record {
-                    self.record = record;
+                    let _ = spare.send(std::mem::replace(&mut self.record, record));
                 }
                 shipped.unit
             }
@@ -559,11 +570,12 @@ impl<R: Read> Scanner<R> {
 
 impl<R: Read + Send + 'static> Scanner<R> {
     /// [`Self::new`], with the source read, chunks decompressed and CRCs checked on a
-    /// thread of their own, a chunk ahead of the records returned (at most three chunks in
-    /// memory). The thread ends with the scan, or when the scanner is dropped.
+    /// thread of their own, a chunk or two ahead of the records returned (at most six
+    /// buffers of a chunk's or a record's size in memory). The thread ends with the scan,
+    /// or when the scanner is dropped.
     pub fn read_ahead(r: R, len: Option<u64>, opts: ScanOptions) -> Result<Self, ScanError> {
         let framer = Framer::new(r, len, opts)?;
-        let (ship, units) = mpsc::sync_channel(1);
+        let (ship, units) = mpsc::sync_channel(READ_AHEAD_UNITS);
         let (spare, give_back) = mpsc::channel();
         std::thread::Builder::new()
             .name("palpate-scan".into())
@@ -592,25 +604,34 @@ impl<R: Read> Framer<R> {
         })
     }
 
-    /// Sends every unit to `ship` until the end, an error, or a receiver gone; takes the
-    /// buffers that come back from `give_back` for the next chunks.
+    /// Sends every unit to `ship` until the end, an error, or a receiver gone.
+    ///
+    /// The units that carry a buffer (a chunk's records, a top-level message's record) do
+    /// not allocate one each: the receiver hands back every buffer it replaces through
+    /// `give_back`, and this thread takes its next buffer from there, allocating at most
+    /// [`READ_AHEAD_SPARE`] more; when none has come back it waits. The small units in
+    /// between (a chunk's message indexes follow it, one per channel) do not wait for the
+    /// receiver, so the next chunk is decompressed while the receiver reads this one.
     fn ship_all(mut self, ship: &SyncSender<Shipped>, give_back: &Receiver<Vec<u8>>) {
+        let mut fresh = READ_AHEAD_SPARE;
         loop {
             let unit = self.next_unit();
             let (mut chunk, mut record) = (None, None);
             match &unit {
-                Ok(Unit::Chunk(_)) => {
-                    chunk = Some(std::mem::take(&mut self.chunk));
-                    if let Ok(b) = give_back.try_recv() {
-                        self.chunk = b;
-                    }
-                }
+                Ok(Unit::Chunk(_)) => chunk = Some(std::mem::take(&mut self.chunk)),
                 Ok(Unit::Found(Found::Message { .. })) => {
-                    record = Some(std::mem::take(&mut self.record));
+                    record = Some(std::mem::take(&mut self.record))
                 }
                 _ => {}
             }
             let last = matches!(unit, Ok(Unit::End) | Err(_));
+            let emptied = if chunk.is_some() {
+                Some(&mut self.chunk)
+            } else if record.is_some() {
+                Some(&mut self.record)
+            } else {
+                None
+            };
             let shipped = Shipped {
                 unit,
                 chunk,
@@ -619,6 +640,21 @@ impl<R: Read> Framer<R> {
             };
             if ship.send(shipped).is_err() || last {
                 return;
+            }
+            // The buffer is replaced after its unit is on its way: the receiver is then
+            // never waiting for a unit while this thread waits for a buffer (it hands one
+            // back for every one it receives).
+            if let Some(buf) = emptied {
+                if let Ok(b) = give_back.try_recv() {
+                    *buf = b;
+                } else if fresh > 0 {
+                    fresh -= 1;
+                } else {
+                    match give_back.recv() {
+                        Ok(b) => *buf = b,
+                        Err(_) => return,
+                    }
+                }
             }
         }
     }
@@ -1032,6 +1068,70 @@ mod tests {
         bad[2..6].copy_from_slice(&u32::MAX.to_le_bytes());
         let e = parse_schema(&bad).unwrap_err();
         assert!(e.contains("4294967295 bytes"), "{e}");
+    }
+
+    /// Every record of a scan, described with its bytes.
+    fn described<R: Read>(mut s: Scanner<R>) -> Vec<String> {
+        let mut out = Vec::new();
+        while let Some(r) = s.next_record() {
+            out.push(format!("{:?}", r.unwrap()));
+        }
+        out
+    }
+
+    /// An MCAP file of `n` messages on five channels, of sizes from 0 to 3 KiB, in chunks of
+    /// about `chunk` bytes (`None`: no chunks, every message a top-level record).
+    fn file(n: u32, chunk: Option<u64>) -> Vec<u8> {
+        let mut w = mcap::WriteOptions::new()
+            .use_chunks(chunk.is_some())
+            .chunk_size(chunk)
+            .compression(Some(mcap::Compression::Zstd))
+            .create(io::Cursor::new(Vec::new()))
+            .unwrap();
+        let schema = w.add_schema("s", "jsonschema", b"{}").unwrap();
+        let channels: Vec<u16> = (0..5)
+            .map(|k| {
+                w.add_channel(schema, &format!("/t{k}"), "json", &Default::default())
+                    .unwrap()
+            })
+            .collect();
+        for i in 0..n {
+            let header = mcap::records::MessageHeader {
+                channel_id: channels[i as usize % 5],
+                sequence: i,
+                log_time: u64::from(i),
+                publish_time: u64::from(i),
+            };
+            let len = (i as usize * 7919) % 3072;
+            let data: Vec<u8> = (0..len).map(|b| (b as u32 ^ i) as u8).collect();
+            w.write_to_known_channel(&header, &data).unwrap();
+        }
+        w.finish().unwrap();
+        w.into_inner().into_inner()
+    }
+
+    #[test]
+    fn a_read_ahead_scan_yields_the_records_of_an_inline_scan() {
+        // Small chunks (each followed by five message indexes, which the read-ahead thread
+        // must send on without waiting), one big chunk, and no chunks at all (every message
+        // carries its own buffer through the thread's pool).
+        for chunk in [Some(4096), Some(1 << 30), None] {
+            let b = file(2000, chunk);
+            let len = Some(b.len() as u64);
+            let inline = described(Scanner::new(&b[..], len, ScanOptions::default()).unwrap());
+            let ahead = described(
+                Scanner::read_ahead(io::Cursor::new(b.clone()), len, ScanOptions::default())
+                    .unwrap(),
+            );
+            let messages = inline.iter().filter(|r| r.starts_with("Message {")).count();
+            assert_eq!(messages, 2000, "{chunk:?}");
+            let indexes = inline
+                .iter()
+                .filter(|r| r.starts_with("MessageIndex"))
+                .count();
+            assert_eq!(indexes > 0, chunk.is_some(), "{chunk:?}");
+            assert!(inline == ahead, "{chunk:?}: the scans differ");
+        }
     }
 
     #[test]
