@@ -1295,3 +1295,117 @@ fn a_step_encoded_through_a_reused_message_has_the_bytes_of_a_fresh_one() {
         assert_eq!(palpate::log::proto::decode_step(&reused).unwrap(), f);
     }
 }
+
+/// The two decodings of a step's replay view: the derived one (a new record) and the one
+/// into a reused record (`StepView::decode_protobuf_into`).
+fn inputs_both_ways(
+    bytes: &[u8],
+    reused: &mut palpate::log::StepInputs,
+) -> (
+    Result<palpate::log::StepInputs, String>,
+    Result<palpate::log::StepInputs, String>,
+) {
+    use palpate::log::proto::{ProtoError, StepView};
+    use palpate::log::StepInputs;
+    // A wire error's text names the derived struct's field; only its kind must agree.
+    let text = |e: ProtoError| match e {
+        ProtoError::Wire { schema, .. } => format!("wire error in {schema}"),
+        e => e.to_string(),
+    };
+    let fresh = StepInputs::decode_protobuf(bytes).map_err(text);
+    let into = StepInputs::decode_protobuf_into(bytes, reused)
+        .map(|()| reused.clone())
+        .map_err(text);
+    (fresh, into)
+}
+
+#[test]
+fn a_step_decoded_into_a_reused_record_equals_a_fresh_decoding_damaged_bytes_included() {
+    use palpate::log::proto::encode_step;
+    let (_, frames, _) = read_all_steps(Path::new("data/golden/exp1.mcap")).unwrap();
+    // Steps whose contact counts go up and down (the reused record grows and shrinks), one
+    // with a guard record and one with no contact at all.
+    let mut picked: Vec<StepFrame> = frames.iter().step_by(97).cloned().collect();
+    picked.sort_by_key(|f| (f.contacts.len() * 7919 + f.step as usize) % 13);
+    let most = picked.iter().map(|f| f.contacts.len()).max().unwrap();
+    assert!(most >= 3, "at most {most} contacts");
+    let mut guarded = picked[0].clone();
+    guarded.guard = Some(GuardRecord {
+        state: "holding".into(),
+        interventions: vec!["torque_clamp".into(), "stale_sensor".into()],
+        sensor_age: 0.004,
+        deadline_missed: true,
+        tau_controller: guarded.tau.iter().map(|t| t * 2.0).collect(),
+    });
+    picked.push(guarded);
+    let mut bare = picked[1].clone();
+    bare.contacts.clear();
+    picked.push(bare);
+    let counts: std::collections::BTreeSet<usize> =
+        picked.iter().map(|f| f.contacts.len()).collect();
+    assert!(counts.len() >= 3, "contact counts {counts:?}");
+
+    let mut reused = palpate::log::StepInputs::default();
+    let mut bytes = Vec::new();
+    for f in &picked {
+        encode_step(f, &mut bytes);
+        let (fresh, into) = inputs_both_ways(&bytes, &mut reused);
+        let fresh = fresh.unwrap();
+        assert_eq!(Ok(&fresh), into.as_ref(), "step {}", f.step);
+        assert_eq!(fresh.contacts.len(), f.contacts.len());
+        assert_eq!(fresh.guard, f.guard);
+    }
+
+    // Damage: every truncation, and three kinds of flipped byte at every position, of a
+    // step with contacts and of the guarded one. Both decodings accept the same inputs and
+    // give the same record; a wrong length is the same error.
+    let mut accepted = 0;
+    let mut refused = 0;
+    for f in [
+        &picked[picked.len() - 2],
+        picked.iter().max_by_key(|f| f.contacts.len()).unwrap(),
+    ] {
+        encode_step(f, &mut bytes);
+        let mut variants: Vec<Vec<u8>> = (0..bytes.len()).map(|n| bytes[..n].to_vec()).collect();
+        for i in 0..bytes.len() {
+            for x in [0x01u8, 0x80, 0xff] {
+                let mut b = bytes.clone();
+                b[i] ^= x;
+                variants.push(b);
+            }
+        }
+        for v in &variants {
+            let (fresh, into) = inputs_both_ways(v, &mut reused);
+            assert_eq!(fresh, into, "{} bytes of step {}", v.len(), f.step);
+            if fresh.is_ok() {
+                accepted += 1;
+            } else {
+                refused += 1;
+            }
+        }
+    }
+    assert!(
+        accepted > 100 && refused > 100,
+        "{accepted} accepted, {refused} refused"
+    );
+}
+
+#[test]
+fn next_step_into_reads_the_steps_of_binary_and_json_logs_as_next_step_as() {
+    use palpate::log::StepInputs;
+    for path in ["data/golden/exp2-active.mcap", "data/legacy/exp1-json.mcap"] {
+        let mut a = LogReader::open(path).unwrap();
+        let mut b = LogReader::open(path).unwrap();
+        let mut reused = StepInputs::default();
+        let mut n = 0;
+        while let Some(step) = a.next_step_as::<StepInputs>() {
+            let step = step.unwrap();
+            b.next_step_into(&mut reused).unwrap().unwrap();
+            assert_eq!(step, reused, "{path}, step {}", step.step);
+            n += 1;
+        }
+        assert!(b.next_step_into(&mut reused).is_none(), "{path}");
+        assert!(n > 100, "{path}: {n} steps");
+        assert_eq!(a.footer(), b.footer());
+    }
+}

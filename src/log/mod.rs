@@ -23,6 +23,7 @@
 //! - [`topic`] names the channels and schemas;
 //! - [`schema`] builds the JSON Schemas of the JSON records;
 //! - [`proto`] holds the protobuf messages of the binary channels and their descriptor;
+//! - `proto_inputs` decodes a replay's steps into a reused record, without allocating;
 //! - [`foxglove`] builds the Foxglove SDK's messages from palpate's records;
 //! - [`cloud`] holds the voxel-deduplicated tactile point cloud;
 //! - `lenient` decodes JSON `null` floats as NaN.
@@ -32,6 +33,7 @@ pub mod foxglove;
 pub mod frame;
 mod lenient;
 pub mod proto;
+mod proto_inputs;
 pub mod reader;
 pub mod schema;
 pub mod topic;

@@ -523,6 +523,13 @@ fn records(contacts: Vec<Contact>) -> Result<Vec<ContactRecord>, ProtoError> {
 pub trait StepView: serde::de::DeserializeOwned {
     /// Decodes the view from a protobuf `palpate.StepFrame`.
     fn decode_protobuf(bytes: &[u8]) -> Result<Self, ProtoError>;
+
+    /// [`Self::decode_protobuf`] into `out`, which a view may reuse (its vectors, strings)
+    /// instead of allocating. On error `out` holds a partial step.
+    fn decode_protobuf_into(bytes: &[u8], out: &mut Self) -> Result<(), ProtoError> {
+        *out = Self::decode_protobuf(bytes)?;
+        Ok(())
+    }
 }
 
 impl StepView for StepFrame {
@@ -605,6 +612,10 @@ impl StepView for StepInputs {
             ee_quat: fixed(S, "ee_quat", v.ee_quat)?,
             guard: v.guard.map(GuardRecord::from),
         })
+    }
+
+    fn decode_protobuf_into(bytes: &[u8], out: &mut Self) -> Result<(), ProtoError> {
+        super::proto_inputs::decode_step_inputs_into(bytes, out)
     }
 }
 

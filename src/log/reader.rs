@@ -279,19 +279,48 @@ impl<R: Read> LogReader<R> {
     /// names (such as [`super::StepInputs`]), which skips the decoding of the others.
     /// After an error, `None`.
     pub fn next_step_as<T: StepView>(&mut self) -> Option<LogResult<T>> {
+        let message = match self.next_step_message()? {
+            Ok(m) => m,
+            Err(e) => return Some(Err(e)),
+        };
+        let step = self.decode_binary(message, T::decode_protobuf);
+        if step.is_ok() {
+            self.steps += 1;
+        }
+        Some(step)
+    }
+
+    /// [`Self::next_step_as`] into `out`, which the view may reuse: for [`super::StepInputs`]
+    /// a step of a binary log is then decoded without allocating once `out` has the run's
+    /// sizes (the open-loop replay's loop). On error `out` holds a partial step. After an
+    /// error, `None`.
+    pub fn next_step_into<T: StepView>(&mut self, out: &mut T) -> Option<LogResult<()>> {
+        let message = match self.next_step_message()? {
+            Ok(m) => m,
+            Err(e) => return Some(Err(e)),
+        };
+        let step = if self.channels[&message.channel].protobuf {
+            T::decode_protobuf_into(&self.data, out)
+                .map_err(|e| self.decode_error(message, e.to_string()))
+        } else {
+            self.decode(message).map(|v| *out = v)
+        };
+        if step.is_ok() {
+            self.steps += 1;
+        }
+        Some(step)
+    }
+
+    /// The next message of the step channel, its bytes in `self.data`; the footer is
+    /// decoded on the way.
+    fn next_step_message(&mut self) -> Option<LogResult<Msg>> {
         loop {
             let message = match self.next_message()? {
                 Ok(m) => m,
                 Err(e) => return Some(Err(e)),
             };
             match message.kind {
-                Kind::Step => {
-                    let step = self.decode_binary(message, T::decode_protobuf);
-                    if step.is_ok() {
-                        self.steps += 1;
-                    }
-                    return Some(step);
-                }
+                Kind::Step => return Some(Ok(message)),
                 Kind::Footer => {
                     if let Err(e) = self.decode_footer(message) {
                         return Some(Err(e));

@@ -143,17 +143,19 @@ pub fn replay<R: Read>(
     let joint_names = ctx.robot.joints.iter().map(|j| j.name.clone()).collect();
     let mut torques = TorqueDiff::new(joint_names, opts.tolerance);
 
-    let first = match reader.next_step_as::<StepInputs>() {
-        Some(f) => f?,
+    // One record for every step: its vectors and strings are reused.
+    let mut frame = StepInputs::default();
+    match reader.next_step_into(&mut frame) {
+        Some(r) => r?,
         None => {
             return Err(ReplayError::Log(LogError::MissingChannel {
                 path: reader.path().to_path_buf(),
                 channel: crate::log::topic::STEP,
             }))
         }
-    };
-    check_frame(&first, n_joints, n_links)?;
-    let mut policy = ctx.policy(&first)?;
+    }
+    check_frame(&frame, n_joints, n_links)?;
+    let mut policy = ctx.policy(&frame)?;
     let mut guard = Guard::new(ctx.config.safety.clone(), ctx.limits());
 
     let mut header = ctx.header.clone();
@@ -182,7 +184,7 @@ pub fn replay<R: Read>(
         tap.wait_for_subscriber(crate::log::topic::STEP, timeout);
     }
     let pacer = opts.watch.pace.and_then(Pacer::new);
-    let t0 = first.t;
+    let t0 = frame.t;
 
     let dt = ctx.header.dt;
     let expected = if dt > 0.0 && ctx.header.duration.is_finite() {
@@ -194,14 +196,14 @@ pub fn replay<R: Read>(
 
     let mut stopped = None;
     let mut restarts = Vec::new();
-    let mut next = Some(Ok(first));
+    let mut next = Some(Ok(()));
     let mut prev_step: Option<u64> = None;
     let mut steps = 0u64;
     let mut last_t = 0.0;
     let mut cycle = Cycle::default();
     while let Some(item) = next.take() {
-        let frame = match item {
-            Ok(f) => f,
+        match item {
+            Ok(()) => {}
             // With restarts the reader skipped the damage; what it reports at the end is
             // the loss, every intact step having been replayed.
             Err(e @ LogError::DamagedChunks { .. }) if opts.restart_after_gap => {
@@ -218,7 +220,7 @@ pub fn replay<R: Read>(
                 });
                 break;
             }
-        };
+        }
         check_frame(&frame, n_joints, n_links)?;
         match prev_step {
             Some(p) if frame.step != p + 1 && opts.restart_after_gap => {
@@ -348,7 +350,7 @@ pub fn replay<R: Read>(
         if let Some(p) = &pacer {
             p.wait(frame.t - t0);
         }
-        next = reader.next_step_as::<StepInputs>();
+        next = reader.next_step_into(&mut frame);
     }
     bar.finish_and_clear();
     if stopped.is_none() && reader.footer().is_none() {
