@@ -13,40 +13,112 @@ fn peak_rss_kb() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
-/// Replays `log` open-loop and prints the speed (and, when `memory`, the process's peak
-/// memory, meaningful when the replay is all the process did).
-fn replay_speed(log: &std::path::Path, memory: bool, bound: Option<f64>) -> Result<(), CliError> {
-    let started = std::time::Instant::now();
-    let report = palpate::replay::replay_file(log, None, &[], &Default::default())
-        .map_err(|e| CliError::from_err(&e))?;
-    let wall = started.elapsed().as_secs_f64();
-    let bytes = std::fs::metadata(log).map(|m| m.len()).unwrap_or(0);
-    let mut line = format!(
-        "open-loop replay of {} ({:.1} MB, {} steps, {}): {:.2} s = {:.0} steps/s on one core",
-        log.display(),
-        bytes as f64 / 1e6,
-        report.steps,
-        if report.identical {
-            "bit-identical"
-        } else {
-            "torques differ"
-        },
-        wall,
-        report.steps as f64 / wall
-    );
-    if let Some(bound) = bound {
-        let speed = report.steps as f64 / wall;
-        line.push_str(&format!(
-            "; {:.0} % of the bound ({bound:.0} steps/s)",
-            100.0 * speed / bound
-        ));
+/// One open-loop replay of a log, timed.
+struct ReplayRun {
+    report: palpate::replay::ReplayReport,
+    /// Wall time (s).
+    wall: f64,
+    /// Heap allocations during the replay, all threads, the set-up included (zero without
+    /// the counting allocator).
+    allocations: u64,
+}
+
+impl ReplayRun {
+    fn of(log: &std::path::Path) -> Result<Self, CliError> {
+        use palpate::bench::{allocations, count_allocations};
+        let started = std::time::Instant::now();
+        count_allocations(true);
+        let (a0, _) = allocations();
+        let report = palpate::replay::replay_file(log, None, &[], &Default::default());
+        let (a1, _) = allocations();
+        count_allocations(false);
+        let report = report.map_err(|e| CliError::from_err(&e))?;
+        Ok(ReplayRun {
+            report,
+            wall: started.elapsed().as_secs_f64(),
+            allocations: a1 - a0,
+        })
     }
-    if memory {
-        if let Some(kb) = peak_rss_kb() {
-            line.push_str(&format!("; peak memory {:.1} MB", kb as f64 / 1e3));
+
+    fn steps_per_s(&self) -> f64 {
+        self.report.steps as f64 / self.wall
+    }
+
+    /// The report line: speed, `extra`, allocations per step, and the peak memory when
+    /// `memory` (meaningful when the replay is all the process did).
+    fn line(&self, log: &std::path::Path, extra: &str, memory: bool) -> String {
+        let bytes = std::fs::metadata(log).map(|m| m.len()).unwrap_or(0);
+        let mut line = format!(
+            "open-loop replay of {} ({:.1} MB, {} steps, {}): {:.2} s = {:.0} steps/s on one core{extra}",
+            log.display(),
+            bytes as f64 / 1e6,
+            self.report.steps,
+            if self.report.identical {
+                "bit-identical"
+            } else {
+                "torques differ"
+            },
+            self.wall,
+            self.steps_per_s()
+        );
+        if self.allocations > 0 {
+            line.push_str(&format!(
+                "; {} heap allocations, set-up included ({:.2} per step)",
+                self.allocations,
+                self.allocations as f64 / self.report.steps.max(1) as f64
+            ));
+        }
+        if memory {
+            if let Some(kb) = peak_rss_kb() {
+                line.push_str(&format!("; peak memory {:.1} MB", kb as f64 / 1e3));
+            }
+        }
+        line
+    }
+}
+
+/// Rounds of the replay-against-its-bound benchmark.
+const REPLAY_ROUNDS: usize = 3;
+
+/// Times the replay of `log` against its bound, [`REPLAY_ROUNDS`] times: each round times
+/// the controller step and the model evaluation (`iterations` each, medians) just before
+/// the replay, so that both see the same machine. On a shared machine whose speed changes
+/// from second to second, the best round of each is the machine's own figure.
+fn replay_against_bound(log: &std::path::Path, iterations: usize) -> Result<(), CliError> {
+    let mut best: Option<(f64, f64, f64)> = None;
+    let mut best_run: Option<ReplayRun> = None;
+    for round in 1..=REPLAY_ROUNDS {
+        let controller_us = palpate::bench::controller_step(iterations)
+            .map_err(CliError)?
+            .median_us;
+        let model_us = palpate::bench::model_evaluation(iterations)
+            .map_err(CliError)?
+            .median_us;
+        let bound = 1e6 / (controller_us + model_us);
+        let run = ReplayRun::of(log)?;
+        let speed = run.steps_per_s();
+        super::print_line(&format!(
+            "  round {round}: bound {bound:.0} steps/s (controller step {controller_us:.2} µs + model evaluation {model_us:.2} µs, medians), replay {speed:.0} steps/s = {:.0} %",
+            100.0 * speed / bound
+        ))?;
+        if best.is_none_or(|(b, _, _)| bound > b) {
+            best = Some((bound, controller_us, model_us));
+        }
+        if best_run.as_ref().is_none_or(|r| speed > r.steps_per_s()) {
+            best_run = Some(run);
         }
     }
-    super::print_line(&line)
+    let (Some((bound, controller_us, model_us)), Some(run)) = (best, best_run) else {
+        return Ok(());
+    };
+    super::print_line(&format!(
+        "replay bound (best of {REPLAY_ROUNDS} rounds): controller step {controller_us:.2} µs + model evaluation {model_us:.2} µs per step = {bound:.0} steps/s"
+    ))?;
+    let extra = format!(
+        " (best of {REPLAY_ROUNDS}); {:.0} % of the bound",
+        100.0 * run.steps_per_s() / bound
+    );
+    super::print_line(&run.line(log, &extra, false))
 }
 
 /// Grasps of the GWS batch benchmark.
@@ -90,7 +162,7 @@ pub fn bench(
     gws_grasps: Option<&std::path::Path>,
 ) -> Result<(), CliError> {
     if let Some(log) = replay {
-        return replay_speed(log, true, None);
+        return super::print_line(&ReplayRun::of(log)?.line(log, "", true));
     }
     if let Some(dir) = gws_grasps {
         write_gws_grasps(dir)?;
@@ -167,15 +239,7 @@ pub fn bench(
             summary.steps,
             started.elapsed().as_secs_f64()
         ))?;
-        let model_us = palpate::bench::model_evaluation(steps.min(5000))
-            .map_err(CliError)?
-            .median_us;
-        let bound = 1e6 / (t.median_us + model_us);
-        super::print_line(&format!(
-            "replay bound: controller step {:.2} µs + model evaluation {model_us:.2} µs (median) per step = {bound:.0} steps/s",
-            t.median_us
-        ))?;
-        replay_speed(&out, false, Some(bound))?;
+        replay_against_bound(&out, steps.min(5000))?;
         let _ = std::fs::remove_dir_all(&dir);
     }
     Ok(())
