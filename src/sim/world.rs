@@ -67,7 +67,8 @@ pub struct Sim {
     skin: SkinOptions,
     patches: Vec<super::tekscan::Patch>,
     skin_rng: ChaCha8Rng,
-    mass_buf: Vec<f64>,
+    /// The robot's joint index of each MuJoCo dof (`None`: the object's free joint).
+    robot_of_dof: Vec<Option<usize>>,
     /// Scratch of [`mj_jac_into`]: MuJoCo's positional and rotational Jacobians
     /// (3×nv each, row-major).
     jacp_buf: Vec<f64>,
@@ -171,6 +172,10 @@ impl Sim {
         let nv = model.ffi().nv as usize;
         let data = MjData::new(Box::new(model));
         let patches = super::tekscan::patches(&robot);
+        let mut robot_of_dof = vec![None; nv];
+        for (r, &d) in dof_adr.iter().enumerate() {
+            robot_of_dof[d] = Some(r);
+        }
         Ok(Self {
             data,
             robot,
@@ -185,7 +190,7 @@ impl Sim {
             skin,
             patches,
             skin_rng: ChaCha8Rng::seed_from_u64(0),
-            mass_buf: vec![0.0; nv * nv],
+            robot_of_dof,
             jacp_buf: vec![0.0; 3 * nv],
             jacr_buf: vec![0.0; 3 * nv],
         })
@@ -478,15 +483,26 @@ impl Sim {
         gather(&mut input.q, qpos, &self.qpos_adr);
         gather(&mut input.qd, qvel, &self.dof_adr);
         gather(&mut input.bias, bias, &self.dof_adr);
-        self.data
-            .full_m(&mut self.mass_buf)
-            .expect("mass buffer sized nv×nv");
+        // M's robot block straight from MuJoCo's sparse M (CSR, each row's nonzeros up to
+        // the diagonal: the dof and its ancestors), as `mj_fullM` would copy it into a dense
+        // nv×nv matrix; the entries off the pattern are zero.
         if input.mass.shape() != (n, n) {
             input.mass = DMatrix::zeros(n, n);
+        } else {
+            // A contiguous fill (one memset), not nalgebra's element-by-element one.
+            input.mass.as_mut_slice().fill(0.0);
         }
-        for c in 0..n {
-            for r in 0..n {
-                input.mass[(r, c)] = self.mass_buf[self.dof_adr[r] * nv + self.dof_adr[c]];
+        let m = self.data.model();
+        let (rownnz, rowadr, colind) = (m.m_rownnz(), m.m_rowadr(), m.m_colind());
+        let values = self.data.m();
+        for (i, ri) in self.robot_of_dof.iter().enumerate() {
+            let Some(ri) = *ri else { continue };
+            let start = rowadr[i] as usize;
+            for k in start..start + rownnz[i] as usize {
+                if let Some(rj) = self.robot_of_dof[colind[k] as usize] {
+                    input.mass[(ri, rj)] = values[k];
+                    input.mass[(rj, ri)] = values[k];
+                }
             }
         }
         input.contacts.truncate(skin.len());
@@ -758,4 +774,55 @@ fn mesh_triangles(model: &MjModel, id: i32) -> Vec<[f64; 3]> {
         .iter()
         .flat_map(|f| f.map(|k| verts[va + k as usize].map(f64::from)))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{HandKind, ObjectMount, World};
+    use rand::Rng;
+
+    #[test]
+    fn the_mass_matrix_is_the_robot_block_of_mujocos_dense_m_bit_for_bit() {
+        // A free object adds six dofs of its own after the robot's, which the robot's block
+        // must leave out; the dense M of `mj_fullM`, gathered, is the reference.
+        let world = World::with_object(
+            HandKind::Allegro,
+            "sphere",
+            [0.5, 0.0, 0.3],
+            [1.0, 0.0, 0.0, 0.0],
+        )
+        .unwrap()
+        .mounted(ObjectMount::Free);
+        let robot = world.robot.clone();
+        let mut sim = Sim::new(world.load().unwrap(), robot.clone(), Default::default()).unwrap();
+        let nv = sim.data.model().ffi().nv as usize;
+        assert_eq!(nv, robot.joints.len() + 6);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut input = ControlInput::default();
+        for _ in 0..5 {
+            let q: Vec<f64> = robot
+                .joints
+                .iter()
+                .map(|j| j.lower + (j.upper - j.lower) * rng.gen::<f64>())
+                .collect();
+            let qd: Vec<f64> = q.iter().map(|_| rng.gen::<f64>() - 0.5).collect();
+            sim.set_state(0.0, &q, &qd).unwrap();
+            sim.control_input_into(&[], &[], &mut input);
+            let mut dense = vec![0.0; nv * nv];
+            sim.data.full_m(&mut dense).unwrap();
+            let n = robot.joints.len();
+            let mut zeros = 0;
+            for r in 0..n {
+                for c in 0..n {
+                    let want = dense[sim.dof_adr[r] * nv + sim.dof_adr[c]];
+                    let got = input.mass[(r, c)];
+                    assert_eq!(got.to_bits(), want.to_bits(), "M[{r}, {c}]");
+                    zeros += usize::from(want == 0.0);
+                }
+            }
+            // The fingers do not couple: most of the block is off the tree's pattern.
+            assert!(zeros > n * n / 3, "{zeros} zeros of {}", n * n);
+        }
+    }
 }
