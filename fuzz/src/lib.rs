@@ -25,10 +25,32 @@ pub fn read_log_bytes(data: &[u8]) {
         check_crc: true,
         skip_damaged_chunks: true,
     };
-    let Ok(mut scanner) = Scanner::new(data, Some(data.len() as u64), opts) else {
+    let len = Some(data.len() as u64);
+    // The read-ahead scan (a thread, buffers handed back and forth) must yield exactly the
+    // inline scan's records, up to and including the error that ends it.
+    fn described<R: std::io::Read>(s: Result<Scanner<R>, mcap_scan::ScanError>) -> Vec<String> {
+        let Ok(mut s) = s else {
+            return vec!["not mcap".into()];
+        };
+        let mut out = Vec::new();
+        while let Some(r) = s.next_record() {
+            out.push(format!("{r:?}"));
+        }
+        out
+    }
+    let inline = described(Scanner::new(data, len, opts.clone()));
+    let ahead = described(Scanner::read_ahead(
+        std::io::Cursor::new(data.to_vec()),
+        len,
+        opts.clone(),
+    ));
+    assert!(inline == ahead, "the read-ahead scan differs from the inline scan");
+    let Ok(mut scanner) = Scanner::new(data, len, opts) else {
         return;
     };
     let mut channels = std::collections::BTreeMap::new();
+    // One record for every step, as a replay decodes them.
+    let mut reused = StepInputs::default();
     while let Some(Ok(record)) = scanner.next_record() {
         match record {
             Record::Channel(c) => {
@@ -41,7 +63,7 @@ pub fn read_log_bytes(data: &[u8]) {
                 match (t.as_str(), protobuf) {
                     (topic::STEP, true) => {
                         let _ = StepFrame::decode_protobuf(data);
-                        let _ = StepInputs::decode_protobuf(data);
+                        compare_step_inputs(data, &mut reused);
                         let _ = StepContacts::decode_protobuf(data);
                     }
                     (topic::STEP, false) => {
@@ -64,6 +86,24 @@ pub fn read_log_bytes(data: &[u8]) {
             }
             _ => {}
         }
+    }
+}
+
+/// Decodes `data` as a step's replay view both ways, fresh and into `reused`, which must
+/// accept the same bytes and give the same record (compared as text: NaNs are equal there)
+/// or the same length error.
+pub fn compare_step_inputs(data: &[u8], reused: &mut log::frame::StepInputs) {
+    use log::frame::StepInputs;
+    use log::proto::{ProtoError, StepView};
+    let fresh = StepInputs::decode_protobuf(data);
+    let into = StepInputs::decode_protobuf_into(data, reused);
+    match (&fresh, &into) {
+        (Ok(a), Ok(())) => assert_eq!(format!("{a:?}"), format!("{reused:?}")),
+        (Err(ProtoError::Length { .. }), Err(_)) | (Err(_), Err(ProtoError::Length { .. })) => {
+            assert_eq!(format!("{fresh:?}"), format!("{into:?}"))
+        }
+        (Err(_), Err(_)) => {}
+        _ => panic!("the decodings disagree: {fresh:?} against {into:?}"),
     }
 }
 

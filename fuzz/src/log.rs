@@ -6,5 +6,7 @@ pub mod frame;
 mod lenient;
 #[path = "../../src/log/proto.rs"]
 pub mod proto;
+#[path = "../../src/log/proto_inputs.rs"]
+mod proto_inputs;
 #[path = "../../src/log/topic.rs"]
 pub mod topic;
