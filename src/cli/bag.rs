@@ -44,9 +44,10 @@ pub struct ExportArgs {
     /// Output file.
     #[arg(long)]
     pub out: PathBuf,
-    /// Rows held in memory at once: one Parquet row group (CSV is written line by line). The
-    /// export reads the bag twice (its columns first, then its rows), so its memory does
-    /// not grow with the bag.
+    /// Rows per batch: one Parquet row group; CSV is encoded in batches of at most 1024 rows
+    /// (the smaller of this and 1024). A few batches are in memory at once, and the export
+    /// reads the bag twice (its columns first, then its rows), so its memory does not grow
+    /// with the bag.
     #[arg(long, default_value_t = 8192, value_name = "ROWS")]
     pub row_group: usize,
 }
