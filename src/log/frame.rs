@@ -73,7 +73,7 @@ pub struct RunFooter {
 }
 
 /// One tactile contact as sensed by the skin: one per link and step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct ContactRecord {
     /// Index into the robot's link list.
     pub link: usize,

@@ -144,14 +144,7 @@ pub fn decode_step_inputs_into(bytes: &[u8], out: &mut StepInputs) -> Result<(),
                     prost::encoding::check_wire_type(WireType::LengthDelimited, wire_type)
                 } else {
                     if contacts == out.contacts.len() {
-                        out.contacts.push(ContactRecord {
-                            link: 0,
-                            link_name: String::new(),
-                            pos: [0.0; 3],
-                            normal: [0.0; 3],
-                            force: 0.0,
-                            desired: false,
-                        });
+                        out.contacts.push(ContactRecord::default());
                     }
                     contacts += 1;
                     merge_contact(&mut out.contacts[contacts - 1], b, ctx, &mut contact_error)

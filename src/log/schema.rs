@@ -160,14 +160,7 @@ mod tests {
     #[test]
     fn schemas_name_exactly_the_serialized_fields() {
         let mut step = StepFrame::default();
-        step.contacts.push(ContactRecord {
-            link: 0,
-            link_name: String::new(),
-            pos: [0.0; 3],
-            normal: [0.0; 3],
-            force: 0.0,
-            desired: false,
-        });
+        step.contacts.push(ContactRecord::default());
         let mut h = serde_json::to_value(super::super::frame::RunHeader {
             program: String::new(),
             version: String::new(),
