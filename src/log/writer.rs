@@ -261,7 +261,9 @@ fn mcap_error(path: &Path, e: McapError) -> LogError {
 /// encodes itself (so encoding runs beside the simulation, not in its loop).
 enum Item {
     Bytes(MessageHeader, Vec<u8>),
-    Step(MessageHeader, Box<StepFrame>),
+    /// A step, and the header of its `/palpate/stats` row, which the writer thread derives
+    /// from the frame and writes right after it.
+    Step(MessageHeader, MessageHeader, Box<StepFrame>),
 }
 
 /// What the caller's thread asks the writer thread to do.
@@ -290,9 +292,17 @@ fn write_item<W: Write + Seek>(
             sink.write(&header, &data)?;
             Ok(Spare::Bytes(data))
         }
-        Item::Step(header, frame) => {
+        Item::Step(header, stats, frame) => {
             proto::encode_step_with(&frame, &mut scratch.step, &mut scratch.bytes);
             sink.write(&header, &scratch.bytes)?;
+            scratch.bytes.clear();
+            serde_json::to_writer(&mut scratch.bytes, &StepRow::of(&frame)).map_err(|source| {
+                LogError::Encode {
+                    channel: topic::STATS,
+                    source,
+                }
+            })?;
+            sink.write(&stats, &scratch.bytes)?;
             Ok(Spare::Step(frame))
         }
     }
@@ -733,18 +743,19 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
         self.check_open("a step")?;
         let t_ns = nanos(frame.t);
         if matches!(self.backend, Backend::Thread { .. }) {
-            let mut chan = self.ch.step;
-            let header = chan.header(t_ns);
-            self.ch.step = chan;
-            // The cloud and arrows only need the contacts and the time; the step goes first,
-            // as on the inline path.
+            let (mut step, mut stats) = (self.ch.step, self.ch.stats);
+            let header = step.header(t_ns);
+            let stats_header = stats.header(t_ns);
+            (self.ch.step, self.ch.stats) = (step, stats);
+            // The cloud and arrows only need the contacts and the time; the step and its
+            // stats row (encoded on the writer thread) go first, as on the inline path.
             let t = frame.t;
             let mut contacts = std::mem::take(&mut self.contacts);
             contacts.clone_from(&frame.contacts);
-            let row = StepRow::of(&frame);
-            self.backend
-                .send(&self.path, Command::Message(Item::Step(header, frame)))?;
-            self.ch.stats = self.put(topic::STATS, self.ch.stats, t_ns, &row)?;
+            self.backend.send(
+                &self.path,
+                Command::Message(Item::Step(header, stats_header, frame)),
+            )?;
             let done = self.after_contacts(t, &contacts, t_ns);
             self.contacts = contacts;
             done
