@@ -13,7 +13,7 @@
 //! contiguous axpy over such a prefix. [`TreePattern::fits`] checks that a matrix has the
 //! pattern's zeros; the controller falls back to the dense [`super::linalg::Chol`] when it
 //! has not.
-use super::linalg::{reserve_to, with_lanes, LANES, LANE_DIM};
+use super::linalg::{with_lanes, LANES, LANE_DIM};
 
 /// The ancestors of every joint of a kinematic tree whose joints are numbered root first
 /// (every ancestor before its descendants, as MuJoCo numbers them).
@@ -103,14 +103,50 @@ impl TreePattern {
     }
 }
 
+/// Values of a factor's row handled together: one AVX register.
+const CHUNK: usize = 4;
+
+/// [`CHUNK`] values of a factor's row, aligned as an AVX register.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C, align(32))]
+struct Chunk([f64; CHUNK]);
+
+/// The values of `chunks`, one after the other.
+fn flat(chunks: &[Chunk]) -> &[f64] {
+    // SAFETY: a `Chunk` is `CHUNK` f64 without padding (`repr(C)`, size 8·CHUNK), so the
+    // chunks are `CHUNK · len` consecutive f64, borrowed as `chunks` is.
+    unsafe { std::slice::from_raw_parts(chunks.as_ptr().cast::<f64>(), chunks.len() * CHUNK) }
+}
+
+/// [`flat`] for writing.
+fn flat_mut(chunks: &mut [Chunk]) -> &mut [f64] {
+    // SAFETY: as in `flat`, borrowed mutably as `chunks` is.
+    unsafe {
+        std::slice::from_raw_parts_mut(chunks.as_mut_ptr().cast::<f64>(), chunks.len() * CHUNK)
+    }
+}
+
 /// The factor U of `M = U Uᵀ` for a [`TreePattern`], refactorised in place from step to
 /// step.
+///
+/// Each joint's row (its entries U[a][k] for its ancestors a, root first, then U[k][k]) is
+/// stored in [`Chunk`]s, padded with zeros, so that the factorisation updates a row one
+/// register at a time.
 #[derive(Debug, Clone, Default)]
 pub struct TreeChol {
     pattern: TreePattern,
-    /// Joint k's entries (at the pattern's positions): U[a][k] for its ancestors a, root
-    /// first, then U[k][k]. During the factorisation, row k of M's lower triangle.
-    val: Vec<f64>,
+    /// Joint k's row is `val[row[k]..row[k + 1]]`.
+    row: Vec<usize>,
+    /// Joint k's strict descendants j, highest first, as the first chunk of j's row and the
+    /// position of U[k][j] among the values, both counted from the end of k's row:
+    /// `desc[desc_start[k]..desc_start[k + 1]]`.
+    desc: Vec<(usize, usize)>,
+    desc_start: Vec<usize>,
+    /// For joint k, (i, c)'s position in M (column-major, `c·n + i`) for the entries of its
+    /// row of M's lower triangle (c its ancestors root first, then k).
+    gather: Vec<usize>,
+    /// The rows of U, padded (see the type's documentation).
+    val: Vec<Chunk>,
     /// 1 / U[k][k].
     inv_diag: Vec<f64>,
 }
@@ -118,14 +154,43 @@ pub struct TreeChol {
 impl TreeChol {
     /// An empty factor for `pattern`, with its buffers allocated.
     pub fn new(pattern: TreePattern) -> Self {
-        let mut val = Vec::new();
-        reserve_to(&mut val, pattern.nonzeros());
-        let mut inv_diag = Vec::new();
-        reserve_to(&mut inv_diag, pattern.dim());
+        let n = pattern.n;
+        let mut row = Vec::with_capacity(n + 1);
+        let mut at = 0;
+        for k in 0..n {
+            row.push(at);
+            at += (pattern.start[k + 1] - pattern.start[k]).div_ceil(CHUNK);
+        }
+        row.push(at);
+        // Joint k is a strict ancestor of j exactly when it is on j's list before j.
+        let mut desc_start = Vec::with_capacity(n + 1);
+        let mut desc = Vec::with_capacity(pattern.idx.len());
+        for k in 0..n {
+            desc_start.push(desc.len());
+            for j in (k + 1..n).rev() {
+                let anc = &pattern.idx[pattern.start[j]..pattern.start[j + 1] - 1];
+                // Relative to the end of row k (see `factor_with`).
+                if let Some(q) = anc.iter().position(|&a| a == k) {
+                    let at = row[j] - row[k + 1];
+                    desc.push((at, at * CHUNK + q));
+                }
+            }
+        }
+        desc_start.push(desc.len());
+        let gather = (0..n)
+            .flat_map(|k| {
+                let cols = &pattern.idx[pattern.start[k]..pattern.start[k + 1]];
+                cols.iter().map(move |&c| c * n + k)
+            })
+            .collect();
         Self {
             pattern,
-            val,
-            inv_diag,
+            row,
+            desc,
+            desc_start,
+            gather,
+            val: vec![Chunk::default(); at],
+            inv_diag: vec![0.0; n],
         }
     }
 
@@ -139,9 +204,33 @@ impl TreeChol {
         self.pattern.n
     }
 
+    /// Joint k's row of U: its ancestors' entries, root first, then the diagonal.
+    #[inline(always)]
+    fn row_of(&self, k: usize) -> &[f64] {
+        let p = &self.pattern;
+        flat(&self.val[self.row[k]..self.row[k + 1]])
+            .get(..p.start[k + 1] - p.start[k])
+            .expect("row length")
+    }
+
+    /// Joint k's entries U[a][k] for its strict ancestors a, root first.
+    #[inline(always)]
+    fn off_diagonal(&self, k: usize) -> &[f64] {
+        let row = self.row_of(k);
+        &row[..row.len() - 1]
+    }
+
     /// Factorises the lower triangle of the n×n matrix stored column-major in `a`, which
     /// must have the pattern's zeros ([`TreePattern::fits`]); false when a pivot is not
     /// positive or finite (then `self` holds no usable factor).
+    ///
+    /// Leaves first, each row finished at once (left-looking): row i of M's lower triangle,
+    /// minus `U[i][k] · (row k of U)` over its first entries for every strict descendant k
+    /// of i, highest first, then divided by the square root of its diagonal (times its
+    /// inverse). Entry by entry these are the subtractions of the right-looking form
+    /// (eliminating joint k subtracts `U[i][k] U[j][k]` from M[i][j] for every pair of its
+    /// ancestors j ≤ i, the order of MuJoCo's `mj_factorM`) in the same order, but each
+    /// [`Chunk`] of a row stays in a register through all its updates.
     pub fn factor(&mut self, a: &[f64]) -> bool {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -151,51 +240,68 @@ impl TreeChol {
         self.factor_portable(a)
     }
 
-    /// [`TreeChol::factor`] compiled for AVX2: wider registers, the same operations in the
-    /// same order (no fused multiply-add), so bit-identical results.
+    /// [`TreeChol::factor`] with AVX2 intrinsics: one register per [`Chunk`], the same
+    /// multiplications and subtractions as [`TreeChol::factor_portable`] (no fused
+    /// multiply-add), so bit-identical results.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn factor_avx2(&mut self, a: &[f64]) -> bool {
-        self.factor_portable(a)
+        self.factor_with(a, |val, flat, desc, acc| match acc.len() {
+            // SAFETY (three arms): the processor supports AVX2 (this function's feature).
+            1 => unsafe { update_avx2::<1>(val, flat, desc, acc) },
+            2 => unsafe { update_avx2::<2>(val, flat, desc, acc) },
+            3 => unsafe { update_avx2::<3>(val, flat, desc, acc) },
+            _ => update_portable(val, flat, desc, acc),
+        })
     }
 
-    #[inline(always)]
+    /// [`TreeChol::factor`] on any processor.
     fn factor_portable(&mut self, a: &[f64]) -> bool {
-        let TreePattern { n, start, idx, .. } = &self.pattern;
+        self.factor_with(a, update_portable)
+    }
+
+    /// The factorisation, with `update(val, flat, desc, row)` subtracting the descendants'
+    /// products from a row (see [`update_portable`]).
+    #[inline(always)]
+    fn factor_with(
+        &mut self,
+        a: &[f64],
+        update: impl Fn(&[Chunk], &[f64], &[(usize, usize)], &mut [Chunk]),
+    ) -> bool {
+        let TreePattern { n, start, .. } = &self.pattern;
         let n = *n;
         debug_assert_eq!(a.len(), n * n);
-        // Row k of the lower triangle: (k, a) at a·n + k in column-major order.
-        self.val.clear();
-        for k in 0..n {
-            let cols = &idx[start[k]..start[k + 1]];
-            self.val.extend(cols.iter().map(|&c| a[c * n + k]));
-        }
-        self.inv_diag.clear();
-        self.inv_diag.resize(n, 0.0);
-        // Leaves first: eliminating joint k subtracts U[i][k] U[j][k] from M[i][j] for every
-        // pair of its ancestors j ≤ i, i.e. from the first q + 1 entries of the q-th
-        // ancestor's row.
-        for k in (0..n).rev() {
-            let (s, e) = (start[k], start[k + 1]);
-            let (head, tail) = self.val.split_at_mut(s);
-            let row = &mut tail[..e - s];
-            let p = row.len() - 1;
-            let d = row[p];
+        for i in (0..n).rev() {
+            let (s, len) = (start[i], start[i + 1] - start[i]);
+            let (r0, r1) = (self.row[i], self.row[i + 1]);
+            // The descendants' rows come after row i.
+            let (head, tail) = self.val.split_at_mut(r1);
+            let row = &mut head[r0..];
+            for (v, &at) in flat_mut(row).iter_mut().zip(&self.gather[s..s + len]) {
+                *v = a[at];
+            }
+            let desc = &self.desc[self.desc_start[i]..self.desc_start[i + 1]];
+            update(tail, flat(tail), desc, row);
+            // The diagonal is in the last chunk.
+            let (diag, lane) = (row.len() - 1, (len - 1) % CHUNK);
+            let d = row[diag].0[lane];
             if !(d > 0.0) || !d.is_finite() {
                 return false;
             }
             let d = d.sqrt();
             let inv = 1.0 / d;
-            self.inv_diag[k] = inv;
-            row[p] = d;
-            for x in &mut row[..p] {
-                *x *= inv;
+            self.inv_diag[i] = inv;
+            for c in row.iter_mut() {
+                for x in &mut c.0 {
+                    *x *= inv;
+                }
             }
-            for (q, &i) in idx[s..s + p].iter().enumerate() {
-                let target = &mut head[start[i]..start[i] + q + 1];
-                let f = row[q];
-                for (t, &u) in target.iter_mut().zip(&row[..=q]) {
-                    *t -= f * u;
+            for (l, x) in row[diag].0.iter_mut().enumerate() {
+                if l == lane {
+                    *x = d;
+                } else if l > lane {
+                    // The padding stays zero.
+                    *x = 0.0;
                 }
             }
         }
@@ -204,9 +310,8 @@ impl TreeChol {
 
     /// Smallest squared pivot U[k][k]².
     pub fn min_pivot(&self) -> f64 {
-        let start = &self.pattern.start;
         (0..self.dim())
-            .map(|k| self.val[start[k + 1] - 1].powi(2))
+            .map(|k| self.row_of(k).last().expect("diagonal").powi(2))
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -225,7 +330,7 @@ impl TreeChol {
             let (s, e) = (start[k], start[k + 1] - 1);
             let y = b[k] * self.inv_diag[k];
             b[k] = y;
-            for (&a, &u) in idx[s..e].iter().zip(&self.val[s..e]) {
+            for (&a, &u) in idx[s..e].iter().zip(self.off_diagonal(k)) {
                 b[a] -= u * y;
             }
         }
@@ -238,7 +343,7 @@ impl TreeChol {
         // Root first.
         for k in 0..*n {
             let (s, e) = (start[k], start[k + 1] - 1);
-            let s = dot_gather(&self.val[s..e], &idx[s..e], b);
+            let s = dot_gather(self.off_diagonal(k), &idx[s..e], b);
             b[k] = (b[k] - s) * self.inv_diag[k];
         }
     }
@@ -302,8 +407,8 @@ impl TreeChol {
         }
     }
 
-    /// [`TreeChol::solve_lanes`] compiled for AVX2 (same operations, see
-    /// [`TreeChol::factor_avx2`]).
+    /// [`TreeChol::solve_lanes`] compiled for AVX2: wider registers, the same operations in
+    /// the same order (no fused multiply-add), so bit-identical results.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn solve_lanes_avx2(&self, x: &mut [[f64; LANES]], forward_only: bool) {
@@ -321,7 +426,7 @@ impl TreeChol {
             let inv = self.inv_diag[k];
             let y: [f64; LANES] = std::array::from_fn(|l| x[k][l] * inv);
             x[k] = y;
-            for (&a, &u) in idx[s..e].iter().zip(&self.val[s..e]) {
+            for (&a, &u) in idx[s..e].iter().zip(self.off_diagonal(k)) {
                 for (v, y) in x[a].iter_mut().zip(&y) {
                     *v -= u * y;
                 }
@@ -333,7 +438,7 @@ impl TreeChol {
         for k in 0..n {
             let (s, e) = (start[k], start[k + 1] - 1);
             let mut acc = [0.0; LANES];
-            for (&a, &u) in idx[s..e].iter().zip(&self.val[s..e]) {
+            for (&a, &u) in idx[s..e].iter().zip(self.off_diagonal(k)) {
                 for (t, v) in acc.iter_mut().zip(&x[a]) {
                     *t += u * v;
                 }
@@ -355,6 +460,52 @@ fn dot_gather(u: &[f64], idx: &[usize], x: &[f64]) -> f64 {
         acc += v * x[a];
     }
     acc
+}
+
+/// `row` (row i) minus `U[i][k] · (the first chunks of row k)` for the descendants k of
+/// `desc` in turn, each given as its row's first chunk in `val` and the position of U[i][k]
+/// in `flat` (`val`'s values).
+#[inline(always)]
+fn update_portable(val: &[Chunk], flat: &[f64], desc: &[(usize, usize)], row: &mut [Chunk]) {
+    for &(k, at) in desc {
+        let f = flat[at];
+        for (acc, u) in row.iter_mut().zip(&val[k..]) {
+            for (t, &u) in acc.0.iter_mut().zip(&u.0) {
+                *t -= f * u;
+            }
+        }
+    }
+}
+
+/// [`update_portable`] with AVX2 intrinsics for a row of `C` chunks, each in a register
+/// through all the updates (the same multiplications and subtractions, no fused
+/// multiply-add).
+///
+/// # Safety
+/// The processor must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn update_avx2<const C: usize>(
+    val: &[Chunk],
+    flat: &[f64],
+    desc: &[(usize, usize)],
+    row: &mut [Chunk],
+) {
+    use std::arch::x86_64::{__m256d, _mm256_mul_pd, _mm256_set1_pd, _mm256_sub_pd};
+    let row: &mut [Chunk; C] = row.try_into().expect("row of C chunks");
+    // SAFETY: a `Chunk` is four f64 as a `__m256d` is, with its alignment.
+    let mut acc: [__m256d; C] = unsafe { std::mem::transmute_copy(row) };
+    for &(k, at) in desc {
+        let f = _mm256_set1_pd(flat[at]);
+        let u: &[Chunk; C] = val[k..k + C].try_into().expect("C chunks");
+        for (a, u) in acc.iter_mut().zip(u) {
+            // SAFETY: as above.
+            let u = unsafe { std::mem::transmute::<Chunk, __m256d>(*u) };
+            *a = _mm256_sub_pd(*a, _mm256_mul_pd(f, u));
+        }
+    }
+    // SAFETY: as above.
+    *row = unsafe { std::mem::transmute_copy(&acc) };
 }
 
 #[cfg(test)]
@@ -453,6 +604,73 @@ mod tests {
                 c.backward_in_place(col);
             }
             assert_eq!(bits(&half), bits(&single), "k {k}");
+        }
+    }
+
+    /// The right-looking factorisation from the leaves (eliminating joint k subtracts
+    /// U[i][k] U[j][k] from M[i][j] for every pair of its ancestors), unpadded rows.
+    fn right_looking(p: &TreePattern, a: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let n = p.n;
+        let mut val: Vec<f64> = (0..n)
+            .flat_map(|k| {
+                p.idx[p.start[k]..p.start[k + 1]]
+                    .iter()
+                    .map(move |&c| (c, k))
+            })
+            .map(|(c, k)| a[c * n + k])
+            .collect();
+        let mut inv_diag = vec![0.0; n];
+        for k in (0..n).rev() {
+            let (s, e) = (p.start[k], p.start[k + 1]);
+            let (head, tail) = val.split_at_mut(s);
+            let row = &mut tail[..e - s];
+            let q = row.len() - 1;
+            let d = row[q].sqrt();
+            inv_diag[k] = 1.0 / d;
+            row[q] = d;
+            for x in &mut row[..q] {
+                *x *= inv_diag[k];
+            }
+            for (q, &i) in p.idx[s..s + q].iter().enumerate() {
+                let f = row[q];
+                for (t, &u) in head[p.start[i]..p.start[i] + q + 1]
+                    .iter_mut()
+                    .zip(&row[..=q])
+                {
+                    *t -= f * u;
+                }
+            }
+        }
+        (val, inv_diag)
+    }
+
+    #[test]
+    fn left_looking_factors_are_bit_identical_to_right_looking_ones() {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let (n, chains) = arm_and_hand();
+        // The arm and hand, a lone chain, a forest, and a tree branching at its root.
+        let trees = [
+            (n, chains),
+            (5, (1..=5).map(|k| (0..k).collect()).collect()),
+            (4, vec![vec![0, 1], vec![2, 3]]),
+            (
+                6,
+                vec![vec![0, 1, 2], vec![0, 3], vec![0, 3, 4], vec![0, 5]],
+            ),
+        ];
+        for (n, chains) in trees {
+            let p = TreePattern::from_chains(n, &chains).unwrap();
+            let mut c = TreeChol::new(p.clone());
+            for seed in 0..5 {
+                let a = tree_spd(&p, seed);
+                let (val, inv) = right_looking(&p, a.as_slice());
+                for factor in [TreeChol::factor, TreeChol::factor_portable] {
+                    assert!(factor(&mut c, a.as_slice()));
+                    let rows: Vec<f64> = (0..n).flat_map(|k| c.row_of(k).to_vec()).collect();
+                    assert_eq!(bits(&rows), bits(&val), "n {n}, seed {seed}");
+                    assert_eq!(bits(&c.inv_diag), bits(&inv), "n {n}, seed {seed}");
+                }
+            }
         }
     }
 
