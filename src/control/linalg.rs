@@ -306,20 +306,31 @@ impl Chol {
                 row[l] = v;
             }
         }
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above).
-            unsafe { self.solve_lanes_avx2(x, forward_only) };
-        } else {
-            self.solve_lanes(x, forward_only);
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.solve_lanes(x, forward_only);
+        self.lanes_in_place(x, forward_only);
         for (l, &c) in cols.iter().enumerate() {
             for (row, v) in x.iter().zip(&mut data[c * n..(c + 1) * n]) {
                 *v = row[l];
             }
         }
+    }
+
+    /// L⁻¹ x for every lane of `x` (n ≤ [`LANE_DIM`] rows, one column per lane), each lane
+    /// bit-identical to the first half of [`Chol::solve_in_place`] of its column.
+    pub fn forward_lanes_in_place(&self, x: &mut [[f64; LANES]]) {
+        debug_assert_eq!(x.len(), self.n);
+        self.lanes_in_place(x, true);
+    }
+
+    /// [`Chol::solve_lanes`], compiled for AVX2 when the processor has it.
+    #[inline(always)]
+    fn lanes_in_place(&self, x: &mut [[f64; LANES]], forward_only: bool) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            unsafe { self.solve_lanes_avx2(x, forward_only) };
+            return;
+        }
+        self.solve_lanes(x, forward_only);
     }
 
     /// [`Chol::solve_lanes`] compiled for AVX2 (same operations, see [`Chol::factor_avx2`]).
@@ -477,6 +488,62 @@ fn gram_block(
     }
 }
 
+/// The Gram matrix `out = Yᵀ Y` (k×k, column-major) of the first k ≤ [`LANES`] lanes of
+/// `x` (the columns of Y, one per lane, n rows): every entry bit for bit as [`gram_into`]
+/// computes it from the columns stored one after the other.
+pub fn gram_of_lanes(x: &[[f64; LANES]], k: usize, out: &mut [f64]) {
+    debug_assert!(k <= LANES);
+    debug_assert_eq!(out.len(), k * k);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (checked just above).
+        return unsafe { gram_of_lanes_avx2(x, k, out) };
+    }
+    gram_of_lanes_portable(x, k, out)
+}
+
+/// [`gram_of_lanes`] compiled for AVX2 (same operations, see [`Chol::factor_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gram_of_lanes_avx2(x: &[[f64; LANES]], k: usize, out: &mut [f64]) {
+    gram_of_lanes_portable(x, k, out)
+}
+
+#[inline(always)]
+fn gram_of_lanes_portable(x: &[[f64; LANES]], k: usize, out: &mut [f64]) {
+    for r in 0..k {
+        let g = lane_dot_lane(x, r);
+        for (l, &v) in g[..k].iter().enumerate() {
+            out[l * k + r] = v;
+        }
+    }
+}
+
+/// [`lane_dot`] of lane `r` of `x` (as the row) with each lane of `x`: per lane the same
+/// products, accumulators and sums in the same order.
+#[inline(always)]
+fn lane_dot_lane(x: &[[f64; LANES]], r: usize) -> [f64; LANES] {
+    let mut acc = [[0.0; LANES]; 4];
+    let mut xc = x.chunks_exact(4);
+    for xs in &mut xc {
+        for q in 0..4 {
+            let y = xs[q][r];
+            for (a, v) in acc[q].iter_mut().zip(&xs[q]) {
+                *a += y * v;
+            }
+        }
+    }
+    // `dot`'s tail is an iterator sum: it starts from the sum of nothing.
+    let mut tail = [std::iter::empty::<f64>().sum::<f64>(); LANES];
+    for xs in xc.remainder() {
+        let y = xs[r];
+        for (t, v) in tail.iter_mut().zip(xs) {
+            *t += y * v;
+        }
+    }
+    std::array::from_fn(|l| (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]) + tail[l])
+}
+
 /// `col_j[i] -= L[j + i][k] · L[j][k]` for the finished columns `k` of `ks` in turn (`done`
 /// holds the columns before j, column-major with n rows): one pass, the same operations
 /// per entry as one pass per column.
@@ -560,7 +627,7 @@ mod tests {
             let b = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j * 11) % 13) as f64 / 13.0 - 0.45);
             let a = &b * b.transpose() + DMatrix::identity(n, n) * 0.2;
             let c = Chol::new(&a).unwrap();
-            for k in [1, 12, 13, 30] {
+            for k in [1, 5, 11, 12, 13, 30] {
                 let data: Vec<f64> = (0..n * k)
                     .map(|x| ((x * 7919) % 101) as f64 / 50.0 - 1.0)
                     .collect();
@@ -584,6 +651,34 @@ mod tests {
                     "n {n}, k {k}"
                 );
                 assert_eq!(bits(g.as_slice()), bits(g.transpose().as_slice()));
+                // The same columns as lanes: the same half solves and Gram matrix.
+                if k <= LANES && n <= LANE_DIM {
+                    let mut lanes = vec![[f64::NAN; LANES]; n];
+                    for (l, col) in data.chunks_exact(n).enumerate() {
+                        for (row, &v) in lanes.iter_mut().zip(col) {
+                            row[l] = v;
+                        }
+                    }
+                    for row in &mut lanes {
+                        row[k..].fill(0.0);
+                    }
+                    c.forward_lanes_in_place(&mut lanes);
+                    let mut forward = data.clone();
+                    c.forward_columns_in_place(&mut forward);
+                    for (l, col) in forward.chunks_exact(n).enumerate() {
+                        for (row, &v) in lanes.iter().zip(col) {
+                            assert_eq!(row[l].to_bits(), v.to_bits(), "n {n}, k {k}");
+                        }
+                    }
+                    let mut from_lanes = vec![f64::NAN; k * k];
+                    gram_of_lanes(&lanes, k, &mut from_lanes);
+                    assert_eq!(bits(&from_lanes), bits(&gram), "n {n}, k {k}");
+                    #[cfg(target_arch = "x86_64")]
+                    {
+                        gram_of_lanes_portable(&lanes, k, &mut from_lanes);
+                        assert_eq!(bits(&from_lanes), bits(&gram), "n {n}, k {k}");
+                    }
+                }
             }
         }
     }

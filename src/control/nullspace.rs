@@ -15,7 +15,7 @@
 //! [`Projector::apply`]) are thin shells around the same code.
 use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, DVectorViewMut, SymmetricEigen};
 
-use super::linalg::{self, nalgebra_dot, reserve_to, Chol};
+use super::linalg::{self, nalgebra_dot, reserve_to, Chol, LANES, LANE_DIM};
 use super::matmul;
 use super::tree::{TreeChol, TreePattern};
 
@@ -102,6 +102,15 @@ impl Inertia {
         match &self.tree {
             Some(tree) if self.sparse => tree.forward_columns_in_place(data),
             _ => self.chol.forward_columns_in_place(data),
+        }
+    }
+
+    /// [`Inertia::half_solve_columns_in_place`] for the columns held as the lanes of `x`
+    /// (N ≤ [`LANE_DIM`] rows), each lane bit-identical to its column solved alone.
+    pub fn half_solve_lanes_in_place(&self, x: &mut [[f64; LANES]]) {
+        match &self.tree {
+            Some(tree) if self.sparse => tree.forward_lanes_in_place(x),
+            _ => self.chol.forward_lanes_in_place(x),
         }
     }
 
@@ -443,8 +452,12 @@ pub struct ProjectionWorkspace {
     /// Indices (into the list of undesired contacts) whose rows were added to J_τ0.
     pub blocking: Vec<usize>,
     /// The desired rows, τ_0 and the undesired rows, one column after the other, each
-    /// replaced by W⁻¹ of it (M = W Wᵀ, see [`Inertia::half_solve_columns_in_place`]).
+    /// replaced by W⁻¹ of it (M = W Wᵀ, see [`Inertia::half_solve_columns_in_place`]), when
+    /// they do not fit in `lanes`.
     solved: Vec<f64>,
+    /// The same half-solved columns as the lanes of N rows, when there are at most
+    /// [`LANES`] of them and N ≤ [`LANE_DIM`] (then `solved` is not used).
+    lanes: Vec<[f64; LANES]>,
     /// Their Gram matrix (column-major): entry (r, s) is `x_r M⁻¹ x_s` for the columns r, s.
     gram: Vec<f64>,
     /// The columns of J_τ0's rows (into `solved` and `gram`).
@@ -471,6 +484,7 @@ impl ProjectionWorkspace {
     pub fn reserve(&mut self, dof: usize, rows: usize) {
         reserve_to(&mut self.blocking, rows);
         reserve_to(&mut self.solved, (rows + 1) * dof);
+        reserve_to(&mut self.lanes, dof);
         reserve_to(&mut self.gram, (rows + 1) * (rows + 1));
         reserve_to(&mut self.task, rows);
         reserve_to(&mut self.a, rows * rows);
@@ -517,13 +531,29 @@ pub fn contact_projection(
         .iter()
         .chain(std::iter::once(tau0))
         .chain(undesired_rows);
-    ws.solved.clear();
-    for c in columns {
-        ws.solved.extend_from_slice(c.as_slice());
-    }
-    inertia.half_solve_columns_in_place(&mut ws.solved);
     ws.gram.resize(k * k, 0.0);
-    linalg::gram_into(&ws.solved, dof, &mut ws.gram);
+    // Few enough columns are gathered as lanes once, half-solved and multiplied there;
+    // more are solved and multiplied [`LANES`] at a time from `solved`. Both give the
+    // same bits.
+    let in_lanes = k <= LANES && dof <= LANE_DIM;
+    if in_lanes {
+        ws.lanes.clear();
+        ws.lanes.resize(dof, [0.0; LANES]);
+        for (l, c) in columns.enumerate() {
+            for (row, &v) in ws.lanes.iter_mut().zip(c.as_slice()) {
+                row[l] = v;
+            }
+        }
+        inertia.half_solve_lanes_in_place(&mut ws.lanes);
+        linalg::gram_of_lanes(&ws.lanes, k, &mut ws.gram);
+    } else {
+        ws.solved.clear();
+        for c in columns {
+            ws.solved.extend_from_slice(c.as_slice());
+        }
+        inertia.half_solve_columns_in_place(&mut ws.solved);
+        linalg::gram_into(&ws.solved, dof, &mut ws.gram);
+    }
     let gram = &ws.gram;
     let g = |r: usize, s: usize| gram[s * k + r];
     let undesired_col = |i: usize| nd + 1 + i;
@@ -554,7 +584,7 @@ pub fn contact_projection(
             .iter()
             .chain(blocking.iter().map(|&i| &undesired_rows[i]));
         for (row, &l) in rows.zip(&ws.lambda) {
-            for (o, x) in out.iter_mut().zip(row.iter()) {
+            for (o, x) in out.iter_mut().zip(row.as_slice()) {
                 *o -= x * l;
             }
         }
@@ -580,12 +610,21 @@ pub fn contact_projection(
         // A small positive slack keeps round-off from re-adding rows forever: relative to
         // M⁻¹ N_τ0 τ_0 = W⁻ᵀ (W⁻¹ τ_0 − Σ_r W⁻¹ J_rᵀ λ_r).
         ws.minv_proj.clear();
-        ws.minv_proj
-            .extend_from_slice(&ws.solved[t0 * dof..(t0 + 1) * dof]);
-        for (&r, &l) in ws.task.iter().zip(&ws.lambda) {
-            let col = &ws.solved[r * dof..(r + 1) * dof];
-            for (x, y) in ws.minv_proj.iter_mut().zip(col) {
-                *x -= y * l;
+        if in_lanes {
+            ws.minv_proj.extend(ws.lanes.iter().map(|row| row[t0]));
+            for (&r, &l) in ws.task.iter().zip(&ws.lambda) {
+                for (x, row) in ws.minv_proj.iter_mut().zip(&ws.lanes) {
+                    *x -= row[r] * l;
+                }
+            }
+        } else {
+            ws.minv_proj
+                .extend_from_slice(&ws.solved[t0 * dof..(t0 + 1) * dof]);
+            for (&r, &l) in ws.task.iter().zip(&ws.lambda) {
+                let col = &ws.solved[r * dof..(r + 1) * dof];
+                for (x, y) in ws.minv_proj.iter_mut().zip(col) {
+                    *x -= y * l;
+                }
             }
         }
         inertia.half_solve_t_in_place(&mut ws.minv_proj);

@@ -391,20 +391,31 @@ impl TreeChol {
                 row[l] = v;
             }
         }
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above).
-            unsafe { self.solve_lanes_avx2(x, forward_only) };
-        } else {
-            self.solve_lanes(x, forward_only);
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.solve_lanes(x, forward_only);
+        self.lanes_in_place(x, forward_only);
         for (l, col) in group.chunks_exact_mut(n).enumerate() {
             for (row, v) in x.iter().zip(col) {
                 *v = row[l];
             }
         }
+    }
+
+    /// U⁻¹ x for every lane of `x` (n rows, one column per lane), each lane bit-identical to
+    /// [`TreeChol::forward_in_place`] of its column.
+    pub fn forward_lanes_in_place(&self, x: &mut [[f64; LANES]]) {
+        debug_assert_eq!(x.len(), self.dim());
+        self.lanes_in_place(x, true);
+    }
+
+    /// [`TreeChol::solve_lanes`], compiled for AVX2 when the processor has it.
+    #[inline(always)]
+    fn lanes_in_place(&self, x: &mut [[f64; LANES]], forward_only: bool) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            unsafe { self.solve_lanes_avx2(x, forward_only) };
+            return;
+        }
+        self.solve_lanes(x, forward_only);
     }
 
     /// [`TreeChol::solve_lanes`] compiled for AVX2: wider registers, the same operations in
@@ -598,8 +609,25 @@ mod tests {
             c.solve_columns_in_place(&mut all);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&all), bits(&single), "k {k}");
-            let mut half = data;
+            let mut half = data.clone();
             c.forward_columns_in_place(&mut half);
+            if k <= LANES {
+                let mut lanes = vec![[0.0; LANES]; n];
+                for (l, col) in data.chunks_exact(n).enumerate() {
+                    for (row, &v) in lanes.iter_mut().zip(col) {
+                        row[l] = v;
+                    }
+                }
+                let mut portable = lanes.clone();
+                c.forward_lanes_in_place(&mut lanes);
+                c.solve_lanes(&mut portable, true);
+                for (l, col) in half.chunks_exact(n).enumerate() {
+                    for ((row, p), &v) in lanes.iter().zip(&portable).zip(col) {
+                        assert_eq!(row[l].to_bits(), v.to_bits(), "k {k}");
+                        assert_eq!(p[l].to_bits(), v.to_bits(), "k {k}");
+                    }
+                }
+            }
             for col in half.chunks_exact_mut(n) {
                 c.backward_in_place(col);
             }
