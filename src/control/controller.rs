@@ -397,7 +397,7 @@ impl Controller {
         }
         zeroed(&mut out.tau_c, n);
         for r in &out.rows_c_and_d {
-            for (t, x) in out.tau_c.iter_mut().zip(r.iter()) {
+            for (t, x) in out.tau_c.as_mut_slice().iter_mut().zip(r.as_slice()) {
                 *t += x * opts.contact_force;
             }
         }
@@ -484,8 +484,9 @@ impl Controller {
         ws.tau_contact.clear();
         let sum = out
             .tau_c
+            .as_slice()
             .iter()
-            .zip(out.tau_null.iter())
+            .zip(out.tau_null.as_slice())
             .map(|(c, p)| c + p);
         ws.tau_contact.extend(sum);
 
@@ -534,14 +535,19 @@ impl Controller {
             }
             p.finish(opts.pinv_tolerance);
             p.apply_into(&ws.tau_contact, out.tau.as_mut_slice());
-            for (t, l) in out.tau.iter_mut().zip(out.tau_limits.iter()) {
+            for (t, l) in out
+                .tau
+                .as_mut_slice()
+                .iter_mut()
+                .zip(out.tau_limits.as_slice())
+            {
                 *t += l;
             }
         }
-        for (t, b) in out.tau.iter_mut().zip(input.bias.iter()) {
+        for (t, b) in out.tau.as_mut_slice().iter_mut().zip(input.bias.as_slice()) {
             *t += b;
         }
-        if out.tau.iter().any(|x| !x.is_finite()) {
+        if !all_finite(out.tau.as_slice()) {
             return Err(ControlError::NonFinite("output torque"));
         }
 
