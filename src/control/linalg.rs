@@ -72,10 +72,74 @@ impl Chol {
     pub fn factor_slice(&mut self, a: &[f64], n: usize) -> bool {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above).
+            // SAFETY (both): the processor supports AVX2 (checked just above).
+            if n <= SMALL {
+                return unsafe { self.factor_small_avx2(a, n) };
+            }
             return unsafe { self.factor_avx2(a, n) };
         }
         self.factor_portable(a, n)
+    }
+
+    /// [`Chol::factor_slice`] for n ≤ [`SMALL`] (the task inertias) with AVX2 intrinsics:
+    /// the columns in a stack buffer of three registers each, the same left-looking
+    /// subtractions per entry as [`Chol::factor_portable`] in the same order (no fused
+    /// multiply-add), so bit-identical results. A column's updates and its scaling cover
+    /// whole registers: the entries above the diagonal they reach are never read.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn factor_small_avx2(&mut self, a: &[f64], n: usize) -> bool {
+        use std::arch::x86_64::{_mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_sub_pd};
+        debug_assert!(n <= SMALL && a.len() == n * n);
+        self.n = n;
+        self.l.resize(n * n, 0.0);
+        self.lt.resize(n * n, 0.0);
+        self.inv_diag.resize(n, 0.0);
+        let mut w = [SmallColumn {
+            v: [_mm256_setzero_pd(); SMALL / 4],
+        }; SMALL];
+        let regs = n.div_ceil(4);
+        for (j, col) in w.iter_mut().enumerate().take(n) {
+            // SAFETY: every bit pattern is a valid f64.
+            let s = unsafe { &mut col.s };
+            s[j..n].copy_from_slice(&a[j * n + j..(j + 1) * n]);
+        }
+        for j in 0..n {
+            let first = j / 4;
+            // SAFETY (the unions' reads): every bit pattern is a valid f64 and `__m256d`.
+            let mut acc = unsafe { w[j].v };
+            for col in &w[..j] {
+                let f = unsafe { col.s[j] };
+                // The portable factor skips the columns with L[j][k] = 0 too.
+                if f != 0.0 {
+                    let f = _mm256_set1_pd(f);
+                    let v = unsafe { &col.v };
+                    for r in first..regs {
+                        acc[r] = _mm256_sub_pd(acc[r], _mm256_mul_pd(v[r], f));
+                    }
+                }
+            }
+            let d = unsafe { SmallColumn { v: acc }.s[j] };
+            if !(d > 0.0) || !d.is_finite() {
+                return false;
+            }
+            let d = d.sqrt();
+            let inv = 1.0 / d;
+            self.inv_diag[j] = inv;
+            let scale = _mm256_set1_pd(inv);
+            for x in &mut acc[first..regs] {
+                *x = _mm256_mul_pd(*x, scale);
+            }
+            w[j].v = acc;
+            let s = unsafe { &mut w[j].s };
+            s[j] = d;
+            // L[j..n][j] into both copies.
+            self.lt[j * n + j..(j + 1) * n].copy_from_slice(&s[j..n]);
+            for (dst, &v) in self.l[j * n + j..].iter_mut().step_by(n).zip(&s[j..n]) {
+                *dst = v;
+            }
+        }
+        true
     }
 
     /// [`Chol::factor_slice`] compiled for AVX2: wider registers, the same operations in the
@@ -369,6 +433,19 @@ impl Chol {
     pub fn inverse(&self) -> DMatrix<f64> {
         self.solve_columns(DMatrix::identity(self.n, self.n))
     }
+}
+
+/// Largest system [`Chol::factor_slice`] factorises in registers (the task inertias of up
+/// to twelve contact rows).
+const SMALL: usize = 12;
+
+/// A column of [`Chol::factor_small_avx2`]: [`SMALL`] values, or three AVX registers.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+#[repr(C)]
+union SmallColumn {
+    s: [f64; SMALL],
+    v: [std::arch::x86_64::__m256d; SMALL / 4],
 }
 
 /// Columns of one lane-wise solve ([`Chol::solve_selected_in_place`]): three AVX registers,
@@ -679,6 +756,43 @@ mod tests {
                         assert_eq!(bits(&from_lanes), bits(&gram), "n {n}, k {k}");
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn small_factors_are_bit_identical_to_portable_ones() {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // The lower triangles that the solves read: L row-major and column-major.
+        let lower = |c: &Chol| {
+            let n = c.n;
+            let rows: Vec<f64> = (0..n)
+                .flat_map(|i| c.l[i * n..i * n + i + 1].to_vec())
+                .collect();
+            let cols: Vec<f64> = (0..n)
+                .flat_map(|j| c.lt[j * n + j..(j + 1) * n].to_vec())
+                .collect();
+            (bits(&rows), bits(&cols), bits(&c.inv_diag))
+        };
+        for n in 1..=SMALL {
+            for seed in 0..4 {
+                let b = DMatrix::from_fn(n, n, |i, j| {
+                    // Seed 3: two uncoupled blocks (zeros below the diagonal, skipped).
+                    if seed == 3 && (i < n / 2) != (j < n / 2) {
+                        0.0
+                    } else {
+                        ((i * 5 + j * 11 + seed * 3) % 13) as f64 / 13.0 - 0.45
+                    }
+                });
+                let a = &b * b.transpose() + DMatrix::identity(n, n) * 0.2;
+                let mut portable = Chol::default();
+                assert!(portable.factor_portable(a.as_slice(), n));
+                let mut dispatched = Chol::default();
+                assert!(dispatched.factor_slice(a.as_slice(), n));
+                assert_eq!(lower(&dispatched), lower(&portable), "n {n}, seed {seed}");
+                let mut bad = a.clone();
+                bad[(n - 1, n - 1)] = -1.0;
+                assert!(!dispatched.factor_slice(bad.as_slice(), n));
             }
         }
     }

@@ -568,12 +568,18 @@ pub fn contact_projection(
         ws.lambda.clear();
         ws.lambda.resize(m, 0.0);
         if m > 0 {
-            ws.a.clear();
-            for &s in &ws.task {
-                ws.a.extend(ws.task.iter().map(|&r| g(r, s)));
+            ws.a.resize(m * m, 0.0);
+            for (col, &s) in ws.a.chunks_exact_mut(m).zip(&ws.task) {
+                let gram_col = &gram[s * k..(s + 1) * k];
+                for (x, &r) in col.iter_mut().zip(&ws.task) {
+                    *x = gram_col[r];
+                }
             }
-            ws.task_acc.clear();
-            ws.task_acc.extend(ws.task.iter().map(|&r| g(r, t0)));
+            ws.task_acc.resize(m, 0.0);
+            let gram_t0 = &gram[t0 * k..(t0 + 1) * k];
+            for (x, &r) in ws.task_acc.iter_mut().zip(&ws.task) {
+                *x = gram_t0[r];
+            }
             ws.a_pinv.decide(&ws.a, m, tolerance);
             ws.a_pinv.apply_to(&ws.task_acc, &mut ws.lambda);
         }
