@@ -147,7 +147,11 @@ pub fn desired_torque_into(
                 let xd_e = v - point_velocity;
                 let force = x_e * opts.desired_stiffness + xd_e * opts.desired_damping;
                 // τ += Jᵀ f, entry by entry as `tr_mul` computes it (its three-term dot).
-                for (x, col) in tau.iter_mut().zip(pk.jac.as_slice().chunks_exact(3)) {
+                for (x, col) in tau
+                    .as_mut_slice()
+                    .iter_mut()
+                    .zip(pk.jac.as_slice().chunks_exact(3))
+                {
                     *x += col[0] * force[0] + col[1] * force[1] + col[2] * force[2];
                 }
                 v

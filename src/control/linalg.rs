@@ -588,19 +588,31 @@ unsafe fn gram_of_lanes_avx2(x: &[[f64; LANES]], k: usize, out: &mut [f64]) {
 
 #[inline(always)]
 fn gram_of_lanes_portable(x: &[[f64; LANES]], k: usize, out: &mut [f64]) {
+    // Entry (r, l) for l ≤ r only, in as few registers as reach lane r, then mirrored
+    // (the products are the same either way round, so the matrix is symmetric bit for bit).
     for r in 0..k {
-        let g = lane_dot_lane(x, r);
-        for (l, &v) in g[..k].iter().enumerate() {
-            out[l * k + r] = v;
+        match r / 4 {
+            0 => mirror(&lane_dot_lane::<4>(x, r), r, k, out),
+            1 => mirror(&lane_dot_lane::<8>(x, r), r, k, out),
+            _ => mirror(&lane_dot_lane::<LANES>(x, r), r, k, out),
         }
     }
 }
 
-/// [`lane_dot`] of lane `r` of `x` (as the row) with each lane of `x`: per lane the same
-/// products, accumulators and sums in the same order.
+/// Entries (r, l) and (l, r) of the k×k column-major `out` from `g[l]`, for l ≤ r.
 #[inline(always)]
-fn lane_dot_lane(x: &[[f64; LANES]], r: usize) -> [f64; LANES] {
-    let mut acc = [[0.0; LANES]; 4];
+fn mirror(g: &[f64], r: usize, k: usize, out: &mut [f64]) {
+    for (l, &v) in g[..=r].iter().enumerate() {
+        out[l * k + r] = v;
+        out[r * k + l] = v;
+    }
+}
+
+/// [`lane_dot`] of lane `r` of `x` (as the row) with each of the first `W` lanes of `x`:
+/// per lane the same products, accumulators and sums in the same order.
+#[inline(always)]
+fn lane_dot_lane<const W: usize>(x: &[[f64; LANES]], r: usize) -> [f64; W] {
+    let mut acc = [[0.0; W]; 4];
     let mut xc = x.chunks_exact(4);
     for xs in &mut xc {
         for q in 0..4 {
@@ -611,7 +623,7 @@ fn lane_dot_lane(x: &[[f64; LANES]], r: usize) -> [f64; LANES] {
         }
     }
     // `dot`'s tail is an iterator sum: it starts from the sum of nothing.
-    let mut tail = [std::iter::empty::<f64>().sum::<f64>(); LANES];
+    let mut tail = [std::iter::empty::<f64>().sum::<f64>(); W];
     for xs in xc.remainder() {
         let y = xs[r];
         for (t, v) in tail.iter_mut().zip(xs) {

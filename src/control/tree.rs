@@ -213,13 +213,6 @@ impl TreeChol {
             .expect("row length")
     }
 
-    /// Joint k's entries U[a][k] for its strict ancestors a, root first.
-    #[inline(always)]
-    fn off_diagonal(&self, k: usize) -> &[f64] {
-        let row = self.row_of(k);
-        &row[..row.len() - 1]
-    }
-
     /// Factorises the lower triangle of the n×n matrix stored column-major in `a`, which
     /// must have the pattern's zeros ([`TreePattern::fits`]); false when a pivot is not
     /// positive or finite (then `self` holds no usable factor).
@@ -324,13 +317,14 @@ impl TreeChol {
     /// Solves U y = b in place (the first half of [`TreeChol::solve_in_place`]).
     pub fn forward_in_place(&self, b: &mut [f64]) {
         let TreePattern { n, start, idx, .. } = &self.pattern;
+        let vals = flat(&self.val);
         debug_assert_eq!(b.len(), *n);
         // Leaves first: y_k is final once its descendants are subtracted.
         for k in (0..*n).rev() {
             let (s, e) = (start[k], start[k + 1] - 1);
             let y = b[k] * self.inv_diag[k];
             b[k] = y;
-            for (&a, &u) in idx[s..e].iter().zip(self.off_diagonal(k)) {
+            for (&a, &u) in idx[s..e].iter().zip(&vals[self.row[k] * CHUNK..]) {
                 b[a] -= u * y;
             }
         }
@@ -339,11 +333,12 @@ impl TreeChol {
     /// Solves Uᵀ x = y in place (the second half of [`TreeChol::solve_in_place`]).
     pub fn backward_in_place(&self, b: &mut [f64]) {
         let TreePattern { n, start, idx, .. } = &self.pattern;
+        let vals = flat(&self.val);
         debug_assert_eq!(b.len(), *n);
         // Root first.
         for k in 0..*n {
             let (s, e) = (start[k], start[k + 1] - 1);
-            let s = dot_gather(self.off_diagonal(k), &idx[s..e], b);
+            let s = dot_gather(&vals[self.row[k] * CHUNK..], &idx[s..e], b);
             b[k] = (b[k] - s) * self.inv_diag[k];
         }
     }
@@ -431,13 +426,14 @@ impl TreeChol {
     #[inline(always)]
     fn solve_lanes(&self, x: &mut [[f64; LANES]], forward_only: bool) {
         let TreePattern { n, start, idx, .. } = &self.pattern;
+        let vals = flat(&self.val);
         let n = *n;
         for k in (0..n).rev() {
             let (s, e) = (start[k], start[k + 1] - 1);
             let inv = self.inv_diag[k];
             let y: [f64; LANES] = std::array::from_fn(|l| x[k][l] * inv);
             x[k] = y;
-            for (&a, &u) in idx[s..e].iter().zip(self.off_diagonal(k)) {
+            for (&a, &u) in idx[s..e].iter().zip(&vals[self.row[k] * CHUNK..]) {
                 for (v, y) in x[a].iter_mut().zip(&y) {
                     *v -= u * y;
                 }
@@ -449,7 +445,7 @@ impl TreeChol {
         for k in 0..n {
             let (s, e) = (start[k], start[k + 1] - 1);
             let mut acc = [0.0; LANES];
-            for (&a, &u) in idx[s..e].iter().zip(self.off_diagonal(k)) {
+            for (&a, &u) in idx[s..e].iter().zip(&vals[self.row[k] * CHUNK..]) {
                 for (t, v) in acc.iter_mut().zip(&x[a]) {
                     *t += u * v;
                 }
