@@ -461,8 +461,15 @@ impl Controller {
 
         // Algorithm 1 and Eq. 12.
         sized(&mut out.tau0, n);
-        for i in 0..n {
-            out.tau0[i] = out.tau_d[i] + out.tau_r[i] + out.tau_e[i];
+        let parts = out.tau_d.as_slice().iter().zip(out.tau_r.as_slice());
+        for ((t, (d, r)), e) in out
+            .tau0
+            .as_mut_slice()
+            .iter_mut()
+            .zip(parts)
+            .zip(out.tau_e.as_slice())
+        {
+            *t = d + r + e;
         }
         // Algorithm 1's undesired rows, unless its protection is off.
         let protected: &[DVector<f64>] = if opts.protect_undesired {
@@ -496,12 +503,13 @@ impl Controller {
         let mut acc_solved = false;
         ws.limit_rows.clear();
         zeroed(&mut out.tau_limits, n);
+        let (q, qd) = (input.q.as_slice(), input.qd.as_slice());
         for i in 0..n {
             if !structure.limited[i] {
                 continue;
             }
-            let to_lower = input.q[i] - structure.lower[i];
-            let to_upper = structure.upper[i] - input.q[i];
+            let to_lower = q[i] - structure.lower[i];
+            let to_upper = structure.upper[i] - q[i];
             let (dist, dir) = if to_lower < to_upper {
                 (to_lower, 1.0)
             } else {
@@ -516,11 +524,11 @@ impl Controller {
                 ws.inertia.solve_in_place(&mut ws.acc);
                 acc_solved = true;
             }
-            let pushed = dir * ws.acc[i] < 0.0 || dir * input.qd[i] < 0.0;
+            let pushed = dir * ws.acc[i] < 0.0 || dir * qd[i] < 0.0;
             if pushed {
                 ws.limit_rows.push(i);
                 out.tau_limits[i] =
-                    dir * opts.limit_kp * (opts.limit_margin - dist) - opts.limit_kd * input.qd[i];
+                    dir * opts.limit_kp * (opts.limit_margin - dist) - opts.limit_kd * qd[i];
             }
         }
         // τ = τ_task + b + g, τ_task = τ_limits + N_limits (τ_c + N_τ0 τ_0).

@@ -108,7 +108,7 @@ pub fn desired_torque_into(
         t,
         dt,
     } = step;
-    tau.fill(0.0);
+    tau.as_mut_slice().fill(0.0);
     out.clear();
     // Links that left D\C forget their reference.
     for (l, r) in refs.iter_mut().enumerate() {

@@ -63,15 +63,15 @@ impl ContactSets {
             }
         }
         let no_contact = contact_links.is_empty() && !guided;
-        // Parent joints of the links in C ∪ D.
-        let used = || {
-            contact_links
+        // Whether joint i shares a chain with the parent joint of a link in C ∪ D.
+        let on_chain_of = |i: usize, links: &[usize]| {
+            let same = &structure.same_chain[i];
+            links
                 .iter()
-                .chain(desired_links)
-                .filter_map(|&l| structure.parent[l])
+                .any(|&l| structure.parent[l].is_some_and(|j| same[j]))
         };
         for i in 0..structure.dof {
-            let on_used_chain = used().any(|j| structure.same_chain[i][j]);
+            let on_used_chain = on_chain_of(i, contact_links) || on_chain_of(i, desired_links);
             if no_contact || !on_used_chain {
                 self.k.push(i);
             }

@@ -93,5 +93,5 @@ pub fn sized(v: &mut DVector<f64>, n: usize) {
 /// `n` zeros in `v`, reusing its buffer.
 pub fn zeroed(v: &mut DVector<f64>, n: usize) {
     sized(v, n);
-    v.fill(0.0);
+    v.as_mut_slice().fill(0.0);
 }
