@@ -59,9 +59,14 @@ impl HeldContacts {
         // Links sensed now are refreshed below (or, without hysteresis, dropped); the others
         // age and expire. The kept ones stay in order.
         let mut kept = 0;
+        // Both lists are sorted by link: one pass over the sensed ones.
+        let mut next_sensed = 0;
         for r in 0..self.contacts.len() {
             let link = self.contacts.as_slice()[r].link;
-            let keep = if sensed.iter().any(|c| c.link == link) {
+            while sensed.get(next_sensed).is_some_and(|c| c.link < link) {
+                next_sensed += 1;
+            }
+            let keep = if sensed.get(next_sensed).is_some_and(|c| c.link == link) {
                 hold_steps > 0
             } else if self.steps_left[r] == 0 {
                 false

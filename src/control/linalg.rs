@@ -102,7 +102,9 @@ impl Chol {
         for (j, col) in w.iter_mut().enumerate().take(n) {
             // SAFETY: every bit pattern is a valid f64.
             let s = unsafe { &mut col.s };
-            s[j..n].copy_from_slice(&a[j * n + j..(j + 1) * n]);
+            for (x, &v) in s[j..n].iter_mut().zip(&a[j * n + j..(j + 1) * n]) {
+                *x = v;
+            }
         }
         for j in 0..n {
             let first = j / 4;
@@ -131,12 +133,16 @@ impl Chol {
                 *x = _mm256_mul_pd(*x, scale);
             }
             w[j].v = acc;
-            let s = unsafe { &mut w[j].s };
-            s[j] = d;
-            // L[j..n][j] into both copies.
-            self.lt[j * n + j..(j + 1) * n].copy_from_slice(&s[j..n]);
-            for (dst, &v) in self.l[j * n + j..].iter_mut().step_by(n).zip(&s[j..n]) {
-                *dst = v;
+            unsafe { w[j].s[j] = d };
+        }
+        // L[j..n][j] into both copies.
+        for (j, col) in w.iter().enumerate().take(n) {
+            let s = unsafe { &col.s };
+            // Indexed: the iterator forms compile to about 15% more instructions here.
+            #[allow(clippy::needless_range_loop)]
+            for r in j..n {
+                self.lt[j * n + r] = s[r];
+                self.l[r * n + j] = s[r];
             }
         }
         true
