@@ -72,10 +72,80 @@ impl Chol {
     pub fn factor_slice(&mut self, a: &[f64], n: usize) -> bool {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above).
+            // SAFETY (both): the processor supports AVX2 (checked just above).
+            if n <= SMALL {
+                return unsafe { self.factor_small_avx2(a, n) };
+            }
             return unsafe { self.factor_avx2(a, n) };
         }
         self.factor_portable(a, n)
+    }
+
+    /// [`Chol::factor_slice`] for n ≤ [`SMALL`] (the task inertias) with AVX2 intrinsics:
+    /// the columns in a stack buffer of three registers each, the same left-looking
+    /// subtractions per entry as [`Chol::factor_portable`] in the same order (no fused
+    /// multiply-add), so bit-identical results. A column's updates and its scaling cover
+    /// whole registers: the entries above the diagonal they reach are never read.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn factor_small_avx2(&mut self, a: &[f64], n: usize) -> bool {
+        use std::arch::x86_64::{_mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_sub_pd};
+        debug_assert!(n <= SMALL && a.len() == n * n);
+        self.n = n;
+        self.l.resize(n * n, 0.0);
+        self.lt.resize(n * n, 0.0);
+        self.inv_diag.resize(n, 0.0);
+        let mut w = [SmallColumn {
+            v: [_mm256_setzero_pd(); SMALL / 4],
+        }; SMALL];
+        let regs = n.div_ceil(4);
+        for (j, col) in w.iter_mut().enumerate().take(n) {
+            // SAFETY: every bit pattern is a valid f64.
+            let s = unsafe { &mut col.s };
+            for (x, &v) in s[j..n].iter_mut().zip(&a[j * n + j..(j + 1) * n]) {
+                *x = v;
+            }
+        }
+        for j in 0..n {
+            let first = j / 4;
+            // SAFETY (the unions' reads): every bit pattern is a valid f64 and `__m256d`.
+            let mut acc = unsafe { w[j].v };
+            for col in &w[..j] {
+                let f = unsafe { col.s[j] };
+                // The portable factor skips the columns with L[j][k] = 0 too.
+                if f != 0.0 {
+                    let f = _mm256_set1_pd(f);
+                    let v = unsafe { &col.v };
+                    for r in first..regs {
+                        acc[r] = _mm256_sub_pd(acc[r], _mm256_mul_pd(v[r], f));
+                    }
+                }
+            }
+            let d = unsafe { SmallColumn { v: acc }.s[j] };
+            if !(d > 0.0) || !d.is_finite() {
+                return false;
+            }
+            let d = d.sqrt();
+            let inv = 1.0 / d;
+            self.inv_diag[j] = inv;
+            let scale = _mm256_set1_pd(inv);
+            for x in &mut acc[first..regs] {
+                *x = _mm256_mul_pd(*x, scale);
+            }
+            w[j].v = acc;
+            unsafe { w[j].s[j] = d };
+        }
+        // L[j..n][j] into both copies.
+        for (j, col) in w.iter().enumerate().take(n) {
+            let s = unsafe { &col.s };
+            // Indexed: the iterator forms compile to about 15% more instructions here.
+            #[allow(clippy::needless_range_loop)]
+            for r in j..n {
+                self.lt[j * n + r] = s[r];
+                self.l[r * n + j] = s[r];
+            }
+        }
+        true
     }
 
     /// [`Chol::factor_slice`] compiled for AVX2: wider registers, the same operations in the
@@ -306,20 +376,31 @@ impl Chol {
                 row[l] = v;
             }
         }
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above).
-            unsafe { self.solve_lanes_avx2(x, forward_only) };
-        } else {
-            self.solve_lanes(x, forward_only);
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.solve_lanes(x, forward_only);
+        self.lanes_in_place(x, forward_only);
         for (l, &c) in cols.iter().enumerate() {
             for (row, v) in x.iter().zip(&mut data[c * n..(c + 1) * n]) {
                 *v = row[l];
             }
         }
+    }
+
+    /// L⁻¹ x for every lane of `x` (n ≤ [`LANE_DIM`] rows, one column per lane), each lane
+    /// bit-identical to the first half of [`Chol::solve_in_place`] of its column.
+    pub fn forward_lanes_in_place(&self, x: &mut [[f64; LANES]]) {
+        debug_assert_eq!(x.len(), self.n);
+        self.lanes_in_place(x, true);
+    }
+
+    /// [`Chol::solve_lanes`], compiled for AVX2 when the processor has it.
+    #[inline(always)]
+    fn lanes_in_place(&self, x: &mut [[f64; LANES]], forward_only: bool) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            unsafe { self.solve_lanes_avx2(x, forward_only) };
+            return;
+        }
+        self.solve_lanes(x, forward_only);
     }
 
     /// [`Chol::solve_lanes`] compiled for AVX2 (same operations, see [`Chol::factor_avx2`]).
@@ -358,6 +439,19 @@ impl Chol {
     pub fn inverse(&self) -> DMatrix<f64> {
         self.solve_columns(DMatrix::identity(self.n, self.n))
     }
+}
+
+/// Largest system [`Chol::factor_slice`] factorises in registers (the task inertias of up
+/// to twelve contact rows).
+const SMALL: usize = 12;
+
+/// A column of [`Chol::factor_small_avx2`]: [`SMALL`] values, or three AVX registers.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+#[repr(C)]
+union SmallColumn {
+    s: [f64; SMALL],
+    v: [std::arch::x86_64::__m256d; SMALL / 4],
 }
 
 /// Columns of one lane-wise solve ([`Chol::solve_selected_in_place`]): three AVX registers,
@@ -477,6 +571,74 @@ fn gram_block(
     }
 }
 
+/// The Gram matrix `out = Yᵀ Y` (k×k, column-major) of the first k ≤ [`LANES`] lanes of
+/// `x` (the columns of Y, one per lane, n rows): every entry bit for bit as [`gram_into`]
+/// computes it from the columns stored one after the other.
+pub fn gram_of_lanes(x: &[[f64; LANES]], k: usize, out: &mut [f64]) {
+    debug_assert!(k <= LANES);
+    debug_assert_eq!(out.len(), k * k);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (checked just above).
+        return unsafe { gram_of_lanes_avx2(x, k, out) };
+    }
+    gram_of_lanes_portable(x, k, out)
+}
+
+/// [`gram_of_lanes`] compiled for AVX2 (same operations, see [`Chol::factor_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gram_of_lanes_avx2(x: &[[f64; LANES]], k: usize, out: &mut [f64]) {
+    gram_of_lanes_portable(x, k, out)
+}
+
+#[inline(always)]
+fn gram_of_lanes_portable(x: &[[f64; LANES]], k: usize, out: &mut [f64]) {
+    // Entry (r, l) for l ≤ r only, in as few registers as reach lane r, then mirrored
+    // (the products are the same either way round, so the matrix is symmetric bit for bit).
+    for r in 0..k {
+        match r / 4 {
+            0 => mirror(&lane_dot_lane::<4>(x, r), r, k, out),
+            1 => mirror(&lane_dot_lane::<8>(x, r), r, k, out),
+            _ => mirror(&lane_dot_lane::<LANES>(x, r), r, k, out),
+        }
+    }
+}
+
+/// Entries (r, l) and (l, r) of the k×k column-major `out` from `g[l]`, for l ≤ r.
+#[inline(always)]
+fn mirror(g: &[f64], r: usize, k: usize, out: &mut [f64]) {
+    for (l, &v) in g[..=r].iter().enumerate() {
+        out[l * k + r] = v;
+        out[r * k + l] = v;
+    }
+}
+
+/// [`lane_dot`] of lane `r` of `x` (as the row) with each of the first `W` lanes of `x`:
+/// per lane the same products, accumulators and sums in the same order.
+#[inline(always)]
+fn lane_dot_lane<const W: usize>(x: &[[f64; LANES]], r: usize) -> [f64; W] {
+    let mut acc = [[0.0; W]; 4];
+    let mut xc = x.chunks_exact(4);
+    for xs in &mut xc {
+        for q in 0..4 {
+            let y = xs[q][r];
+            for (a, v) in acc[q].iter_mut().zip(&xs[q]) {
+                *a += y * v;
+            }
+        }
+    }
+    // `dot`'s tail is an iterator sum: it starts from the sum of nothing.
+    let mut tail = [std::iter::empty::<f64>().sum::<f64>(); W];
+    for xs in xc.remainder() {
+        let y = xs[r];
+        for (t, v) in tail.iter_mut().zip(xs) {
+            *t += y * v;
+        }
+    }
+    std::array::from_fn(|l| (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]) + tail[l])
+}
+
 /// `col_j[i] -= L[j + i][k] · L[j][k]` for the finished columns `k` of `ks` in turn (`done`
 /// holds the columns before j, column-major with n rows): one pass, the same operations
 /// per entry as one pass per column.
@@ -560,7 +722,7 @@ mod tests {
             let b = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j * 11) % 13) as f64 / 13.0 - 0.45);
             let a = &b * b.transpose() + DMatrix::identity(n, n) * 0.2;
             let c = Chol::new(&a).unwrap();
-            for k in [1, 12, 13, 30] {
+            for k in [1, 5, 11, 12, 13, 30] {
                 let data: Vec<f64> = (0..n * k)
                     .map(|x| ((x * 7919) % 101) as f64 / 50.0 - 1.0)
                     .collect();
@@ -584,6 +746,71 @@ mod tests {
                     "n {n}, k {k}"
                 );
                 assert_eq!(bits(g.as_slice()), bits(g.transpose().as_slice()));
+                // The same columns as lanes: the same half solves and Gram matrix.
+                if k <= LANES && n <= LANE_DIM {
+                    let mut lanes = vec![[f64::NAN; LANES]; n];
+                    for (l, col) in data.chunks_exact(n).enumerate() {
+                        for (row, &v) in lanes.iter_mut().zip(col) {
+                            row[l] = v;
+                        }
+                    }
+                    for row in &mut lanes {
+                        row[k..].fill(0.0);
+                    }
+                    c.forward_lanes_in_place(&mut lanes);
+                    let mut forward = data.clone();
+                    c.forward_columns_in_place(&mut forward);
+                    for (l, col) in forward.chunks_exact(n).enumerate() {
+                        for (row, &v) in lanes.iter().zip(col) {
+                            assert_eq!(row[l].to_bits(), v.to_bits(), "n {n}, k {k}");
+                        }
+                    }
+                    let mut from_lanes = vec![f64::NAN; k * k];
+                    gram_of_lanes(&lanes, k, &mut from_lanes);
+                    assert_eq!(bits(&from_lanes), bits(&gram), "n {n}, k {k}");
+                    #[cfg(target_arch = "x86_64")]
+                    {
+                        gram_of_lanes_portable(&lanes, k, &mut from_lanes);
+                        assert_eq!(bits(&from_lanes), bits(&gram), "n {n}, k {k}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn small_factors_are_bit_identical_to_portable_ones() {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // The lower triangles that the solves read: L row-major and column-major.
+        let lower = |c: &Chol| {
+            let n = c.n;
+            let rows: Vec<f64> = (0..n)
+                .flat_map(|i| c.l[i * n..i * n + i + 1].to_vec())
+                .collect();
+            let cols: Vec<f64> = (0..n)
+                .flat_map(|j| c.lt[j * n + j..(j + 1) * n].to_vec())
+                .collect();
+            (bits(&rows), bits(&cols), bits(&c.inv_diag))
+        };
+        for n in 1..=SMALL {
+            for seed in 0..4 {
+                let b = DMatrix::from_fn(n, n, |i, j| {
+                    // Seed 3: two uncoupled blocks (zeros below the diagonal, skipped).
+                    if seed == 3 && (i < n / 2) != (j < n / 2) {
+                        0.0
+                    } else {
+                        ((i * 5 + j * 11 + seed * 3) % 13) as f64 / 13.0 - 0.45
+                    }
+                });
+                let a = &b * b.transpose() + DMatrix::identity(n, n) * 0.2;
+                let mut portable = Chol::default();
+                assert!(portable.factor_portable(a.as_slice(), n));
+                let mut dispatched = Chol::default();
+                assert!(dispatched.factor_slice(a.as_slice(), n));
+                assert_eq!(lower(&dispatched), lower(&portable), "n {n}, seed {seed}");
+                let mut bad = a.clone();
+                bad[(n - 1, n - 1)] = -1.0;
+                assert!(!dispatched.factor_slice(bad.as_slice(), n));
             }
         }
     }
