@@ -67,8 +67,10 @@ pub struct Sim {
     skin: SkinOptions,
     patches: Vec<super::tekscan::Patch>,
     skin_rng: ChaCha8Rng,
-    /// The robot's joint index of each MuJoCo dof (`None`: the object's free joint).
-    robot_of_dof: Vec<Option<usize>>,
+    /// Where each nonzero of MuJoCo's sparse M (CSR, rows up to the diagonal) that couples
+    /// two robot joints goes in the robot's n×n mass matrix: (index in M, the two
+    /// column-major positions (r, c) and (c, r)). The pattern is the model's, fixed.
+    mass_map: Vec<(usize, usize, usize)>,
     /// Scratch of [`mj_jac_into`]: MuJoCo's positional and rotational Jacobians
     /// (3×nv each, row-major).
     jacp_buf: Vec<f64>,
@@ -99,6 +101,29 @@ pub fn quat_of(r: &Matrix3<f64>) -> [f64; 4] {
     let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
     let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rot);
     [q.w, q.i, q.j, q.k]
+}
+
+/// [`Sim::mass_map`] of a model whose robot joint `r` is MuJoCo dof `dof_adr[r]`.
+fn mass_map(data: &MjData<Box<MjModel>>, dof_adr: &[usize]) -> Vec<(usize, usize, usize)> {
+    let m = data.model();
+    let nv = m.ffi().nv as usize;
+    let n = dof_adr.len();
+    let mut robot_of_dof = vec![None; nv];
+    for (r, &d) in dof_adr.iter().enumerate() {
+        robot_of_dof[d] = Some(r);
+    }
+    let (rownnz, rowadr, colind) = (m.m_rownnz(), m.m_rowadr(), m.m_colind());
+    let mut map = Vec::new();
+    for (i, ri) in robot_of_dof.iter().enumerate() {
+        let Some(ri) = *ri else { continue };
+        let start = rowadr[i] as usize;
+        for k in start..start + rownnz[i] as usize {
+            if let Some(rj) = robot_of_dof[colind[k] as usize] {
+                map.push((k, ri + rj * n, rj + ri * n));
+            }
+        }
+    }
+    map
 }
 
 /// MuJoCo's positional Jacobian of `point` on `body` into `jacp` and, when given, its
@@ -172,10 +197,7 @@ impl Sim {
         let nv = model.ffi().nv as usize;
         let data = MjData::new(Box::new(model));
         let patches = super::tekscan::patches(&robot);
-        let mut robot_of_dof = vec![None; nv];
-        for (r, &d) in dof_adr.iter().enumerate() {
-            robot_of_dof[d] = Some(r);
-        }
+        let mass_map = mass_map(&data, &dof_adr);
         Ok(Self {
             data,
             robot,
@@ -190,7 +212,7 @@ impl Sim {
             skin,
             patches,
             skin_rng: ChaCha8Rng::seed_from_u64(0),
-            robot_of_dof,
+            mass_map,
             jacp_buf: vec![0.0; 3 * nv],
             jacr_buf: vec![0.0; 3 * nv],
         })
@@ -492,18 +514,11 @@ impl Sim {
             // A contiguous fill (one memset), not nalgebra's element-by-element one.
             input.mass.as_mut_slice().fill(0.0);
         }
-        let m = self.data.model();
-        let (rownnz, rowadr, colind) = (m.m_rownnz(), m.m_rowadr(), m.m_colind());
         let values = self.data.m();
-        for (i, ri) in self.robot_of_dof.iter().enumerate() {
-            let Some(ri) = *ri else { continue };
-            let start = rowadr[i] as usize;
-            for k in start..start + rownnz[i] as usize {
-                if let Some(rj) = self.robot_of_dof[colind[k] as usize] {
-                    input.mass[(ri, rj)] = values[k];
-                    input.mass[(rj, ri)] = values[k];
-                }
-            }
+        let mass = input.mass.as_mut_slice();
+        for &(k, a, b) in &self.mass_map {
+            mass[a] = values[k];
+            mass[b] = values[k];
         }
         input.contacts.truncate(skin.len());
         for (k, s) in skin.iter().enumerate() {
