@@ -5,8 +5,9 @@
 //! schemas, channels and messages, possibly grouped in chunks (uncompressed, zstd or lz4),
 //! each chunk followed by its message indexes, up to a data-end record; then the summary.
 //! [`Scanner`] reads the data section front to back from any [`Read`], one decompressed
-//! chunk in hand at a time; [`Scanner::read_ahead`] reads, decompresses and checks the
-//! chunks ahead on a thread of its own, with at most six buffers in memory.
+//! chunk in hand at a time; [`Scanner::read_ahead`] reads the source ahead on a thread of
+//! its own and decompresses and checks the chunks on two more, with at most seven buffers
+//! in memory.
 //!
 //! The records are parsed here rather than by the `mcap` crate, whose parser reserves the
 //! length a string field declares before reading it (a damaged length makes it reserve up
@@ -340,17 +341,23 @@ struct Framer<R> {
     record: Vec<u8>,
     /// The records of the chunk in hand, decompressed.
     chunk: Vec<u8>,
-    /// Chunks read whole: after one, an unknown compression is damage, not a file this
-    /// build cannot read.
-    chunks_read: u64,
-    /// The zstd context, kept from chunk to chunk.
-    zstd: Option<zstd::bulk::Decompressor<'static>>,
+    /// Chunks whose fields parsed, with a compression this build reads: after one, an
+    /// unknown compression is damage, not a file this build cannot read.
+    chunks_seen: u64,
+    /// Decompresses the chunks of an inline scan.
+    decompressor: Decompressor,
 }
 
 /// Buffers a read-ahead thread may allocate beyond the two it starts with and the two the
-/// receiver hands back first: a read-ahead scan holds at most six, each no larger than a
-/// chunk's records or a top-level record.
-const READ_AHEAD_SPARE: usize = 2;
+/// receiver hands back first: a read-ahead scan holds at most seven, each no larger than a
+/// chunk record or a chunk's records. Seven let both decompressors work on a chunk each
+/// (a chunk record and its records), the receiver read a third and the reader read a
+/// fourth's record.
+const READ_AHEAD_SPARE: usize = 3;
+
+/// Threads of a read-ahead scan that decompress chunks (each its own, in turn): the
+/// reading thread only reads, and on two cores zstd is no longer the scan's bottleneck.
+const READ_AHEAD_DECOMPRESSORS: usize = 2;
 
 /// Units a read-ahead thread may have sent ahead of the receiver. Only the buffers above
 /// can be in them; the rest are small records (message indexes, schemas, channels).
@@ -359,6 +366,14 @@ const READ_AHEAD_UNITS: usize = 64;
 /// Largest declared chunk size reserved at once for its decompression (bytes); a chunk
 /// declaring more grows its buffer with what it actually holds.
 const BULK_ZSTD_BYTES: u64 = 64 << 20;
+
+/// What the framer found at the top level, before decompressing a chunk.
+enum Framed {
+    /// Anything but a chunk.
+    Unit(Unit),
+    /// A chunk whose fields parsed (its record in the framer's `record`).
+    Chunk(ChunkJob),
+}
 
 /// What the framer found at the top level.
 enum Unit {
@@ -370,15 +385,35 @@ enum Unit {
     End,
 }
 
-/// A unit on its way from a read-ahead thread, with the buffer it refers to.
+/// A unit on its way from a read-ahead thread, with the buffers it refers to.
 struct Shipped {
     unit: Result<Unit, ScanError>,
     /// The chunk's records ([`Unit::Chunk`]).
     chunk: Option<Vec<u8>>,
-    /// The top-level message's record ([`Unit::Found`] of a message).
+    /// The top-level message's record ([`Unit::Found`] of a message), or a decompressed
+    /// chunk's record, for reuse.
     record: Option<Vec<u8>>,
     /// Bytes of the source the framer had consumed.
     offset: u64,
+}
+
+/// What a read-ahead thread sends: a unit, or word that a decompressor has the next one.
+enum Sent {
+    Ready(Shipped),
+    /// A chunk, its unit coming from this decompressor (they take chunks in turn).
+    Decompressing {
+        decompressor: usize,
+        offset: u64,
+    },
+}
+
+/// A chunk for a decompressor, with the buffers it needs.
+struct Job {
+    chunk: ChunkJob,
+    /// The chunk record's content.
+    record: Vec<u8>,
+    /// A buffer for its records.
+    out: Vec<u8>,
 }
 
 /// Where the scanner's units come from.
@@ -386,11 +421,35 @@ enum Feed<R> {
     /// Its own framer, on the caller's thread.
     Inline(Framer<R>),
     /// A framer on a read-ahead thread ([`Scanner::read_ahead`]).
-    Thread {
-        units: Receiver<Shipped>,
-        /// Buffers handed back to the thread for reuse.
-        spare: Sender<Vec<u8>>,
-    },
+    Thread(ReadAhead),
+}
+
+/// The receiving end of a read-ahead scan's threads.
+struct Channels {
+    units: Receiver<Sent>,
+    /// The decompressors' units, each in the order of its chunks.
+    decompressed: Vec<Receiver<Shipped>>,
+    /// Buffers handed back to the reading thread for reuse.
+    spare: Sender<Vec<u8>>,
+}
+
+/// A read-ahead scan's threads and their channels. Dropped, it closes the channels, which
+/// ends every thread at its next send or receive, and joins them: none outlives the
+/// scanner. (The reading thread may first finish a read in progress, which on a regular
+/// file returns.)
+struct ReadAhead {
+    /// `Some` until dropped.
+    channels: Option<Channels>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl Drop for ReadAhead {
+    fn drop(&mut self) {
+        self.channels = None;
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
 }
 
 /// Reads the records of an MCAP data section front to back (see the module doc).
@@ -449,7 +508,7 @@ impl<R: Read> Scanner<R> {
         }
     }
 
-    /// Bytes of the source consumed so far (with [`Self::read_ahead`], up to a chunk
+    /// Bytes of the source consumed so far (with [`Self::read_ahead`], up to a few chunks
     /// ahead of the records returned).
     pub fn offset(&self) -> u64 {
         self.offset
@@ -547,20 +606,42 @@ impl<R: Read> Scanner<R> {
                 }
                 Ok(unit)
             }
-            Feed::Thread { units, spare } => {
-                let Ok(shipped) = units.recv() else {
-                    return Err(ScanError::Io(io::Error::other(
-                        "the read-ahead thread stopped",
-                    )));
+            Feed::Thread(ahead) => {
+                let stopped = || ScanError::Io(io::Error::other("the read-ahead thread stopped"));
+                let Channels {
+                    units,
+                    decompressed,
+                    spare,
+                } = ahead.channels.as_mut().ok_or_else(stopped)?;
+                let shipped = match units.recv().map_err(|_| stopped())? {
+                    Sent::Ready(shipped) => shipped,
+                    Sent::Decompressing {
+                        decompressor,
+                        offset,
+                    } => {
+                        let from = decompressed.get(decompressor).ok_or_else(stopped)?;
+                        Shipped {
+                            offset,
+                            ..from.recv().map_err(|_| stopped())?
+                        }
+                    }
                 };
                 self.offset = shipped.offset;
                 // Every buffer replaced goes back to the thread, which waits for them when
                 // it has none left (see `Framer::ship_all`).
                 if let Some(chunk) = shipped.chunk {
-                    let _ = spare.send(std::mem::replace(&mut self.chunk, chunk));
+                    if matches!(shipped.unit, Ok(Unit::Chunk(_))) {
+                        let _ = spare.send(std::mem::replace(&mut self.chunk, chunk));
+                    } else {
+                        let _ = spare.send(chunk);
+                    }
                 }
                 if let Some(record) = shipped.record {
-                    let _ = spare.send(std::mem::replace(&mut self.record, record));
+                    if matches!(shipped.unit, Ok(Unit::Found(Found::Message { .. }))) {
+                        let _ = spare.send(std::mem::replace(&mut self.record, record));
+                    } else {
+                        let _ = spare.send(record);
+                    }
                 }
                 shipped.unit
             }
@@ -569,19 +650,69 @@ impl<R: Read> Scanner<R> {
 }
 
 impl<R: Read + Send + 'static> Scanner<R> {
-    /// [`Self::new`], with the source read, chunks decompressed and CRCs checked on a
-    /// thread of their own, a chunk or two ahead of the records returned (at most six
-    /// buffers of a chunk's or a record's size in memory). The thread ends with the scan,
-    /// or when the scanner is dropped.
+    /// [`Self::new`], with the source read on a thread of its own and chunks decompressed
+    /// and checked on two more, taking chunks in turn, a few chunks ahead of the records
+    /// returned (at most seven buffers of a chunk's or a record's size in memory). The
+    /// threads end with the scan; dropping the scanner ends them and waits for them, so
+    /// the source must be one whose reads return (a regular file, not a pipe that may stay
+    /// silent).
     pub fn read_ahead(r: R, len: Option<u64>, opts: ScanOptions) -> Result<Self, ScanError> {
         let framer = Framer::new(r, len, opts)?;
         let (ship, units) = mpsc::sync_channel(READ_AHEAD_UNITS);
         let (spare, give_back) = mpsc::channel();
-        std::thread::Builder::new()
+        let mut ahead = ReadAhead {
+            channels: None,
+            threads: Vec::with_capacity(READ_AHEAD_DECOMPRESSORS + 1),
+        };
+        let mut jobs = Vec::with_capacity(READ_AHEAD_DECOMPRESSORS);
+        let mut decompressed = Vec::with_capacity(READ_AHEAD_DECOMPRESSORS);
+        for k in 0..READ_AHEAD_DECOMPRESSORS {
+            let (job_tx, job_rx) = mpsc::sync_channel::<Job>(1);
+            let (done_tx, done_rx) = mpsc::sync_channel(1);
+            let t = std::thread::Builder::new()
+                .name(format!("palpate-zstd{k}"))
+                .spawn(move || decompress_all(&job_rx, &done_tx))
+                .map_err(ScanError::Io)?;
+            ahead.threads.push(t);
+            jobs.push(job_tx);
+            decompressed.push(done_rx);
+        }
+        let t = std::thread::Builder::new()
             .name("palpate-scan".into())
-            .spawn(move || framer.ship_all(&ship, &give_back))
+            .spawn(move || framer.ship_all(&ship, &jobs, &give_back))
             .map_err(ScanError::Io)?;
-        Ok(Self::fed(Feed::Thread { units, spare }))
+        ahead.threads.push(t);
+        ahead.channels = Some(Channels {
+            units,
+            decompressed,
+            spare,
+        });
+        Ok(Self::fed(Feed::Thread(ahead)))
+    }
+}
+
+/// A decompressor thread: every job's chunk, decompressed and checked, to `done` in the
+/// jobs' order, with the job's buffers. Ends when the jobs or the receiver are gone. It
+/// holds no way back to the reading thread: the receiver returns the buffers, so that a
+/// dropped scanner ends every thread.
+fn decompress_all(jobs: &Receiver<Job>, done: &SyncSender<Shipped>) {
+    let mut d = Decompressor::default();
+    while let Ok(Job {
+        chunk,
+        record,
+        mut out,
+    }) = jobs.recv()
+    {
+        let unit = chunk.outcome(d.decompress(&chunk, &record, &mut out));
+        let shipped = Shipped {
+            unit,
+            chunk: Some(out),
+            record: Some(record),
+            offset: 0,
+        };
+        if done.send(shipped).is_err() {
+            return;
+        }
     }
 }
 
@@ -599,52 +730,87 @@ impl<R: Read> Framer<R> {
             len,
             record: Vec::new(),
             chunk: Vec::new(),
-            chunks_read: 0,
-            zstd: None,
+            chunks_seen: 0,
+            decompressor: Decompressor::default(),
         })
     }
 
-    /// Sends every unit to `ship` until the end, an error, or a receiver gone.
+    /// Sends every unit to `ship` until the end, an error, or a receiver gone; each chunk
+    /// goes to the next of `jobs` in turn, and `ship` gets word of which one has it.
     ///
-    /// The units that carry a buffer (a chunk's records, a top-level message's record) do
-    /// not allocate one each: the receiver hands back every buffer it replaces through
-    /// `give_back`, and this thread takes its next buffer from there, allocating at most
-    /// [`READ_AHEAD_SPARE`] more; when none has come back it waits. The small units in
-    /// between (a chunk's message indexes follow it, one per channel) do not wait for the
-    /// receiver, so the next chunk is decompressed while the receiver reads this one.
-    fn ship_all(mut self, ship: &SyncSender<Shipped>, give_back: &Receiver<Vec<u8>>) {
+    /// The units that carry a buffer (a chunk record and its records, a top-level
+    /// message's record) do not allocate one each: the receiver hands back every buffer
+    /// it replaces or is done with through `give_back`, and this thread takes its next
+    /// buffers from there, allocating at most [`READ_AHEAD_SPARE`] more; when none has
+    /// come back it waits. The small units in between (a chunk's message indexes follow
+    /// it, one per channel) do not wait for the receiver, so the next chunks are read and
+    /// decompressed while the receiver reads this one.
+    fn ship_all(
+        mut self,
+        ship: &SyncSender<Sent>,
+        jobs: &[SyncSender<Job>],
+        give_back: &Receiver<Vec<u8>>,
+    ) {
         let mut fresh = READ_AHEAD_SPARE;
+        let mut turn = 0;
         loop {
-            let unit = self.next_unit();
-            let (mut chunk, mut record) = (None, None);
-            match &unit {
-                Ok(Unit::Chunk(_)) => chunk = Some(std::mem::take(&mut self.chunk)),
-                Ok(Unit::Found(Found::Message { .. })) => {
-                    record = Some(std::mem::take(&mut self.record))
+            let framed = self.next_framed();
+            let offset = self.pos;
+            let (mut took_record, mut took_chunk, mut last) = (false, false, false);
+            let sent = match framed {
+                Ok(Framed::Chunk(chunk)) => {
+                    let decompressor = turn % jobs.len().max(1);
+                    let Some(to) = jobs.get(decompressor) else {
+                        return;
+                    };
+                    let job = Job {
+                        chunk,
+                        record: std::mem::take(&mut self.record),
+                        out: std::mem::take(&mut self.chunk),
+                    };
+                    if to.send(job).is_err() {
+                        return;
+                    }
+                    (took_record, took_chunk) = (true, true);
+                    turn += 1;
+                    Sent::Decompressing {
+                        decompressor,
+                        offset,
+                    }
                 }
-                _ => {}
-            }
-            let last = matches!(unit, Ok(Unit::End) | Err(_));
-            let emptied = if chunk.is_some() {
-                Some(&mut self.chunk)
-            } else if record.is_some() {
-                Some(&mut self.record)
-            } else {
-                None
+                Ok(Framed::Unit(unit)) => {
+                    let record = matches!(unit, Unit::Found(Found::Message { .. }))
+                        .then(|| std::mem::take(&mut self.record));
+                    took_record = record.is_some();
+                    last = matches!(unit, Unit::End);
+                    Sent::Ready(Shipped {
+                        unit: Ok(unit),
+                        chunk: None,
+                        record,
+                        offset,
+                    })
+                }
+                Err(e) => {
+                    last = true;
+                    Sent::Ready(Shipped {
+                        unit: Err(e),
+                        chunk: None,
+                        record: None,
+                        offset,
+                    })
+                }
             };
-            let shipped = Shipped {
-                unit,
-                chunk,
-                record,
-                offset: self.pos,
-            };
-            if ship.send(shipped).is_err() || last {
+            if ship.send(sent).is_err() || last {
                 return;
             }
-            // The buffer is replaced after its unit is on its way: the receiver is then
-            // never waiting for a unit while this thread waits for a buffer (it hands one
-            // back for every one it receives).
-            if let Some(buf) = emptied {
+            // The buffers are replaced after their unit is on its way: the receiver is then
+            // never waiting for a unit while this thread waits for a buffer (it hands back
+            // every one it receives).
+            let emptied = [
+                took_record.then_some(&mut self.record),
+                took_chunk.then_some(&mut self.chunk),
+            ];
+            for buf in emptied.into_iter().flatten() {
                 if let Ok(b) = give_back.try_recv() {
                     *buf = b;
                 } else if fresh > 0 {
@@ -688,8 +854,22 @@ impl<R: Read> Framer<R> {
         Ok(())
     }
 
-    /// The next top-level unit.
+    /// The next top-level unit, decompressed.
     fn next_unit(&mut self) -> Result<Unit, ScanError> {
+        match self.next_framed()? {
+            Framed::Unit(unit) => Ok(unit),
+            Framed::Chunk(job) => {
+                let done = self
+                    .decompressor
+                    .decompress(&job, &self.record, &mut self.chunk);
+                job.outcome(done)
+            }
+        }
+    }
+
+    /// The next top-level unit, a chunk as the job of decompressing it (its record in
+    /// `record`).
+    fn next_framed(&mut self) -> Result<Framed, ScanError> {
         loop {
             let at = self.pos;
             let mut head = [0u8; RECORD_HEAD as usize];
@@ -721,38 +901,46 @@ impl<R: Read> Framer<R> {
                 ))
             });
             if let Some(e) = unfinished.or(overrun) {
-                return self.damaged(at, &head, e);
+                return self.damaged(at, &head, e).map(Framed::Unit);
             }
             match op {
-                op::DATA_END if n == 4 => return Ok(Unit::End),
-                op::FOOTER if n == 20 => return Ok(Unit::End),
+                op::DATA_END if n == 4 => return Ok(Framed::Unit(Unit::End)),
+                op::FOOTER if n == 20 => return Ok(Framed::Unit(Unit::End)),
                 op::CHUNK | op::SCHEMA | op::CHANNEL | op::MESSAGE | op::MESSAGE_INDEX => {
                     if n > self.opts.max_record_bytes {
                         let e = Self::corrupt(at, format!("record of {n} bytes, above the limit"));
-                        return self.damaged(at, &head, e);
+                        return self.damaged(at, &head, e).map(Framed::Unit);
                     }
                     if let Err(e) = self.fill("record", n) {
-                        return self.damaged(at, &head, e);
+                        return self.damaged(at, &head, e).map(Framed::Unit);
                     }
                     if op == op::CHUNK {
-                        match self.enter_chunk(at) {
-                            Ok(()) => return Ok(Unit::Chunk(at)),
+                        match self.chunk_job(at) {
+                            Ok(job) => return Ok(Framed::Chunk(job)),
                             Err(ChunkDamage::Fatal(e)) => return Err(e),
                             Err(ChunkDamage::Skippable(detail)) => {
                                 if self.opts.skip_damaged_chunks {
-                                    return Ok(Unit::Found(Found::DamagedChunk(at, detail)));
+                                    return Ok(Framed::Unit(Unit::Found(Found::DamagedChunk(
+                                        at, detail,
+                                    ))));
                                 }
                                 return Err(Self::corrupt(at, detail));
                             }
                             Err(ChunkDamage::Framing(detail)) => {
-                                return self.damaged(at, &head, Self::corrupt(at, detail));
+                                return self
+                                    .damaged(at, &head, Self::corrupt(at, detail))
+                                    .map(Framed::Unit);
                             }
                         }
                     }
                     match parse_record(op, &self.record, false, 0) {
-                        Ok(Some(found)) => return Ok(Unit::Found(found)),
+                        Ok(Some(found)) => return Ok(Framed::Unit(Unit::Found(found))),
                         Ok(None) => continue,
-                        Err(e) => return self.damaged(at, &head, Self::corrupt(at, e)),
+                        Err(e) => {
+                            return self
+                                .damaged(at, &head, Self::corrupt(at, e))
+                                .map(Framed::Unit)
+                        }
                     }
                 }
                 // Records a data section may hold that the scan does not read: the header
@@ -763,11 +951,11 @@ impl<R: Read> Framer<R> {
                 {
                     if op >= 0x80 && n <= self.opts.max_record_bytes {
                         if let Err(e) = self.fill("record", n) {
-                            return self.damaged(at, &head, e);
+                            return self.damaged(at, &head, e).map(Framed::Unit);
                         }
                         if chunk_signature(&head, &self.record, self.opts.max_record_bytes) {
                             let e = Self::corrupt(at, format!("a chunk with opcode {op:#04x}"));
-                            return self.damaged(at, &head, e);
+                            return self.damaged(at, &head, e).map(Framed::Unit);
                         }
                         continue;
                     }
@@ -782,7 +970,7 @@ impl<R: Read> Framer<R> {
                         at,
                         format!("opcode {op:#04x} (length {n}) cannot stand in a data section"),
                     );
-                    return self.damaged(at, &head, e);
+                    return self.damaged(at, &head, e).map(Framed::Unit);
                 }
             }
         }
@@ -854,9 +1042,9 @@ impl<R: Read> Framer<R> {
         }
     }
 
-    /// Decompresses the chunk record in `record` (found at `at`) into `chunk`, checking its
-    /// CRC.
-    fn enter_chunk(&mut self, at: u64) -> Result<(), ChunkDamage> {
+    /// The fields of the chunk record in `record` (found at `at`), checked against the
+    /// record: what decompressing it takes.
+    fn chunk_job(&mut self, at: u64) -> Result<ChunkJob, ChunkDamage> {
         let mut f = Fields::new(&self.record);
         let parsed = (|| -> Result<_, String> {
             f.u64("start time")?;
@@ -866,9 +1054,9 @@ impl<R: Read> Framer<R> {
             let compression = f.string("compression")?;
             let n = f.u64("records length")?;
             let data = f.take(n, "records")?;
-            Ok((size, crc, compression, data))
+            Ok((size, crc, compression, data.len()))
         })();
-        let (size, crc, compression, data) =
+        let (size, crc, compression, data_len) =
             parsed.map_err(|e| ChunkDamage::Framing(format!("chunk: {e}")))?;
         if !f.is_empty() {
             return Err(ChunkDamage::Framing(format!(
@@ -876,39 +1064,18 @@ impl<R: Read> Framer<R> {
                 self.record.len() - f.pos
             )));
         }
+        let data_end = f.pos;
         if size > self.opts.max_record_bytes {
             return Err(ChunkDamage::Skippable(format!(
                 "chunk of {size} bytes uncompressed, above the limit"
             )));
         }
-        self.chunk.clear();
-        let read = match compression.as_str() {
-            "" => {
-                self.chunk.extend_from_slice(data);
-                Ok(0)
-            }
-            // One call into a context kept from chunk to chunk, straight into the buffer
-            // (the streaming decoder zeroes and copies through its own), when the declared
-            // size may be reserved at once.
-            "zstd" if size <= BULK_ZSTD_BYTES => {
-                self.chunk.reserve_exact(size as usize);
-                let zstd = match &mut self.zstd {
-                    Some(z) => Ok(z),
-                    None => zstd::bulk::Decompressor::new().map(|z| self.zstd.insert(z)),
-                };
-                zstd.and_then(|z| z.decompress_to_buffer(data, &mut self.chunk))
-            }
-            "zstd" => {
-                self.chunk.reserve(size.min(BULK_ZSTD_BYTES) as usize);
-                zstd::stream::read::Decoder::new(data)
-                    .and_then(|d| d.take(size + 1).read_to_end(&mut self.chunk))
-            }
-            "lz4" => {
-                self.chunk.reserve(size.min(64 << 20) as usize);
-                lz4::Decoder::new(data).and_then(|d| d.take(size + 1).read_to_end(&mut self.chunk))
-            }
-            // After chunks this build read, a compression it does not know is damage.
-            other if self.chunks_read > 0 => {
+        let compression = match compression.as_str() {
+            "" => Compression::None,
+            "zstd" => Compression::Zstd,
+            "lz4" => Compression::Lz4,
+            // After a chunk this build reads, a compression it does not know is damage.
+            other if self.chunks_seen > 0 => {
                 return Err(ChunkDamage::Framing(format!(
                     "chunk compression `{}`",
                     other.escape_debug()
@@ -921,27 +1088,175 @@ impl<R: Read> Framer<R> {
                 }))
             }
         };
-        read.map_err(|e| ChunkDamage::Skippable(format!("{compression} chunk: {e}")))?;
-        if self.chunk.len() as u64 != size {
-            return Err(ChunkDamage::Skippable(format!(
+        self.chunks_seen += 1;
+        Ok(ChunkJob {
+            at,
+            size,
+            crc,
+            compression,
+            records: data_end - data_len..data_end,
+            check_crc: self.opts.check_crc,
+            skip_damaged: self.opts.skip_damaged_chunks,
+        })
+    }
+}
+
+/// A chunk compression this build reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Compression {
+    None,
+    Zstd,
+    Lz4,
+}
+
+impl Compression {
+    fn name(self) -> &'static str {
+        match self {
+            Compression::None => "uncompressed",
+            Compression::Zstd => "zstd",
+            Compression::Lz4 => "lz4",
+        }
+    }
+}
+
+/// A chunk whose fields parsed: where its compressed records lie in the chunk record,
+/// and what they must decompress to.
+#[derive(Debug, Clone)]
+struct ChunkJob {
+    /// Where the chunk record starts in the file.
+    at: u64,
+    /// Declared uncompressed size (within the scan's limit).
+    size: u64,
+    /// Declared CRC of the records (0: none).
+    crc: u32,
+    compression: Compression,
+    /// The compressed records, in the chunk record's content.
+    records: std::ops::Range<usize>,
+    /// [`ScanOptions::check_crc`].
+    check_crc: bool,
+    /// [`ScanOptions::skip_damaged_chunks`].
+    skip_damaged: bool,
+}
+
+impl ChunkJob {
+    /// What the scan yields for this chunk, given how its decompression went.
+    fn outcome(&self, decompressed: Result<(), String>) -> Result<Unit, ScanError> {
+        match decompressed {
+            Ok(()) => Ok(Unit::Chunk(self.at)),
+            Err(detail) if self.skip_damaged => {
+                Ok(Unit::Found(Found::DamagedChunk(self.at, detail)))
+            }
+            Err(detail) => Err(ScanError::Corrupt {
+                offset: self.at,
+                detail,
+            }),
+        }
+    }
+}
+
+/// A buffer's spare capacity up to `limit` bytes, for zstd to decompress into.
+struct Room<'a> {
+    out: &'a mut Vec<u8>,
+    limit: usize,
+}
+
+// SAFETY: every method delegates to the `Vec`, whose own implementation of the trait
+// zstd-safe provides; `capacity` reports at most the `Vec`'s capacity, so zstd writes only
+// inside its allocation, and `filled_until(n)` is called for n ≤ `capacity()` bytes zstd
+// wrote, which makes them the `Vec`'s initialised length. Nothing here moves or grows the
+// `Vec` while zstd holds the pointer.
+unsafe impl zstd::zstd_safe::WriteBuf for Room<'_> {
+    fn as_slice(&self) -> &[u8] {
+        self.out.as_slice()
+    }
+
+    fn capacity(&self) -> usize {
+        self.out.capacity().min(self.limit)
+    }
+
+    fn as_mut_ptr(&mut self) -> *mut u8 {
+        self.out.as_mut_ptr()
+    }
+
+    unsafe fn filled_until(&mut self, n: usize) {
+        // SAFETY: the caller guarantees the first `n` bytes were written, and n is within
+        // the capacity reported above.
+        unsafe { self.out.set_len(n) }
+    }
+}
+
+/// Decompresses chunks, keeping its zstd context from chunk to chunk.
+#[derive(Default)]
+struct Decompressor {
+    zstd: Option<zstd::bulk::Decompressor<'static>>,
+}
+
+impl Decompressor {
+    /// Decompresses `job`'s records out of `record` (the chunk record's content) into
+    /// `out`, checking the size and the CRC. The error says what is wrong with the chunk.
+    fn decompress(
+        &mut self,
+        job: &ChunkJob,
+        record: &[u8],
+        out: &mut Vec<u8>,
+    ) -> Result<(), String> {
+        let data = &record[job.records.clone()];
+        let size = job.size;
+        out.clear();
+        let read = match job.compression {
+            Compression::None => {
+                out.extend_from_slice(data);
+                Ok(0)
+            }
+            // One call into a context kept from chunk to chunk, straight into the buffer
+            // (the streaming decoder zeroes and copies through its own), when the declared
+            // size may be reserved at once.
+            // The room is the declared size, however large the buffer has grown: a chunk
+            // that decompresses to more fails the same way in every buffer (an inline scan
+            // and a read-ahead one report the same damage).
+            Compression::Zstd if size <= BULK_ZSTD_BYTES => {
+                out.reserve_exact(size as usize);
+                let zstd = match &mut self.zstd {
+                    Some(z) => Ok(z),
+                    None => zstd::bulk::Decompressor::new().map(|z| self.zstd.insert(z)),
+                };
+                let mut room = Room {
+                    out,
+                    limit: size as usize,
+                };
+                zstd.and_then(|z| z.decompress_to_buffer(data, &mut room))
+            }
+            Compression::Zstd => {
+                out.reserve(size.min(BULK_ZSTD_BYTES) as usize);
+                zstd::stream::read::Decoder::new(data)
+                    .and_then(|d| d.take(size + 1).read_to_end(out))
+            }
+            Compression::Lz4 => {
+                out.reserve(size.min(64 << 20) as usize);
+                lz4::Decoder::new(data).and_then(|d| d.take(size + 1).read_to_end(out))
+            }
+        };
+        read.map_err(|e| format!("{} chunk: {e}", job.compression.name()))?;
+        if out.len() as u64 != size {
+            return Err(format!(
                 "chunk decompressed to {}{} bytes, it declares {size}",
-                self.chunk.len().min(size as usize + 1),
-                if self.chunk.len() as u64 > size {
+                out.len().min(size as usize + 1),
+                if out.len() as u64 > size {
                     " or more"
                 } else {
                     ""
                 }
-            )));
+            ));
         }
-        if self.opts.check_crc && crc != 0 {
-            let computed = crc32fast::hash(&self.chunk);
-            if computed != crc {
-                return Err(ChunkDamage::Skippable(format!(
-                    "chunk CRC failed (saved {crc:#010x}, computed {computed:#010x})"
-                )));
+        if job.check_crc && job.crc != 0 {
+            let computed = crc32fast::hash(out);
+            if computed != job.crc {
+                return Err(format!(
+                    "chunk CRC failed (saved {:#010x}, computed {computed:#010x})",
+                    job.crc
+                ));
             }
         }
-        self.chunks_read += 1;
         Ok(())
     }
 }
@@ -1070,11 +1385,25 @@ mod tests {
         assert!(e.contains("4294967295 bytes"), "{e}");
     }
 
-    /// Every record of a scan, described with its bytes.
+    /// Every record of a scan, described (a message by its fields, length and CRC), up to
+    /// the error that ends it.
     fn described<R: Read>(mut s: Scanner<R>) -> Vec<String> {
         let mut out = Vec::new();
         while let Some(r) = s.next_record() {
-            out.push(format!("{:?}", r.unwrap()));
+            out.push(match r {
+                Ok(Record::Message {
+                    channel,
+                    sequence,
+                    log_time,
+                    data,
+                }) => format!(
+                    "Message {{ {channel} {sequence} {log_time} {} {:08x} }}",
+                    data.len(),
+                    crc32fast::hash(data)
+                ),
+                Ok(r) => format!("{r:?}"),
+                Err(e) => format!("error: {e}"),
+            });
         }
         out
     }
@@ -1131,6 +1460,103 @@ mod tests {
                 .count();
             assert_eq!(indexes > 0, chunk.is_some(), "{chunk:?}");
             assert!(inline == ahead, "{chunk:?}: the scans differ");
+        }
+    }
+
+    #[test]
+    fn a_read_ahead_scan_reports_the_damage_of_an_inline_scan() {
+        // One flipped byte at 60 places in turn, in a file of small chunks: the chunks are
+        // decompressed on two threads in turn, and must come out in order with the same
+        // damage, skipped or fatal, at the same place.
+        let b = file(600, Some(4096));
+        let len = Some(b.len() as u64);
+        for skip in [true, false] {
+            let opts = ScanOptions {
+                skip_damaged_chunks: skip,
+                ..ScanOptions::default()
+            };
+            let (mut damaged, mut failed) = (0, 0);
+            for at in (MAGIC.len()..b.len()).step_by(b.len() / 60) {
+                let mut d = b.clone();
+                d[at] ^= 0x5a;
+                let inline = described(Scanner::new(&d[..], len, opts.clone()).unwrap());
+                let ahead =
+                    described(Scanner::read_ahead(io::Cursor::new(d), len, opts.clone()).unwrap());
+                assert!(inline == ahead, "byte {at}, skip {skip}: the scans differ");
+                damaged += inline.iter().any(|r| r.starts_with("DamagedChunk")) as usize;
+                failed += inline.iter().any(|r| r.starts_with("error")) as usize;
+            }
+            // Most flips land in a chunk's compressed records.
+            if skip {
+                assert!(damaged > 30, "{damaged} scans skipped a chunk");
+            } else {
+                assert!(failed > 30 && damaged == 0, "{failed} scans failed");
+            }
+        }
+    }
+
+    #[test]
+    fn a_chunk_larger_than_it_declares_is_the_same_damage_in_every_buffer() {
+        // The third chunk declares one byte less than it holds (and no CRC). Inline, it
+        // lands in the buffer the first two grew; read ahead, in another. Both must fail it
+        // alike, and go on.
+        let mut b = file(300, Some(4096));
+        let mut at = MAGIC.len();
+        let mut chunks = 0;
+        while b[at] != op::DATA_END {
+            let n = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
+            if b[at] == op::CHUNK {
+                chunks += 1;
+                if chunks == 3 {
+                    let size = at + RECORD_HEAD as usize + 16;
+                    let declared = u64::from_le_bytes(b[size..size + 8].try_into().unwrap());
+                    b[size..size + 8].copy_from_slice(&(declared - 1).to_le_bytes());
+                    b[size + 8..size + 12].copy_from_slice(&0u32.to_le_bytes());
+                }
+            }
+            at += RECORD_HEAD as usize + n;
+        }
+        assert!(chunks > 3, "{chunks} chunks");
+        let len = Some(b.len() as u64);
+        let inline = described(Scanner::new(&b[..], len, ScanOptions::default()).unwrap());
+        let ahead = described(
+            Scanner::read_ahead(io::Cursor::new(b.clone()), len, ScanOptions::default()).unwrap(),
+        );
+        let damage: Vec<_> = inline
+            .iter()
+            .filter(|r| r.starts_with("DamagedChunk"))
+            .collect();
+        assert_eq!(damage.len(), 1, "{damage:?}");
+        assert!(inline == ahead, "the scans differ: {damage:?}");
+    }
+
+    #[test]
+    fn decompression_does_not_depend_on_the_buffers_capacity() {
+        let content: Vec<u8> = (0..5000u32).map(|i| (i * 31 % 251) as u8).collect();
+        let record = zstd::bulk::compress(&content, 1).unwrap();
+        for size in [4999, 5000, 5001] {
+            let job = ChunkJob {
+                at: 8,
+                size,
+                crc: 0,
+                compression: Compression::Zstd,
+                records: 0..record.len(),
+                check_crc: true,
+                skip_damaged: true,
+            };
+            let outcomes: Vec<_> = [0, 5000, 1 << 20]
+                .into_iter()
+                .map(|capacity| {
+                    let mut out = Vec::with_capacity(capacity);
+                    let r = Decompressor::default().decompress(&job, &record, &mut out);
+                    (r, out.len())
+                })
+                .collect();
+            assert_eq!(outcomes[0].0.is_ok(), size == 5000, "{size}: {outcomes:?}");
+            assert!(
+                outcomes.iter().all(|o| *o == outcomes[0]),
+                "{size}: {outcomes:?}"
+            );
         }
     }
 

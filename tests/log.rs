@@ -289,6 +289,29 @@ fn header_steps_and_dynamics_round_trip_bit_exactly() {
 }
 
 #[test]
+fn a_log_read_through_a_named_pipe_yields_every_step() {
+    // A pipe's metadata says 0 bytes: its records must not be checked against that length,
+    // and it is read inline (no read-ahead threads to wait for).
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let run = write_run(&path, 400, small_chunks());
+    let fifo = dir.path().join("pipe");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let bytes = std::fs::read(&path).unwrap();
+    let to = fifo.clone();
+    let writer = std::thread::spawn(move || std::fs::write(to, bytes).unwrap());
+    let (h, steps, damage) = read_all_steps(&fifo).unwrap();
+    writer.join().unwrap();
+    assert_eq!(h, header());
+    assert_eq!(steps, run.steps);
+    assert!(damage.is_none());
+}
+
+#[test]
 fn extreme_and_non_finite_floats_round_trip() {
     let mut rng = Rng(1);
     let mut s = step(&mut rng, 0, 1);

@@ -43,8 +43,9 @@ pub struct ReaderOptions {
     /// [`LogError::DamagedChunks`]); false: the damaged chunk ends the reading
     /// ([`LogError::Corrupt`]). Default true.
     pub skip_damaged_chunks: bool,
-    /// Of a file ([`LogReader::open_with`]): read it and decompress its chunks on a thread
-    /// of their own, a chunk ahead of the decoding ([`Scanner::read_ahead`]). Default true.
+    /// Of a file ([`LogReader::open_with`]): read it and decompress its chunks on threads
+    /// of their own, a few chunks ahead of the decoding ([`Scanner::read_ahead`]); a pipe is
+    /// read inline all the same. Default true.
     pub read_ahead: bool,
 }
 
@@ -147,10 +148,15 @@ impl LogReader<BufReader<File>> {
             path: path.to_path_buf(),
             source,
         })?;
-        let len = file.metadata().ok().map(|m| m.len());
+        // A pipe or a device has no length to check records against (its metadata says
+        // 0), and is read inline: a read-ahead scanner waits for its reading thread when
+        // dropped, and a silent pipe would keep it waiting.
+        let regular = file.metadata().ok().filter(|m| m.is_file());
+        let len = regular.as_ref().map(|m| m.len());
+        let regular = regular.is_some();
         let source = BufReader::with_capacity(opts.buffer_size.max(4096), file);
         let scan = scan_options(&opts);
-        let scanner = if opts.read_ahead {
+        let scanner = if opts.read_ahead && regular {
             Scanner::read_ahead(source, len, scan)
         } else {
             Scanner::new(source, len, scan)
