@@ -1561,6 +1561,42 @@ mod tests {
     }
 
     #[test]
+    fn a_dropped_read_ahead_scanner_leaves_no_thread_behind() {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        use std::sync::Arc;
+        /// A source that says when it is dropped: the reading thread drops it as it ends.
+        struct Watched(io::Cursor<Vec<u8>>, Arc<AtomicBool>);
+        impl Read for Watched {
+            fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+                self.0.read(buf)
+            }
+        }
+        impl Drop for Watched {
+            fn drop(&mut self) {
+                self.1.store(true, Ordering::SeqCst);
+            }
+        }
+        let b = file(2000, Some(4096));
+        let len = Some(b.len() as u64);
+        // Dropped before reading, in the middle, and after the end.
+        for records in [0, 25, usize::MAX] {
+            let dropped = Arc::new(AtomicBool::new(false));
+            let source = Watched(io::Cursor::new(b.clone()), dropped.clone());
+            let mut s = Scanner::read_ahead(source, len, ScanOptions::default()).unwrap();
+            for _ in 0..records {
+                if s.next_record().is_none() {
+                    break;
+                }
+            }
+            drop(s);
+            assert!(
+                dropped.load(Ordering::SeqCst),
+                "after {records} records, the reading thread outlived its scanner"
+            );
+        }
+    }
+
+    #[test]
     fn a_short_or_foreign_source_is_not_mcap() {
         let e = Scanner::new(&b""[..], None, ScanOptions::default()).err();
         assert!(matches!(e, Some(ScanError::NotMcap(d)) if d.contains("empty")));
