@@ -457,6 +457,59 @@ fn non_finite_and_malformed_inputs_are_rejected() {
     assert!(Controller::new(Structure::new(&spec), bad, ArmTask::None).is_err());
 }
 
+/// Every input field that must be finite names itself when one entry is NaN or infinite,
+/// wherever the entry is (the validation's fast checks cover whole buffers).
+#[test]
+fn every_non_finite_entry_is_rejected_with_its_field() {
+    type Spoil = fn(&mut ControlInput, f64);
+    let cases: [(&str, Spoil); 14] = [
+        ("t", |i, x| i.t = x),
+        ("q", |i, x| i.q[7] = x),
+        ("qd", |i, x| i.qd[0] = x),
+        ("bias", |i, x| i.bias[5] = x),
+        // Above the diagonal, which the factorisation never reads.
+        ("mass", |i, x| i.mass[(1, 6)] = x),
+        ("ee.jac", |i, x| i.ee.jac[(5, 7)] = x),
+        ("ee", |i, x| i.ee.pos[2] = x),
+        ("ee", |i, x| i.ee.rot[(2, 1)] = x),
+        ("contact.jac", |i, x| i.contacts[1].jac[(2, 3)] = x),
+        ("contact", |i, x| i.contacts[1].pos[0] = x),
+        ("contact", |i, x| i.contacts[0].normal[2] = x),
+        ("contact", |i, x| i.contacts[1].force = x),
+        ("points.jac", |i, x| {
+            i.points[5].as_mut().unwrap().jac[(1, 0)] = x
+        }),
+        ("points.pos", |i, x| {
+            i.points[4].as_mut().unwrap().pos[1] = x
+        }),
+    ];
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let spec = toy_spec();
+    let mut ctrl = Controller::new(
+        Structure::new(&spec),
+        ControllerOptions::default(),
+        explore_task(),
+    )
+    .unwrap();
+    let input = toy_input(&mut rng, &[3, 6]);
+    assert!(ctrl.step(&input).is_ok());
+    for (field, spoil) in &cases {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut i = input.clone();
+            spoil(&mut i, bad);
+            assert_eq!(
+                ctrl.step(&i).unwrap_err(),
+                ControlError::NonFinite(field),
+                "{bad} in {field}"
+            );
+        }
+    }
+    // Points of links outside D are not read.
+    let mut i = input.clone();
+    i.points[0].as_mut().unwrap().pos[0] = f64::NAN;
+    assert!(ctrl.step(&i).is_ok());
+}
+
 #[test]
 fn desired_references_integrate_and_reset() {
     let mut rng = ChaCha8Rng::seed_from_u64(8);

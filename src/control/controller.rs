@@ -264,12 +264,10 @@ impl Controller {
         check_vec("bias", &input.bias, n)?;
         check_mat("mass", &input.mass, n, n)?;
         check_mat("ee.jac", &input.ee.jac, 6, n)?;
-        if input
-            .ee
-            .pos
-            .iter()
-            .chain(input.ee.rot.iter())
-            .any(|x| !x.is_finite())
+        // The small fixed-size parts with the same test as the matrices, inlined (an
+        // iterator chain over them cost about 20 instructions an entry).
+        if !(all_finite_portable(input.ee.pos.as_slice())
+            && all_finite_portable(input.ee.rot.as_slice()))
         {
             return Err(ControlError::NonFinite("ee"));
         }
@@ -281,7 +279,8 @@ impl Controller {
                 });
             }
             check_mat("contact.jac", &c.jac, 3, n)?;
-            let finite = c.pos.iter().chain(c.normal.iter()).all(|x| x.is_finite());
+            let finite =
+                all_finite_portable(c.pos.as_slice()) && all_finite_portable(c.normal.as_slice());
             if !finite || !c.force.is_finite() {
                 return Err(ControlError::NonFinite("contact"));
             }
@@ -295,7 +294,7 @@ impl Controller {
             }
             if let Some(Some(p)) = input.points.get(d) {
                 check_mat("points.jac", &p.jac, 3, n)?;
-                if p.pos.iter().any(|x| !x.is_finite()) {
+                if !all_finite_portable(p.pos.as_slice()) {
                     return Err(ControlError::NonFinite("points.pos"));
                 }
             }
