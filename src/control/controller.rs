@@ -141,11 +141,11 @@ fn check_vec(field: &'static str, v: &DVector<f64>, n: usize) -> Result<(), Cont
     Ok(())
 }
 
-/// True when no entry is NaN or infinite. An entry is not finite when all its exponent bits
-/// are set: adding one to its exponent field then carries into the sign bit. The carries are
-/// or-ed together in vector lanes (four entries per AVX2 operation), without a branch or a
-/// dependency chain through floating-point adds (the check runs over every matrix of the
-/// input each step).
+/// True when no entry is NaN or infinite. `x · 0` is ±0 for a finite x and NaN for a NaN or
+/// an infinity, so the bits of the products or-ed together have an all-ones exponent field
+/// exactly when some entry is not finite. One multiplication (its operand read from memory)
+/// and one or per four entries in AVX2 lanes, without a branch or a dependency chain
+/// through floating-point adds (the check runs over every matrix of the input each step).
 fn all_finite(xs: &[f64]) -> bool {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
@@ -165,10 +165,8 @@ unsafe fn all_finite_avx2(xs: &[f64]) -> bool {
 #[inline(always)]
 fn all_finite_portable(xs: &[f64]) -> bool {
     const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
-    const EXPONENT_ONE: u64 = 0x0010_0000_0000_0000;
-    let carry = |x: &f64| (x.to_bits() & EXPONENT) + EXPONENT_ONE;
     // A plain fold: the compiler splits the or-reduction into vector lanes itself.
-    xs.iter().fold(0, |acc, x| acc | carry(x)) >> 63 == 0
+    xs.iter().fold(0, |acc, x| acc | (x * 0.0).to_bits()) & EXPONENT != EXPONENT
 }
 
 /// `out = jacᵀ v` for a 3×N Jacobian, entry by entry as nalgebra's `tr_mul_to` computes it
