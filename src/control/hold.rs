@@ -61,8 +61,9 @@ impl HeldContacts {
         let mut kept = 0;
         // Both lists are sorted by link: one pass over the sensed ones.
         let mut next_sensed = 0;
-        for r in 0..self.contacts.len() {
-            let link = self.contacts.as_slice()[r].link;
+        let held = self.contacts.as_mut_slice();
+        for r in 0..held.len() {
+            let link = held[r].link;
             while sensed.get(next_sensed).is_some_and(|c| c.link < link) {
                 next_sensed += 1;
             }
@@ -75,8 +76,11 @@ impl HeldContacts {
                 true
             };
             if keep {
-                self.contacts.as_mut_slice().swap(kept, r);
-                self.steps_left.swap(kept, r);
+                // Nothing to move while no contact was dropped before this one.
+                if kept != r {
+                    held.swap(kept, r);
+                    self.steps_left.swap(kept, r);
+                }
                 kept += 1;
             }
         }
@@ -95,16 +99,20 @@ impl HeldContacts {
             rest.for_each(|h| merged.push(h));
             return merged.as_slice();
         }
+        // The held links are sorted too: a second merged pass finds each sensed link's place
+        // (where it is held, or where it goes in), as a binary search would.
+        let mut at = 0;
         for c in sensed {
-            match self.contacts().binary_search_by_key(&c.link, |h| h.link) {
-                Ok(i) => {
-                    assign_contact(&mut self.contacts.as_mut_slice()[i], c);
-                    self.steps_left[i] = hold_steps;
-                }
-                Err(i) => {
-                    self.contacts.insert(i, c);
-                    self.steps_left.insert(i, hold_steps);
-                }
+            let held = self.contacts.as_slice();
+            while held.get(at).is_some_and(|h| h.link < c.link) {
+                at += 1;
+            }
+            if held.get(at).is_some_and(|h| h.link == c.link) {
+                assign_contact(&mut self.contacts.as_mut_slice()[at], c);
+                self.steps_left[at] = hold_steps;
+            } else {
+                self.contacts.insert(at, c);
+                self.steps_left.insert(at, hold_steps);
             }
         }
         self.contacts()
@@ -130,6 +138,52 @@ mod tests {
         let mut merged = ContactBuffer::default();
         let now = held.update(sensed, hold, &mut merged);
         now.iter().map(|c| c.link).collect()
+    }
+
+    /// Random sensed sets against the definition: a link is used while at most
+    /// `hold` steps have passed since it was last sensed, with its last sensed contact.
+    #[test]
+    fn random_sequences_hold_every_link_as_defined() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let (links, hold) = (12, 3);
+        let mut held = HeldContacts::default();
+        let mut merged = ContactBuffer::default();
+        let mut last: Vec<Option<(usize, Contact)>> = vec![None; links];
+        let (mut inserted_between, mut dropped_between) = (0, 0);
+        for step in 0..3000 {
+            let mut sensed = Vec::new();
+            for l in 0..links {
+                if rng.gen_bool(0.4) {
+                    let force = rng.gen_range(0.0..1.0);
+                    sensed.push(Contact {
+                        force,
+                        ..contact(l)
+                    });
+                }
+            }
+            for c in &sensed {
+                last[c.link] = Some((step, c.clone()));
+            }
+            let before: Vec<usize> = held.contacts().iter().map(|c| c.link).collect();
+            let now = held.update(&sensed, hold, &mut merged).to_vec();
+            let expected: Vec<Contact> = last
+                .iter()
+                .flatten()
+                .filter(|(seen, _)| step - seen <= hold as usize)
+                .map(|(_, c)| c.clone())
+                .collect();
+            assert_eq!(now, expected, "step {step}");
+            let links_now: Vec<usize> = now.iter().map(|c| c.link).collect();
+            let inner = |a: &[usize], b: &[usize]| {
+                a.iter()
+                    .any(|l| !b.contains(l) && b.iter().any(|m| m < l) && b.iter().any(|m| m > l))
+            };
+            inserted_between += usize::from(inner(&links_now, &before));
+            dropped_between += usize::from(inner(&before, &links_now));
+        }
+        // Links came and went between held ones, not only at the ends.
+        assert!(inserted_between > 100 && dropped_between > 100);
     }
 
     #[test]
