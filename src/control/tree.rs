@@ -240,7 +240,9 @@ impl TreeChol {
     #[target_feature(enable = "avx2")]
     unsafe fn factor_avx2(&mut self, a: &[f64]) -> bool {
         self.factor_with(a, |val, flat, desc, acc| match acc.len() {
-            // SAFETY (three arms): the processor supports AVX2 (this function's feature).
+            // SAFETY (three arms): the processor supports AVX2 (this function's feature),
+            // and `factor_with` passes the descendants of a row of `acc.len()` chunks
+            // within the rows after it (see `update_avx2`).
             1 => unsafe { update_avx2::<1>(val, flat, desc, acc) },
             2 => unsafe { update_avx2::<2>(val, flat, desc, acc) },
             3 => unsafe { update_avx2::<3>(val, flat, desc, acc) },
@@ -488,8 +490,15 @@ fn update_portable(val: &[Chunk], flat: &[f64], desc: &[(usize, usize)], row: &m
 /// through all the updates (the same multiplications and subtractions, no fused
 /// multiply-add).
 ///
+/// The descendants' positions are not bounds-checked here (that was about a third of the
+/// update's instructions): [`TreeChol::new`] placed them, see the safety section.
+///
 /// # Safety
-/// The processor must support AVX2.
+/// The processor must support AVX2, and for every `(k, at)` of `desc`, `k + C` ≤
+/// `val.len()` and `at` < `flat.len()`. [`TreeChol::factor_with`] passes the descendants of
+/// row i (C chunks) and the rows after it: a descendant's row holds every entry of row i
+/// and its own diagonal, so it has at least C chunks from its first one k, and U[i][k] at
+/// `at` is one of its entries.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn update_avx2<const C: usize>(
@@ -503,8 +512,10 @@ unsafe fn update_avx2<const C: usize>(
     // SAFETY: a `Chunk` is four f64 as a `__m256d` is, with its alignment.
     let mut acc: [__m256d; C] = unsafe { std::mem::transmute_copy(row) };
     for &(k, at) in desc {
-        let f = _mm256_set1_pd(flat[at]);
-        let u: &[Chunk; C] = val[k..k + C].try_into().expect("C chunks");
+        // SAFETY: `at` < `flat.len()` (this function's safety section).
+        let f = _mm256_set1_pd(unsafe { *flat.get_unchecked(at) });
+        // SAFETY: `k + C` ≤ `val.len()` (this function's safety section).
+        let u: &[Chunk; C] = unsafe { &*val.as_ptr().add(k).cast::<[Chunk; C]>() };
         for (a, u) in acc.iter_mut().zip(u) {
             // SAFETY: as above.
             let u = unsafe { std::mem::transmute::<Chunk, __m256d>(*u) };
