@@ -169,6 +169,57 @@ fn all_finite_portable(xs: &[f64]) -> bool {
     xs.iter().fold(0, |acc, x| acc | (x * 0.0).to_bits()) & EXPONENT != EXPONENT
 }
 
+/// Whether every value of the input that [`Controller::first_input_error`] checks is
+/// finite: [`input_bits`] in one pass, compiled for AVX2 when the processor has it.
+fn input_is_finite(input: &ControlInput) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (checked just above).
+        return unsafe { input_bits_avx2(input) } & EXPONENT != EXPONENT;
+    }
+    input_bits(input) & EXPONENT != EXPONENT
+}
+
+/// The exponent field of an f64.
+const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+
+/// [`input_bits`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn input_bits_avx2(input: &ControlInput) -> u64 {
+    input_bits(input)
+}
+
+/// The bits of `x · 0` or-ed over every value of the input that must be finite (see
+/// [`all_finite`]): the time, q, q̇, b + g, M, the end-effector, the contacts and the
+/// points of the desired links. One accumulator through all of them, without a call or a
+/// reduction per field.
+#[inline(always)]
+fn input_bits(input: &ControlInput) -> u64 {
+    let mut acc = (input.t * 0.0).to_bits();
+    let mut add = |xs: &[f64]| acc = xs.iter().fold(acc, |a, x| a | (x * 0.0).to_bits());
+    add(input.q.as_slice());
+    add(input.qd.as_slice());
+    add(input.bias.as_slice());
+    add(input.mass.as_slice());
+    add(input.ee.jac.as_slice());
+    add(input.ee.pos.as_slice());
+    add(input.ee.rot.as_slice());
+    for c in &input.contacts {
+        add(c.jac.as_slice());
+        add(c.pos.as_slice());
+        add(c.normal.as_slice());
+        add(std::slice::from_ref(&c.force));
+    }
+    for &d in &input.desired {
+        if let Some(Some(p)) = input.points.get(d) {
+            add(p.jac.as_slice());
+            add(p.pos.as_slice());
+        }
+    }
+    acc
+}
+
 /// `out = jacᵀ v` for a 3×N Jacobian, entry by entry as nalgebra's `tr_mul_to` computes it
 /// with a 3-vector (its three-term dot product, `(a + b) + c`), without its generic
 /// dispatch.
@@ -251,7 +302,46 @@ impl Controller {
         &self.structure
     }
 
+    /// The input checks: every dimension and link index, then one pass over all the
+    /// values for NaN and infinity ([`input_bits`]). Only an input that fails them is
+    /// checked field by field ([`Controller::first_input_error`]), which names the first
+    /// failing field; both accept exactly the same inputs.
     fn validate(&self, input: &ControlInput) -> Result<(), ControlError> {
+        if self.shapes_fit(input) && input_is_finite(input) {
+            return Ok(());
+        }
+        self.first_input_error(input)
+    }
+
+    /// Whether every vector and matrix of the input has its dimensions and every link
+    /// index is the robot's (the conditions of [`Controller::first_input_error`] besides
+    /// finiteness).
+    fn shapes_fit(&self, input: &ControlInput) -> bool {
+        let n = self.structure.dof;
+        let links = self.structure.links();
+        let shape = |m: &DMatrix<f64>, rows: usize| m.nrows() == rows && m.ncols() == n;
+        input.q.len() == n
+            && input.qd.len() == n
+            && input.bias.len() == n
+            && input.mass.nrows() == n
+            && input.mass.ncols() == n
+            && shape(&input.ee.jac, 6)
+            && input
+                .contacts
+                .iter()
+                .all(|c| c.link < links && shape(&c.jac, 3))
+            && input.desired.iter().all(|&d| {
+                d < links
+                    && match input.points.get(d) {
+                        Some(Some(p)) => shape(&p.jac, 3),
+                        _ => true,
+                    }
+            })
+    }
+
+    /// The first field of the input that is malformed or not finite, in the order of the
+    /// fields; `Ok` when there is none.
+    fn first_input_error(&self, input: &ControlInput) -> Result<(), ControlError> {
         let n = self.structure.dof;
         let links = self.structure.links();
         if !input.t.is_finite() {
@@ -575,7 +665,9 @@ impl Controller {
 
 #[cfg(test)]
 mod tests {
-    use super::{all_finite, all_finite_portable, transpose_times_3};
+    use super::{
+        all_finite, all_finite_portable, input_bits, input_is_finite, transpose_times_3, EXPONENT,
+    };
     use nalgebra::{DMatrix, DVector, Vector3};
 
     #[test]
@@ -589,6 +681,72 @@ mod tests {
         for (x, y) in out.iter().zip(expected.iter()) {
             assert_eq!(x.to_bits(), y.to_bits());
         }
+    }
+
+    #[test]
+    fn the_one_pass_check_finds_a_non_finite_value_in_every_field() {
+        use crate::control::{Contact, ControlInput, PointKinematics};
+        let n = 5;
+        let mut input = ControlInput {
+            q: DVector::from_element(n, 0.5),
+            qd: DVector::from_element(n, -0.5),
+            mass: DMatrix::identity(n, n),
+            bias: DVector::from_element(n, 1.0),
+            points: vec![None, None],
+            desired: vec![1],
+            ..Default::default()
+        };
+        input.ee.jac = DMatrix::from_element(6, n, 0.25);
+        let contact = Contact {
+            link: 0,
+            pos: Vector3::new(0.1, 0.2, 0.3),
+            normal: Vector3::z(),
+            force: 0.5,
+            jac: DMatrix::from_element(3, n, 0.5),
+        };
+        input.contacts = vec![contact.clone(), contact];
+        input.points[1] = Some(PointKinematics {
+            pos: Vector3::new(0.3, 0.2, 0.1),
+            jac: DMatrix::from_element(3, n, -0.5),
+        });
+        type Spoil = fn(&mut ControlInput, f64);
+        let spoils: [Spoil; 14] = [
+            |i, x| i.t = x,
+            |i, x| i.q[4] = x,
+            |i, x| i.qd[0] = x,
+            |i, x| i.bias[2] = x,
+            |i, x| i.mass[(4, 0)] = x,
+            |i, x| i.ee.jac[(5, 4)] = x,
+            |i, x| i.ee.pos[1] = x,
+            |i, x| i.ee.rot[(2, 2)] = x,
+            |i, x| i.contacts[1].jac[(2, 4)] = x,
+            |i, x| i.contacts[1].pos[2] = x,
+            |i, x| i.contacts[0].normal[0] = x,
+            |i, x| i.contacts[1].force = x,
+            |i, x| i.points[1].as_mut().unwrap().jac[(0, 3)] = x,
+            |i, x| i.points[1].as_mut().unwrap().pos[2] = x,
+        ];
+        let finite = |i: &ControlInput| {
+            let portable = input_bits(i) & EXPONENT != EXPONENT;
+            assert_eq!(input_is_finite(i), portable);
+            portable
+        };
+        assert!(finite(&input));
+        for spoil in spoils {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut i = input.clone();
+                spoil(&mut i, bad);
+                assert!(!finite(&i), "{bad}");
+            }
+            // Finite values of any size pass.
+            let mut i = input.clone();
+            spoil(&mut i, -f64::MAX);
+            assert!(finite(&i));
+        }
+        // Points of links outside D are not checked.
+        input.points[0] = input.points[1].clone();
+        input.points[0].as_mut().unwrap().pos[0] = f64::NAN;
+        assert!(finite(&input));
     }
 
     #[test]
