@@ -321,17 +321,21 @@ fn explore_task() -> ArmTask {
     })
 }
 
+/// A controller of the toy robot with the default options and the exploration task.
+fn toy_controller() -> Controller {
+    Controller::new(
+        Structure::new(&toy_spec()),
+        ControllerOptions::default(),
+        explore_task(),
+    )
+    .unwrap()
+}
+
 #[test]
 fn controller_torques_respect_the_contact_tasks() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let spec = toy_spec();
     for trial in 0..50 {
-        let mut ctrl = Controller::new(
-            Structure::new(&spec),
-            ControllerOptions::default(),
-            explore_task(),
-        )
-        .unwrap();
+        let mut ctrl = toy_controller();
         let input = toy_input(&mut rng, &[3, 7]);
         let out = ctrl.step(&input).unwrap();
         // Eq. 14: τ_c = Σ_{C∩D} Jᵀ n f_n.
@@ -421,13 +425,7 @@ fn undesired_protection_can_be_switched_off() {
 #[test]
 fn non_finite_and_malformed_inputs_are_rejected() {
     let mut rng = ChaCha8Rng::seed_from_u64(6);
-    let spec = toy_spec();
-    let mut ctrl = Controller::new(
-        Structure::new(&spec),
-        ControllerOptions::default(),
-        explore_task(),
-    )
-    .unwrap();
+    let mut ctrl = toy_controller();
     let mut input = toy_input(&mut rng, &[3]);
     input.qd[2] = f64::NAN;
     assert_eq!(
@@ -454,7 +452,7 @@ fn non_finite_and_malformed_inputs_are_rejected() {
     ));
     let mut bad = ControllerOptions::default();
     bad.control.contact_force = f64::NAN;
-    assert!(Controller::new(Structure::new(&spec), bad, ArmTask::None).is_err());
+    assert!(Controller::new(Structure::new(&toy_spec()), bad, ArmTask::None).is_err());
 }
 
 /// Every input field that must be finite names itself when one entry is NaN or infinite,
@@ -484,13 +482,7 @@ fn every_non_finite_entry_is_rejected_with_its_field() {
         }),
     ];
     let mut rng = ChaCha8Rng::seed_from_u64(6);
-    let spec = toy_spec();
-    let mut ctrl = Controller::new(
-        Structure::new(&spec),
-        ControllerOptions::default(),
-        explore_task(),
-    )
-    .unwrap();
+    let mut ctrl = toy_controller();
     let input = toy_input(&mut rng, &[3, 6]);
     assert!(ctrl.step(&input).is_ok());
     for (field, spoil) in &cases {
