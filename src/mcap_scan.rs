@@ -356,7 +356,9 @@ struct Framer<R> {
 const READ_AHEAD_SPARE: usize = 3;
 
 /// Threads of a read-ahead scan that decompress chunks (each its own, in turn): the
-/// reading thread only reads, and on two cores zstd is no longer the scan's bottleneck.
+/// reading thread only reads. With three cores or more the decoding, not zstd, then sets a
+/// scan's pace; on two, the scan is no faster than with one decompressor (the process
+/// already kept both cores busy), only better spread.
 const READ_AHEAD_DECOMPRESSORS: usize = 2;
 
 /// Units a read-ahead thread may have sent ahead of the receiver. Only the buffers above
