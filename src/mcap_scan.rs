@@ -629,20 +629,19 @@ impl<R: Read> Scanner<R> {
                     }
                 };
                 self.offset = shipped.offset;
-                // Every buffer replaced goes back to the thread, which waits for them when
-                // it has none left (see `Framer::ship_all`).
-                if let Some(chunk) = shipped.chunk {
-                    if matches!(shipped.unit, Ok(Unit::Chunk(_))) {
-                        let _ = spare.send(std::mem::replace(&mut self.chunk, chunk));
-                    } else {
-                        let _ = spare.send(chunk);
-                    }
-                }
-                if let Some(record) = shipped.record {
-                    if matches!(shipped.unit, Ok(Unit::Found(Found::Message { .. }))) {
-                        let _ = spare.send(std::mem::replace(&mut self.record, record));
-                    } else {
-                        let _ = spare.send(record);
+                // Every buffer replaced or not kept goes back to the thread, which waits for
+                // them when it has none left (see `Framer::ship_all`).
+                let keep_chunk = matches!(shipped.unit, Ok(Unit::Chunk(_)));
+                let keep_record = matches!(shipped.unit, Ok(Unit::Found(Found::Message { .. })));
+                for (buf, keep, slot) in [
+                    (shipped.chunk, keep_chunk, &mut self.chunk),
+                    (shipped.record, keep_record, &mut self.record),
+                ] {
+                    if let Some(mut buf) = buf {
+                        if keep {
+                            std::mem::swap(slot, &mut buf);
+                        }
+                        let _ = spare.send(buf);
                     }
                 }
                 shipped.unit

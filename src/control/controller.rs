@@ -164,9 +164,20 @@ unsafe fn all_finite_avx2(xs: &[f64]) -> bool {
 
 #[inline(always)]
 fn all_finite_portable(xs: &[f64]) -> bool {
-    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
-    // A plain fold: the compiler splits the or-reduction into vector lanes itself.
-    xs.iter().fold(0, |acc, x| acc | (x * 0.0).to_bits()) & EXPONENT != EXPONENT
+    finite_bits(or_zero_products(0, xs))
+}
+
+/// `acc` or-ed with the bits of `x · 0` for every entry x of `xs` (see [`all_finite`]). A
+/// plain fold: the compiler splits the or-reduction into vector lanes itself.
+#[inline(always)]
+fn or_zero_products(acc: u64, xs: &[f64]) -> u64 {
+    xs.iter().fold(acc, |a, x| a | (x * 0.0).to_bits())
+}
+
+/// Whether bits from [`or_zero_products`] came from finite values only.
+#[inline(always)]
+fn finite_bits(bits: u64) -> bool {
+    bits & EXPONENT != EXPONENT
 }
 
 /// Whether every value of the input that [`Controller::first_input_error`] checks is
@@ -175,9 +186,9 @@ fn input_is_finite(input: &ControlInput) -> bool {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor supports AVX2 (checked just above).
-        return unsafe { input_bits_avx2(input) } & EXPONENT != EXPONENT;
+        return finite_bits(unsafe { input_bits_avx2(input) });
     }
-    input_bits(input) & EXPONENT != EXPONENT
+    finite_bits(input_bits(input))
 }
 
 /// The exponent field of an f64.
@@ -197,7 +208,7 @@ unsafe fn input_bits_avx2(input: &ControlInput) -> u64 {
 #[inline(always)]
 fn input_bits(input: &ControlInput) -> u64 {
     let mut acc = (input.t * 0.0).to_bits();
-    let mut add = |xs: &[f64]| acc = xs.iter().fold(acc, |a, x| a | (x * 0.0).to_bits());
+    let mut add = |xs: &[f64]| acc = or_zero_products(acc, xs);
     add(input.q.as_slice());
     add(input.qd.as_slice());
     add(input.bias.as_slice());
@@ -666,7 +677,8 @@ impl Controller {
 #[cfg(test)]
 mod tests {
     use super::{
-        all_finite, all_finite_portable, input_bits, input_is_finite, transpose_times_3, EXPONENT,
+        all_finite, all_finite_portable, finite_bits, input_bits, input_is_finite,
+        transpose_times_3,
     };
     use nalgebra::{DMatrix, DVector, Vector3};
 
@@ -727,7 +739,7 @@ mod tests {
             |i, x| i.points[1].as_mut().unwrap().pos[2] = x,
         ];
         let finite = |i: &ControlInput| {
-            let portable = input_bits(i) & EXPONENT != EXPONENT;
+            let portable = finite_bits(input_bits(i));
             assert_eq!(input_is_finite(i), portable);
             portable
         };
