@@ -193,10 +193,10 @@ fn an_exp2_run_ends_when_the_hand_is_back_above_the_cup() {
         progress: false,
     })
     .unwrap();
-    // Lower (a few seconds), rotate 90° at 10°/s, lift: well under the 60 s asked for,
-    // and no step of the idle `done` phase is logged.
+    // Lower to the floor (about 7 s), rotate 90° at 10°/s, lift: well under the 60 s
+    // asked for, and no step of the idle `done` phase is logged.
     assert!(
-        res.steps > 9_000 && res.steps < 25_000,
+        res.steps > 9_000 && res.steps < 40_000,
         "{} steps",
         res.steps
     );

@@ -7,11 +7,13 @@ use clap::Args;
 use palpate::experiment::{
     collect_experiment, default_duration, default_seeds, grasp_markdown, grasp_table_swept,
     measurements_csv_swept, point_map, run_experiment, to_csv, to_markdown, ExperimentOptions,
-    ExperimentReport, GridRun, RunOutcome, SweepAxis,
+    ExperimentReport, GridRun, GroupRow, RunOutcome, SweepAxis,
 };
 use palpate::metrics::grasp::grasp_measurements;
 use palpate::metrics::gws::GwsOptions;
-use palpate::plot::{build, load_runs, FigureKind};
+use palpate::plot::{
+    build, link_contact_figure, load_runs, method_name, FigureKind, LinkContactGroup,
+};
 use palpate::scenario::Scenario;
 use palpate::shard::Shard;
 
@@ -32,7 +34,7 @@ pub struct GridArgs {
     #[arg(long)]
     pub seeds: Option<u64>,
     /// Simulated seconds per run, an upper bound for exp2 and exp4 (default: 50 for exp1
-    /// and exp3, 25 for exp2 and exp4b, 10 for exp4a).
+    /// and exp3, 40 for exp2, 25 for exp4b, 10 for exp4a).
     #[arg(long)]
     pub duration: Option<f64>,
     /// TOML file with options for every run.
@@ -280,6 +282,44 @@ fn shard_summary(
     }
 }
 
+/// The per-link figure's groups: a panel per object, a series per controller (with the
+/// hand and the sweep point when they vary), one colour per controller.
+fn link_groups(rows: &[GroupRow]) -> Vec<LinkContactGroup> {
+    let hands: std::collections::BTreeSet<&str> = rows.iter().map(|r| r.hand.as_str()).collect();
+    let controllers = [
+        "active",
+        "low-compliance",
+        "high-compliance",
+        "enclose1",
+        "enclose2",
+    ];
+    rows.iter()
+        .filter(|r| !r.link_contact.is_empty())
+        .map(|r| {
+            let mut series = method_name(&r.controller)
+                .unwrap_or(&r.controller)
+                .to_string();
+            if hands.len() > 1 {
+                series = format!("{series}, {}", r.hand);
+            }
+            for (k, v) in &r.sweep {
+                series = format!("{series}, {k}={v}");
+            }
+            let method = controllers
+                .iter()
+                .position(|c| *c == r.controller)
+                .unwrap_or(controllers.len());
+            let hand = hands.iter().position(|h| *h == r.hand).unwrap_or(0);
+            LinkContactGroup {
+                panel: r.object.clone(),
+                series,
+                colour: method + hand,
+                links: r.link_contact.clone(),
+            }
+        })
+        .collect()
+}
+
 /// The tables, results files and figure of a whole grid.
 fn results(opts: &ExperimentOptions, report: &ExperimentReport, wall: f64) -> Result<(), CliError> {
     let scenario = opts.scenario;
@@ -337,6 +377,26 @@ fn results(opts: &ExperimentOptions, report: &ExperimentReport, wall: f64) -> Re
         "failed": failed,
         "groups": groups,
     });
+    // Which links touch, per group (every experiment: Exp 4's groups are per object,
+    // controller and hand over all its grasps' steps).
+    json["link_contact"] = serde_json::Value::Array(
+        report
+            .table
+            .iter()
+            .map(|r| {
+                let mut v = serde_json::json!({
+                    "object": r.object,
+                    "controller": r.controller,
+                    "hand": r.hand,
+                    "links": r.link_contact,
+                });
+                if !r.sweep.is_empty() {
+                    v["sweep"] = serde_json::json!(r.sweep);
+                }
+                v
+            })
+            .collect(),
+    );
     if !opts.sweep.is_empty() {
         let axes: serde_json::Map<String, serde_json::Value> = opts
             .sweep
@@ -377,6 +437,15 @@ fn results(opts: &ExperimentOptions, report: &ExperimentReport, wall: f64) -> Re
                 }
             }
             Err(e) => eprintln!("warning: no {} figure: {e}", kind.name()),
+        }
+    }
+    if let Some(figure) = link_contact_figure(&link_groups(&report.table)) {
+        for ext in ["svg", "png"] {
+            let out = dir.join(format!("link-contact.{ext}"));
+            match figure.save(&out) {
+                Ok(()) => figures.push(out.display().to_string()),
+                Err(e) => eprintln!("warning: cannot write {}: {e}", out.display()),
+            }
         }
     }
     super::print_line(&md)?;

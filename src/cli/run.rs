@@ -79,11 +79,18 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     let (server, watch) = a.live.start()?;
     let result = run_watched(&req, &watch).map_err(|e| CliError::from_err(&e))?;
     drop(server);
-    let summary = result.summary;
+    let summary = &result.summary;
     if a.json {
-        super::print_line(&serde_json::to_string_pretty(&summary).expect("summary serialises"))?;
+        super::print_line(&serde_json::to_string_pretty(summary).expect("summary serialises"))?;
     } else {
         super::print_line(&summary.to_text())?;
+        // The same steps counted two other ways (the tables count links above the skin's
+        // threshold).
+        let (e, l) = (&result.contact_entries, &result.links_any_force);
+        super::print_line(&format!(
+            "contacts, other counts  {:.2} ± {:.2} simulator entries, {:.2} ± {:.2} links with any force",
+            e.mean, e.std, l.mean, l.std
+        ))?;
         super::print_line(&format!("log written to {}", a.out.display()))?;
     }
     Ok(())

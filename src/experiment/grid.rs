@@ -101,7 +101,9 @@ pub fn default_seeds(scenario: Scenario) -> u64 {
 pub fn default_duration(scenario: Scenario) -> f64 {
     match scenario {
         Scenario::Exp1 | Scenario::Exp3 => 50.0,
-        Scenario::Exp2 => 25.0,
+        // An upper bound: a cup run ends once the hand is back above the cup, after about
+        // 26 s with the hand centred (it goes down to the floor).
+        Scenario::Exp2 => 40.0,
         // Upper bounds: a grasp run ends with its schedule (5.2 s and 17.2 s by default).
         Scenario::Exp4a => 10.0,
         Scenario::Exp4b => 25.0,

@@ -65,6 +65,14 @@ pub struct GroupRow {
     pub max_force_n: PooledStats,
     /// Average contact force per step (N), steps with a contact.
     pub avg_force_n: PooledStats,
+    /// Contacts per step from each run's first contact to its last (the runs' contact
+    /// windows pooled; `n` their steps), beside [`Self::contacts`] over every step.
+    #[serde(default)]
+    pub contacts_window: PooledStats,
+    /// The fraction of steps each link is in contact, over all steps of the runs, in the
+    /// robot's link order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub link_contact: Vec<crate::metrics::LinkContact>,
     /// Coverage after 10, 25 and 50 s (mean and std over the runs; `n` is the number of
     /// runs): exploration experiments only, left out of the JSON elsewhere.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -87,6 +95,38 @@ fn pooled_coverage(summaries: &[&crate::metrics::Summary]) -> Option<[PooledStat
             .collect();
         PooledStats::pool(&parts)
     }))
+}
+
+/// The per-link contact fractions of several runs, weighted by their steps (links by
+/// name, in the first run's order; a link only some runs have counts 0 in the others).
+fn pooled_links(summaries: &[&crate::metrics::Summary]) -> Vec<crate::metrics::LinkContact> {
+    let total: u64 = summaries.iter().map(|s| s.steps).sum();
+    let mut names: Vec<&str> = Vec::new();
+    for s in summaries {
+        for l in &s.link_contact {
+            if !names.contains(&l.link.as_str()) {
+                names.push(&l.link);
+            }
+        }
+    }
+    names
+        .into_iter()
+        .map(|name| {
+            let steps: f64 = summaries
+                .iter()
+                .flat_map(|s| {
+                    s.link_contact
+                        .iter()
+                        .filter(|l| l.link == name)
+                        .map(|l| l.fraction * s.steps as f64)
+                })
+                .sum();
+            crate::metrics::LinkContact {
+                link: name.to_string(),
+                fraction: if total > 0 { steps / total as f64 } else { 0.0 },
+            }
+        })
+        .collect()
 }
 
 type GroupKey = (String, String, String, Vec<(String, String)>);
@@ -136,7 +176,17 @@ pub fn results_table(runs: &[(GridRun, RunOutcome)]) -> Vec<GroupRow> {
                 .iter()
                 .map(|s| (s.steps_in_contact, s.avg_force_n.mean, s.avg_force_n.std))
                 .collect();
+            let window: Vec<_> = summaries
+                .iter()
+                .filter_map(|s| s.contact_window)
+                .map(|w| {
+                    let n = w.last_step + 1 - w.first_step;
+                    (n, w.contacts.mean, w.contacts.std)
+                })
+                .collect();
             GroupRow {
+                contacts_window: PooledStats::pool(&window),
+                link_contact: pooled_links(&summaries),
                 object,
                 controller,
                 hand,
@@ -173,7 +223,7 @@ pub fn csv_field(s: &str) -> String {
 pub fn to_csv(rows: &[GroupRow]) -> String {
     let keys = sweep_keys(rows.iter().map(|r| &r.sweep));
     let mut s = String::from(
-        "object,controller,hand,runs,failed,contacts_mean,contacts_std,max_force_mean_n,max_force_std_n,avg_force_mean_n,avg_force_std_n",
+        "object,controller,hand,runs,failed,contacts_mean,contacts_std,max_force_mean_n,max_force_std_n,avg_force_mean_n,avg_force_std_n,contacts_window_mean,contacts_window_std",
     );
     let with_coverage = rows.iter().any(|r| r.coverage.is_some());
     if with_coverage {
@@ -188,7 +238,7 @@ pub fn to_csv(rows: &[GroupRow]) -> String {
     for r in rows {
         let _ = write!(
             s,
-            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
+            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
             r.object,
             r.controller,
             r.hand,
@@ -199,7 +249,9 @@ pub fn to_csv(rows: &[GroupRow]) -> String {
             r.max_force_n.mean,
             r.max_force_n.std,
             r.avg_force_n.mean,
-            r.avg_force_n.std
+            r.avg_force_n.std,
+            r.contacts_window.mean,
+            r.contacts_window.std
         );
         if with_coverage {
             for c in coverage_cells(r) {
@@ -233,7 +285,9 @@ pub fn to_markdown(rows: &[GroupRow]) -> String {
     for k in &keys {
         let _ = write!(s, " {k} |");
     }
-    s.push_str(" Runs | Contacts per step | Max force per step (N) | Avg force per step (N) |");
+    s.push_str(
+        " Runs | Contacts per step | First to last contact | Max force per step (N) | Avg force per step (N) |",
+    );
     let with_coverage = rows.iter().any(|r| r.coverage.is_some());
     if with_coverage {
         s.push_str(" Coverage 10 s | Coverage 25 s | Coverage 50 s |");
@@ -242,7 +296,7 @@ pub fn to_markdown(rows: &[GroupRow]) -> String {
     for _ in &keys {
         s.push_str("---|");
     }
-    s.push_str("---|---|---|---|");
+    s.push_str("---|---|---|---|---|");
     if with_coverage {
         s.push_str("---|---|---|");
     }
@@ -254,7 +308,7 @@ pub fn to_markdown(rows: &[GroupRow]) -> String {
         }
         let _ = write!(
             s,
-            "| {} | {} | {} |{swept} {}{} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} |",
+            "| {} | {} | {} |{swept} {}{} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} |",
             r.object,
             r.controller,
             r.hand,
@@ -266,6 +320,8 @@ pub fn to_markdown(rows: &[GroupRow]) -> String {
             },
             r.contacts.mean,
             r.contacts.std,
+            r.contacts_window.mean,
+            r.contacts_window.std,
             r.max_force_n.mean,
             r.max_force_n.std,
             r.avg_force_n.mean,

@@ -51,6 +51,29 @@ pub struct RunHeader {
     pub object_quat: [f64; 4],
 }
 
+/// An empty header (no program, scenario or robot; identity object orientation).
+impl Default for RunHeader {
+    fn default() -> Self {
+        RunHeader {
+            program: String::new(),
+            version: String::new(),
+            scenario: String::new(),
+            controller: String::new(),
+            hand: String::new(),
+            object: String::new(),
+            seed: 0,
+            dt: 0.0,
+            duration: 0.0,
+            options_toml: String::new(),
+            robot_json: String::new(),
+            model_xml: String::new(),
+            task_json: String::new(),
+            object_pos: [0.0; 3],
+            object_quat: [1.0, 0.0, 0.0, 0.0],
+        }
+    }
+}
+
 /// Written once at the end of a run, after its last step: how the run ended. A log without
 /// a footer comes from a run that was killed (or from a writer that predates the footer).
 ///
@@ -299,6 +322,9 @@ pub struct StepForces {
 /// A contact's force and desired flag ([`StepForces`]).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Default)]
 pub struct ContactForce {
+    /// Index into the robot's link list.
+    #[serde(default)]
+    pub link: usize,
     /// Normal force (N).
     #[serde(deserialize_with = "lenient")]
     pub force: f64,

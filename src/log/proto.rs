@@ -554,6 +554,8 @@ pub struct StepForcesView {
 #[allow(missing_docs)]
 #[derive(Clone, Copy, PartialEq, Message)]
 pub struct ContactForceView {
+    #[prost(uint32, tag = "1")]
+    pub link: u32,
     #[prost(double, tag = "5")]
     pub force: f64,
     #[prost(bool, tag = "6")]
@@ -569,6 +571,7 @@ impl StepView for StepForces {
                 .contacts
                 .iter()
                 .map(|c| ContactForce {
+                    link: c.link as usize,
                     force: c.force,
                     desired: c.desired,
                 })

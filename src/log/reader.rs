@@ -697,21 +697,5 @@ fn json_era() -> u32 {
 
 /// Stands in for the header until it is read; never visible to callers.
 fn placeholder_header() -> RunHeader {
-    RunHeader {
-        program: String::new(),
-        version: String::new(),
-        scenario: String::new(),
-        controller: String::new(),
-        hand: String::new(),
-        object: String::new(),
-        seed: 0,
-        dt: 0.0,
-        duration: 0.0,
-        options_toml: String::new(),
-        robot_json: String::new(),
-        model_xml: String::new(),
-        task_json: String::new(),
-        object_pos: [0.0; 3],
-        object_quat: [1.0, 0.0, 0.0, 0.0],
-    }
+    RunHeader::default()
 }

@@ -26,5 +26,6 @@ pub use export::{export_log, write_csv, ExportError, ExportFormat};
 pub use stats::{Running, Stats};
 pub use steps::{RunSteps, StepColumn, StepRow, StepTable};
 pub use summary::{
-    summarize_log, AvgForceStats, ContactStats, GuardStats, MaxForceStats, Summary, SummaryBuilder,
+    summarize_log, AvgForceStats, ContactStats, ContactWindow, GuardStats, LinkContact,
+    MaxForceStats, Summary, SummaryBuilder,
 };

@@ -126,6 +126,30 @@ impl ObjectSpec {
         }
     }
 
+    /// The object's shape scaled by `s` about its origin, its mass kept, for an object made
+    /// of primitives only (a built-in one); `None` for one with an exact surface, hulls or a
+    /// mesh, or for `s` not finite and positive. (Exp 4's object hangs on an explicit
+    /// spring of fixed stiffness: scaling the mass too, by s³, and the inertia by s⁵ would
+    /// make it unstable at 1 kHz for s = 0.5, ω·dt ≈ 1.5 about the rotational axes.)
+    pub fn scaled(&self, s: f64) -> Option<ObjectSpec> {
+        if !(s > 0.0 && s.is_finite())
+            || self.surface.is_some()
+            || !self.hulls.is_empty()
+            || self.mesh.is_some()
+        {
+            return None;
+        }
+        Some(ObjectSpec {
+            name: self.name.clone(),
+            primitives: self.primitives.iter().map(|p| p.scaled(s)).collect(),
+            mass: self.mass,
+            com: self.com.map(|x| x * s),
+            surface: None,
+            hulls: Vec::new(),
+            mesh: None,
+        })
+    }
+
     /// The cup description if this object is a cup.
     pub fn cup(&self) -> Option<&CupShape> {
         match &self.surface {

@@ -94,6 +94,36 @@ fn uniform_dir<R: Rng>(rng: &mut R) -> V3 {
 }
 
 impl Primitive {
+    /// The primitive scaled by `s` about its frame's origin.
+    pub fn scaled(&self, s: f64) -> Primitive {
+        let m = |p: [f64; 3]| p.map(|x| x * s);
+        match *self {
+            Primitive::Sphere { center, radius } => Primitive::Sphere {
+                center: m(center),
+                radius: radius * s,
+            },
+            Primitive::Box {
+                center,
+                half_extents,
+                quat,
+            } => Primitive::Box {
+                center: m(center),
+                half_extents: m(half_extents),
+                quat,
+            },
+            Primitive::Capsule { from, to, radius } => Primitive::Capsule {
+                from: m(from),
+                to: m(to),
+                radius: radius * s,
+            },
+            Primitive::Cylinder { from, to, radius } => Primitive::Cylinder {
+                from: m(from),
+                to: m(to),
+                radius: radius * s,
+            },
+        }
+    }
+
     /// The primitive expressed in a parent frame in which its own frame has position
     /// `pos` and orientation `quat` (`(w, x, y, z)`).
     pub fn transformed(&self, pos: [f64; 3], quat: [f64; 4]) -> Primitive {

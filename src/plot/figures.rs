@@ -135,6 +135,8 @@ pub enum Panel {
     Timeline(TimelineChart),
     /// A projected point cloud.
     Scatter(ScatterChart),
+    /// Grouped bars.
+    Bars(super::bars::BarChart),
 }
 
 impl Panel {
@@ -143,6 +145,7 @@ impl Panel {
             Panel::Box(c) => c.draw(area),
             Panel::Timeline(c) => c.draw(area),
             Panel::Scatter(c) => c.draw(area),
+            Panel::Bars(c) => c.draw(area),
         }
     }
 }

@@ -13,25 +13,32 @@
 //!   built from [`crate::recon`] (the only figures not built from the step table);
 //! - [`fig18`](mod@fig18): Exp 4's contacts per object configuration and controller, from
 //!   the step table at the end of every measured grasp;
+//! - [`link_contact`](mod@link_contact): an experiment's fraction of steps in contact per
+//!   link, grouped by finger, one bar per controller;
+//! - [`bars`]: a panel of grouped bars (categories in bands on x, a series per colour);
 //! - [`scatter`]: a panel of a point cloud projected on two axes, coloured by a value;
 //! - [`boxplot`]: a panel of box plots (groups on x, a series per colour, a reference line);
 //! - [`timeline`](mod@timeline): a panel of series over time;
 //! - [`style`]: the embedded font, the palette and text sizes;
 //! - [`error`] holds [`PlotError`].
+pub mod bars;
 pub mod boxplot;
 pub mod cloud_figures;
 pub mod error;
 pub mod fig18;
 pub mod figures;
+pub mod link_contact;
 pub mod scatter;
 pub mod style;
 pub mod timeline;
 
+pub use bars::{Band, BarChart};
 pub use boxplot::{BoxGroup, BoxPlotChart, ReferenceLine};
 pub use error::{DrawError, PlotError, PlotResult};
 pub use figures::{
     build, fig13, fig5, fig9, load_runs, make_figure, method_name, timeline, Figure, FigureKind,
     ImageFormat, Panel,
 };
+pub use link_contact::{link_contact_figure, LinkContactGroup};
 pub use scatter::ScatterChart;
 pub use timeline::{TimeSeries, TimelineChart};

@@ -54,7 +54,7 @@ pub const GOLDENS: [GoldenSpec; 4] = [
         method: Method::Active,
         object: "cup1",
         seed: 1,
-        duration: 5.0,
+        duration: 8.0,
         set: SMALL_LOG,
     },
     GoldenSpec {
@@ -63,7 +63,7 @@ pub const GOLDENS: [GoldenSpec; 4] = [
         method: Method::LowCompliance,
         object: "cup3",
         seed: 2,
-        duration: 5.0,
+        duration: 8.0,
         set: SMALL_LOG,
     },
     GoldenSpec {

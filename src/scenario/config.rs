@@ -82,7 +82,17 @@ pub struct Exp1Options {
     /// not used; its Exp 1 reaches 11 simultaneous contacts, more than the nine phalanxes
     /// of three fingers.
     pub desired_palm: bool,
+    /// Rest and start flexion of the fingers' flexion joints j1–j3 (rad; the thumb has
+    /// [`Self::thumb_posture`]); also Exp 3's. Default: the authors' 5°
+    /// ([`AUTHORS_REST_FLEXION`]): 5.43 contacts per step in Exp 1 instead of 4.81 at the
+    /// hand model's 0.3 (before this option), for a lower coverage (the book's chapter
+    /// "Where we differ from the paper's text").
+    pub rest_flexion: f64,
 }
+
+/// The authors' default finger flexion (`finger_pos_default.yaml`: 5° at every finger
+/// joint), Exp 1's and Exp 3's [`Exp1Options::rest_flexion`].
+pub const AUTHORS_REST_FLEXION: f64 = 5.0 * std::f64::consts::PI / 180.0;
 
 impl Default for Exp1Options {
     fn default() -> Self {
@@ -98,6 +108,7 @@ impl Default for Exp1Options {
             azimuth_jitter_deg: 11.5,
             thumb_posture: [1.3, -0.05, 1.5, 1.5],
             desired_palm: false,
+            rest_flexion: AUTHORS_REST_FLEXION,
         }
     }
 }
@@ -110,6 +121,7 @@ impl Exp1Options {
             .iter()
             .chain(&self.thumb_posture)
             .all(|x| x.is_finite())
+            && self.rest_flexion.is_finite()
             && self.start_height.is_finite()
             && self.start_setback.is_finite()
             && self
@@ -160,11 +172,11 @@ pub struct Exp2Options {
     pub lift_speed: f64,
     /// Seeded perturbation of the cup's position (m, uniform ±, horizontal).
     pub jitter: f64,
-    /// Rest flexion of the hand's flexion joints before contact (rad): "all joints slightly
-    /// bent"; also the rest posture of the active method and the baselines' PD target.
-    /// At 0.5 the curled fingers clear the wall unless something moves them there; at 0.3
-    /// the fingertips brush the wall whatever the controller, and every method makes about
-    /// the same number of contacts (see the book's Exp 2 section).
+    /// Rest flexion of the fingers' proximal joints j1 before contact (rad): "all joints
+    /// slightly bent"; also the rest posture of the active method and the baselines' PD
+    /// target. Default 0.7, measured with the hand centred in the cup (the book's chapter
+    /// "Where we differ from the paper's text", Exp 2 placement); the authors' cup posture
+    /// bends j1 by 55° (0.96).
     pub rest_flexion: f64,
     /// Rest flexion of the middle and distal joints (j2, j3; rad). The authors' cup posture
     /// (`finger_pos_cup.yaml`) bends j1 by 55° and j2, j3 by 15° only: the fingers reach out
@@ -174,9 +186,12 @@ pub struct Exp2Options {
     /// middle of its range and j1–j3 at `rest_flexion`. The authors' cup posture:
     /// 90°, 0°, 25°, 15°.
     pub thumb_rest: Vec<f64>,
-    /// Rest angle of the index's first joint, opposite for the ring finger (rad). At −0.3 the
-    /// outer fingers enter the cup clear of its rim; at 0 the ring finger's proximal link
-    /// rides on the rim during the rotation and every method presses with 10 N and more.
+    /// Rest angle of the index's first joint, opposite for the ring finger (rad; negative
+    /// turns both tips towards the middle finger, as the authors' −15°/+15° do). Default 0:
+    /// with the hand centred in the cup, −0.3 packs the fingers into the middle and the
+    /// baselines jam the hand with mean maximum forces up to 10 N on `cup4`; with the
+    /// end-effector on the axis (the old placement), −0.3 kept the ring finger's proximal
+    /// link off the rim.
     pub adduction: f64,
     /// Arm pose control. Default: the soft Cartesian impedance of the authors' cup settings
     /// (30 N/m, 25 N·s/m, 3 N·m/rad, 0.3 N·m·s/rad), under which unbalanced finger forces
@@ -186,10 +201,34 @@ pub struct Exp2Options {
     ///
     /// [`ArmPoseOptions`]: crate::control::ArmPoseOptions
     pub arm: crate::control::ArmPoseOptions,
+    /// What is lowered down the cup's axis (the paper: the hand "is introduced vertically
+    /// inside the cup at its center"): `fingers` centres the palm and the four fingers'
+    /// extent along the palm normal on the axis, `hand` the whole hand's (thumb included),
+    /// `end_effector` puts the end-effector (the base of the middle finger) on it. At the
+    /// rest posture the curled fingertips reach about 10 cm to the palm side of the
+    /// end-effector and the back of the hand 2 cm to the other: with `end_effector` the
+    /// fingertips land on the rim of the 7 cm-radius cups. See the book's Exp 2 section.
+    pub placement: CupPlacement,
+    /// Whether the thumb's links are desired contacts (in D). The authors' cup settings
+    /// (`contact_level_nothumb.yaml`) leave the thumb out; the paper does not say.
+    pub thumb_desired: bool,
     /// PD gains (kp, kd) of the low-compliance baseline (Table 2).
     pub low_compliance: [f64; 2],
     /// PD gains (kp, kd) of the high-compliance baseline (Table 2).
     pub high_compliance: [f64; 2],
+}
+
+/// What Exp 2 lowers down the cup's axis ([`Exp2Options::placement`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CupPlacement {
+    /// The end-effector (the base of the middle finger), as palpate did before.
+    EndEffector,
+    /// The middle of the palm's and the four fingers' extent along the palm normal.
+    #[default]
+    Fingers,
+    /// The middle of the whole hand's extent along the palm normal, thumb included.
+    Hand,
 }
 
 impl Default for Exp2Options {
@@ -204,10 +243,12 @@ impl Default for Exp2Options {
             rotate_speed_deg: 10.0,
             lift_speed: 0.02,
             jitter: 0.005,
-            rest_flexion: 0.5,
+            rest_flexion: 0.7,
             distal_flexion: 0.5,
             thumb_rest: Vec::new(),
-            adduction: -0.3,
+            adduction: 0.0,
+            placement: CupPlacement::Fingers,
+            thumb_desired: false,
             arm: crate::control::ArmPoseOptions {
                 kp: 30.0,
                 dp: 25.0,
@@ -413,7 +454,9 @@ impl RunConfig {
     /// for exploration, 0.05 m/s is its grasping speed): the fingers reach a wall a few
     /// centimetres away, and at Exp 1's 0.1 m/s their references run ahead and they hit it
     /// harder (mean maximum force 2.06 N instead of 1.13 N on `cup3`, for the same
-    /// contacts). Every other option keeps its default.
+    /// contacts); and it keeps a contact 50 steps after the skin loses it
+    /// (`control.contact_hold_steps`, as Exp 1: +0.1–0.8 contacts per step for the active
+    /// method with the hand centred in the cup). Every other option keeps its default.
     pub fn preset(scenario: &str) -> Self {
         let mut cfg = RunConfig::default();
         if scenario == "exp1" || scenario == "exp3" {
@@ -427,6 +470,7 @@ impl RunConfig {
         }
         if scenario == "exp2" {
             cfg.control.desired_speed = 0.05;
+            cfg.control.contact_hold_steps = 50;
         }
         cfg
     }
@@ -465,6 +509,26 @@ impl RunConfig {
             .unwrap_or(false);
         if !has_safety {
             cfg.safety = crate::safety::GuardOptions::absent();
+        }
+        // Keys a log predates take the behaviour of the version that wrote it.
+        let logged = toml::from_str::<toml::Table>(text).ok();
+        let table = |name: &str| {
+            logged
+                .as_ref()
+                .and_then(|t| t.get(name).and_then(|v| v.as_table()).cloned())
+        };
+        if let Some(exp1) = table("exp1") {
+            if !exp1.contains_key("rest_flexion") {
+                cfg.exp1.rest_flexion = crate::model::hand::REST_FLEXION;
+            }
+        }
+        if let Some(exp2) = table("exp2") {
+            if !exp2.contains_key("placement") {
+                cfg.exp2.placement = CupPlacement::EndEffector;
+            }
+            if !exp2.contains_key("thumb_desired") {
+                cfg.exp2.thumb_desired = true;
+            }
         }
         Ok(cfg)
     }
@@ -624,5 +688,34 @@ impl RunConfig {
             control: self.control.clone(),
             exploration: self.exploration.clone(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A log's options without the keys added since it was written replay with the
+    /// behaviour of the version that wrote it, not with today's defaults; a log that has
+    /// them keeps its values.
+    #[test]
+    fn keys_a_log_predates_take_the_old_behaviour() {
+        let mut old = toml::Table::try_from(RunConfig::default()).unwrap();
+        for (table, key) in [
+            ("exp1", "rest_flexion"),
+            ("exp2", "placement"),
+            ("exp2", "thumb_desired"),
+        ] {
+            old[table].as_table_mut().unwrap().remove(key);
+        }
+        let cfg = RunConfig::from_log_toml(&toml::to_string(&old).unwrap()).unwrap();
+        assert_eq!(cfg.exp1.rest_flexion, crate::model::hand::REST_FLEXION);
+        assert_eq!(cfg.exp2.placement, CupPlacement::EndEffector);
+        assert!(cfg.exp2.thumb_desired);
+        let mut new = RunConfig::default();
+        new.exp1.rest_flexion = 0.2;
+        new.exp2.placement = CupPlacement::Hand;
+        new.exp2.thumb_desired = false;
+        assert_eq!(RunConfig::from_log_toml(&new.to_toml()).unwrap(), new);
     }
 }

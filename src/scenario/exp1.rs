@@ -31,6 +31,21 @@ pub fn set_thumb_posture(robot: &mut RobotSpec, posture: &[f64; 4]) {
     }
 }
 
+/// Sets the rest and initial posture of the fingers' flexion joints j1–j3 (not the thumb's)
+/// to `flexion` (clamped to their limits).
+pub fn set_finger_flexion(robot: &mut RobotSpec, flexion: f64) {
+    for j in robot.joints.iter_mut().skip(robot.n_arm) {
+        let seg = j
+            .name
+            .rsplit("_j")
+            .next()
+            .and_then(|d| d.parse::<usize>().ok());
+        if !j.name.starts_with("thumb") && matches!(seg, Some(1..=3)) {
+            j.set_rest_and_initial(flexion);
+        }
+    }
+}
+
 /// The waypoints p_f of Exp 1 around the object centre `c`, jittered by `rng`.
 pub fn waypoints(c: &Vector3<f64>, o: &Exp1Options, rng: &mut ChaCha8Rng) -> Vec<Vector3<f64>> {
     let mut jit = |s: f64| if s > 0.0 { rng.gen_range(-s..=s) } else { 0.0 };
@@ -100,6 +115,7 @@ pub fn explore_setup(
     rng: &mut ChaCha8Rng,
 ) -> Result<Setup, ModelError> {
     let mut world = World::new(hand, object, pose.0, pose.1);
+    set_finger_flexion(&mut world.robot, o.rest_flexion);
     set_thumb_posture(&mut world.robot, &o.thumb_posture);
     let (lo, hi) = world.object_aabb();
     // The object's centre: its bounding box's, so that a shape whose origin is at its base

@@ -8,8 +8,10 @@ use rand_chacha::ChaCha8Rng;
 
 use super::Setup;
 use crate::control::{ArmTask, Contact};
-use crate::model::{builtin_object, HandKind, LinkPart, ModelError, RobotSpec, World};
-use crate::scenario::{Exp2Options, RunConfig};
+use crate::model::{builtin_object, HandKind, LinkPart, RobotSpec, World};
+use crate::scenario::RunError;
+use crate::scenario::{CupPlacement, Exp2Options, RunConfig};
+use crate::sim::{Sim, SkinOptions};
 
 /// The orientation with the fingers pointing down and the palm facing +x.
 pub fn fingers_down() -> Matrix3<f64> {
@@ -203,13 +205,46 @@ pub fn set_hand_rest(robot: &mut RobotSpec, o: &Exp2Options) {
     }
 }
 
+/// The links whose extent [`Exp2Options::placement`] centres on the cup's axis (`None`:
+/// the end-effector is put on it).
+pub fn placement_links(robot: &RobotSpec, placement: CupPlacement) -> Option<Vec<usize>> {
+    let keep = |part: LinkPart| match (placement, part) {
+        (CupPlacement::EndEffector, _) => false,
+        (CupPlacement::Hand, LinkPart::Palm | LinkPart::Finger { .. }) => true,
+        (CupPlacement::Fingers, LinkPart::Palm | LinkPart::Finger { thumb: false, .. }) => true,
+        _ => false,
+    };
+    (placement != CupPlacement::EndEffector).then(|| {
+        (0..robot.links.len())
+            .filter(|&l| keep(robot.links[l].part))
+            .collect()
+    })
+}
+
+/// How far the end-effector must sit from the middle of `links`' extent along the palm
+/// normal (m, along the normal) for that middle to be on the cup's axis: evaluated with the
+/// hand at its rest posture in a kinematic copy of the world (the offset depends on the
+/// hand's posture only, not on the arm's).
+pub fn centring_offset(world: &World, links: &[usize]) -> Result<f64, RunError> {
+    let model = world.load()?;
+    let mut sim = Sim::kinematic(model, world.robot.clone(), SkinOptions::default())?;
+    let q0: Vec<f64> = world.robot.joints.iter().map(|j| j.initial).collect();
+    sim.set_joint_positions(&q0)?;
+    let kin = sim.control_input(&[], &[]);
+    let normal = kin.ee.rot.column(0).into_owned();
+    let Some((lo, hi)) = sim.links_extent(links, &normal) else {
+        return Ok(0.0);
+    };
+    Ok(kin.ee.pos.dot(&normal) - 0.5 * (lo + hi))
+}
+
 /// Builds Exp 2 on `object` (a cup) for a hand.
 pub fn setup(
     hand: HandKind,
     object: &str,
     cfg: &RunConfig,
     rng: &mut ChaCha8Rng,
-) -> Result<(Setup, CupPlan), ModelError> {
+) -> Result<(Setup, CupPlan), RunError> {
     let o = &cfg.exp2;
     let spec = builtin_object(object)?;
     let mut pos = o.object_pos;
@@ -226,9 +261,10 @@ pub fn setup(
     let axis = Vector3::new(pos[0], pos[1], 0.0);
     let robot = &world.robot;
     let desired = (0..robot.links.len())
-        .filter(
-            |&i| matches!(robot.links[i].part, LinkPart::Finger { segment, .. } if segment >= 1),
-        )
+        .filter(|&i| match robot.links[i].part {
+            LinkPart::Finger { segment, thumb, .. } => segment >= 1 && (o.thumb_desired || !thumb),
+            _ => false,
+        })
         .collect();
     let plan = CupPlan {
         axis,
@@ -238,7 +274,12 @@ pub fn setup(
     };
     // The fingertips hang about 12 cm below the end-effector; the run loop measures the
     // exact drop after placing the arm and the driver starts from there.
-    let start = Vector3::new(pos[0], pos[1], rim_z + o.start_clearance + 0.125);
+    let mut start = Vector3::new(pos[0], pos[1], rim_z + o.start_clearance + 0.125);
+    // The end-effector's palm normal is +x at the start orientation: shift it so that the
+    // placed links straddle the axis.
+    if let Some(links) = placement_links(robot, o.placement) {
+        start.x += centring_offset(&world, &links)?;
+    }
     Ok((
         Setup {
             world,
@@ -249,4 +290,68 @@ pub fn setup(
         },
         plan,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{start_sim, RunConfig};
+    use rand::SeedableRng;
+
+    /// The middle of the placed links' extent along the palm normal at the start posture,
+    /// relative to the cup's axis (m), and the end-effector's.
+    fn start_offsets(placement: CupPlacement) -> (f64, f64) {
+        let mut cfg = RunConfig::preset("exp2");
+        cfg.exp2.placement = placement;
+        cfg.exp2.jitter = 0.0;
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let (setup, plan) = setup(HandKind::Allegro, "cup1", &cfg, &mut rng).expect("setup");
+        let (mut sim, q) = start_sim(&setup, &cfg, 0).expect("start");
+        sim.set_joint_positions(&q).expect("posture");
+        let kin = sim.control_input(&[], &[]);
+        let normal = kin.ee.rot.column(0).into_owned();
+        let links = placement_links(&setup.world.robot, CupPlacement::Fingers).unwrap();
+        let (lo, hi) = sim.links_extent(&links, &normal).expect("hand geoms");
+        let axis = plan.axis.dot(&normal);
+        (0.5 * (lo + hi) - axis, kin.ee.pos.dot(&normal) - axis)
+    }
+
+    /// `fingers` puts the middle of the palm's and fingers' extent on the cup's axis (to
+    /// the start pose's inverse kinematics, 1 mm); `end_effector` the end-effector, with
+    /// the curled fingers reaching far to the palm side.
+    #[test]
+    fn the_placement_centres_what_it_names_on_the_cups_axis() {
+        let (mid, ee) = start_offsets(CupPlacement::Fingers);
+        assert!(mid.abs() < 1e-3, "extent's middle {mid} m off the axis");
+        assert!(
+            ee < -0.02,
+            "end-effector {ee} m: should be towards the back of the hand"
+        );
+        let (mid, ee) = start_offsets(CupPlacement::EndEffector);
+        assert!(ee.abs() < 1e-3, "end-effector {ee} m off the axis");
+        assert!(
+            mid > 0.02,
+            "extent's middle {mid} m: should be on the palm side"
+        );
+    }
+
+    /// The thumb leaves the set D only when told.
+    #[test]
+    fn the_thumb_is_desired_only_when_told() {
+        let mut cfg = RunConfig::preset("exp2");
+        let thumb_in_d = |cfg: &RunConfig| {
+            let mut rng = ChaCha8Rng::seed_from_u64(0);
+            let (s, _) = setup(HandKind::Allegro, "cup2", cfg, &mut rng).expect("setup");
+            s.desired.iter().any(|&l| {
+                matches!(
+                    s.world.robot.links[l].part,
+                    LinkPart::Finger { thumb: true, .. }
+                )
+            })
+        };
+        cfg.exp2.thumb_desired = true;
+        assert!(thumb_in_d(&cfg));
+        cfg.exp2.thumb_desired = false;
+        assert!(!thumb_in_d(&cfg));
+    }
 }

@@ -58,6 +58,13 @@ pub struct Exp4Options {
     pub jitter: f64,
     /// Preshape flexion of the fingers' j1–j3 (rad).
     pub preshape_flexion: f64,
+    /// Preshape of the fingers' j1, j2 and j3 one by one (rad); empty: all three at
+    /// [`Self::preshape_flexion`].
+    pub preshape_joints: Vec<f64>,
+    /// Uniform scale of the object's shape about its origin (its mass kept): 0.5 makes the
+    /// 6 cm cylinder the 3 cm one of the paper's grasp intention ("a power grasp for a
+    /// cylinder of about 3 cm of diameter").
+    pub object_scale: f64,
     /// Preshape of the thumb's j0–j3 (rad): rotated into opposition.
     pub thumb_preshape: [f64; 4],
     /// ‖v^j‖ of the active method along the opposition line (m/s). Paper footnote 8: 0.05.
@@ -90,6 +97,8 @@ impl Default for Exp4Options {
             tilt_deg: 17.0,
             jitter: 0.003,
             preshape_flexion: 0.15,
+            preshape_joints: Vec::new(),
+            object_scale: 1.0,
             thumb_preshape: [1.3, 0.6, 0.2, 0.2],
             speed: 0.05,
             settle: 0.2,
@@ -116,6 +125,20 @@ impl Exp4Options {
             .all(|x| x.is_finite());
         if !finite {
             return Err("exp4 options must be finite".into());
+        }
+        if !(self.preshape_joints.is_empty() || self.preshape_joints.len() == 3)
+            || !self.preshape_joints.iter().all(|x| x.is_finite())
+        {
+            return Err(format!(
+                "exp4.preshape_joints must be empty or 3 finite angles (j1, j2, j3), got {:?}",
+                self.preshape_joints
+            ));
+        }
+        if !(self.object_scale > 0.0 && self.object_scale.is_finite()) {
+            return Err(format!(
+                "exp4.object_scale must be finite and > 0, got {}",
+                self.object_scale
+            ));
         }
         if self.configuration >= CONFIGURATIONS.len() {
             return Err(format!(
@@ -326,8 +349,8 @@ fn finger_link(robot: &RobotSpec, finger: usize, segment: usize) -> Option<usize
 }
 
 /// Sets the grasp preshape as rest and initial posture: fingers' j0 at 0, j1–j3 at
-/// `flexion`, the thumb's four joints from `thumb`.
-pub fn set_preshape(robot: &mut RobotSpec, flexion: f64, thumb: [f64; 4]) {
+/// `flexion` (or at `joints`' three values), the thumb's four joints from `thumb`.
+pub fn set_preshape(robot: &mut RobotSpec, flexion: f64, joints: &[f64], thumb: [f64; 4]) {
     for j in robot.joints.iter_mut().skip(robot.n_arm) {
         let k = j
             .name
@@ -337,6 +360,7 @@ pub fn set_preshape(robot: &mut RobotSpec, flexion: f64, thumb: [f64; 4]) {
         let v = match (j.name.starts_with("thumb"), k) {
             (true, Some(k)) if k < 4 => thumb[k],
             (false, Some(0)) => 0.0,
+            (false, Some(k @ 1..=3)) if joints.len() == 3 => joints[k - 1],
             _ => flexion,
         };
         j.set_rest_and_initial(v);
@@ -352,6 +376,12 @@ pub fn setup(
     rng: &mut ChaCha8Rng,
 ) -> Result<(Setup, GraspPlan), ModelError> {
     let spec = builtin_object(object)?;
+    let spec = if o.object_scale == 1.0 {
+        spec
+    } else {
+        spec.scaled(o.object_scale)
+            .ok_or_else(|| ModelError::Load(format!("object '{object}' cannot be scaled")))?
+    };
     let hand_pose = Pose {
         pos: Vector3::from(o.hand_pos),
         rot: Matrix3::identity(),
@@ -379,7 +409,12 @@ pub fn setup(
     let quat = crate::sim::quat_of(&start.rot);
     let mut world = World::new(hand, spec, [start.pos.x, start.pos.y, start.pos.z], quat)
         .mounted(ObjectMount::Free);
-    set_preshape(&mut world.robot, o.preshape_flexion, o.thumb_preshape);
+    set_preshape(
+        &mut world.robot,
+        o.preshape_flexion,
+        &o.preshape_joints,
+        o.thumb_preshape,
+    );
     let inertia = world.object.estimated_inertia(40);
     let min_inertia = nalgebra::Matrix3::from_fn(|r, c| inertia[r][c])
         .symmetric_eigenvalues()

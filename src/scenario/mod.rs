@@ -10,7 +10,10 @@ mod policy;
 mod record;
 mod run;
 
-pub use config::{ConfigError, Exp1Options, Exp2Options, Exp3Options, LogOptions, RunConfig};
+pub use config::{
+    ConfigError, CupPlacement, Exp1Options, Exp2Options, Exp3Options, LogOptions, RunConfig,
+    AUTHORS_REST_FLEXION,
+};
 pub use cycle::{guarded_cycle, Cycle, CycleError, Measured};
 pub use exp4::Exp4Options;
 pub use method::{Method, UnknownMethod};

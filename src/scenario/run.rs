@@ -237,6 +237,11 @@ pub struct RunResult {
     pub summary: Summary,
     /// Where the loop's wall time went.
     pub profile: RunProfile,
+    /// Contacts per step counted as the simulator's contact entries with a positive
+    /// normal force (the authors' count), over the logged steps.
+    pub contact_entries: crate::metrics::Stats,
+    /// Contacts per step counted as links with any positive force (no threshold).
+    pub links_any_force: crate::metrics::Stats,
 }
 
 /// Wall time (s) of each part of a run's loop, summed over its steps: what bounds the
@@ -785,6 +790,10 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
     // The controller's input too: its Jacobians and M are refilled in place.
     let mut input = ControlInput::default();
     let mut profile = RunProfile::default();
+    let (mut entries, mut any_force) = (
+        crate::metrics::Running::default(),
+        crate::metrics::Running::default(),
+    );
     let mut mark;
     for step in 0..steps {
         // What follows the physics (warnings, progress, pacing) belongs to no part.
@@ -827,6 +836,9 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
             let (f, m) = spring_wrench(&state, &r.pos, &r.rot, &g.body, &gravity, &g.opts.spring);
             sim.set_object_wrench(&f, &m);
         }
+        let (n_entries, n_links) = sim.contact_census();
+        entries.push(n_entries as f64);
+        any_force.push(n_links as f64);
         let snap = sim.snapshot();
         let mut frame = writer.spare_step();
         step_frame_into(&mut frame, step, &robot, &input, &out, &snap);
@@ -889,6 +901,8 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
         warnings: sim.warnings(),
         summary: summary.finish(&header, Some(wall_time), false),
         profile,
+        contact_entries: entries.stats(),
+        links_any_force: any_force.stats(),
     };
     Ok(result)
 }

@@ -333,6 +333,42 @@ impl Sim {
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
     }
 
+    /// The extent `(min, max)` along the unit direction `dir` (world frame) of the colliding
+    /// geoms of robot links `links` at the current kinematics: each geom's bounding box in
+    /// its own frame (MuJoCo's `geom_aabb`, exact along a capsule's or a box's axes) carried
+    /// into the world. `None` when the links have no colliding geom.
+    pub fn links_extent(&self, links: &[usize], dir: &Vector3<f64>) -> Option<(f64, f64)> {
+        let model = self.data.model();
+        let (body, contype, conaff) = (
+            model.geom_bodyid(),
+            model.geom_contype(),
+            model.geom_conaffinity(),
+        );
+        let (aabb, xpos, xmat) = (
+            model.geom_aabb(),
+            self.data.geom_xpos(),
+            self.data.geom_xmat(),
+        );
+        let bodies: Vec<usize> = links
+            .iter()
+            .filter_map(|&l| self.link_body.get(l).copied())
+            .collect();
+        let mut out: Option<(f64, f64)> = None;
+        for g in 0..body.len() {
+            if (contype[g] | conaff[g]) == 0 || !bodies.contains(&(body[g] as usize)) {
+                continue;
+            }
+            let r = mat3(&xmat[g]);
+            let (c, s) = (&aabb[g][..3], &aabb[g][3..]);
+            let centre = Vector3::from(xpos[g]) + r * Vector3::new(c[0], c[1], c[2]);
+            let half: f64 = (0..3).map(|i| s[i] * r.column(i).dot(dir).abs()).sum();
+            let mid = centre.dot(dir);
+            let (lo, hi) = out.unwrap_or((f64::INFINITY, f64::NEG_INFINITY));
+            out = Some((lo.min(mid - half), hi.max(mid + half)));
+        }
+        out
+    }
+
     /// For a contact between geoms `g1` and `g2`: the robot link touching the environment
     /// and the sign that turns the contact normal (geom1 to geom2) into one from the link
     /// into the environment; `None` for contacts within the robot or the environment.
@@ -370,6 +406,20 @@ impl Sim {
             });
         }
         out
+    }
+
+    /// How the last solve's robot–environment contacts count under other conventions than
+    /// the skin's (one per link above [`SkinOptions::threshold`]): `(entries, links)`, the
+    /// simulator's contact entries with a positive normal force (one per colliding geom
+    /// pair and point: the authors' count) and the links with any positive force.
+    pub fn contact_census(&self) -> (usize, usize) {
+        let raw = self.raw_contacts();
+        let touching = raw.iter().filter(|c| c.force > 0.0);
+        let entries = touching.clone().count();
+        let mut links: Vec<usize> = touching.map(|c| c.link).collect();
+        links.sort_unstable();
+        links.dedup();
+        (entries, links.len())
     }
 
     /// Seeds the skin's noise (the Tekscan taxels'); a run seeds it from its own seed.
