@@ -82,6 +82,8 @@ pub struct StepTiming {
     pub contacts: usize,
     /// Desired points not in contact.
     pub free_desired: usize,
+    /// Joints held by the joint-limit level (after the first step).
+    pub held_joints: usize,
     /// Steps timed.
     pub iterations: usize,
     /// Mean time per step (µs).
@@ -223,7 +225,42 @@ pub fn model_evaluation(iterations: usize) -> Result<ModelTiming, String> {
 
 /// Times `iterations` controller steps on [`eleven_contact_input`].
 pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
-    let (structure, task, mut input) = eleven_contact_input()?;
+    let (structure, task, input) = eleven_contact_input()?;
+    time_controller_steps(structure, task, input, iterations)
+}
+
+/// [`controller_step`] with joints held at a limit: the last joint of the first two desired
+/// contacts' chains put within half of `control.limit_margin` of its upper limit, moving
+/// towards it, so that the joint-limit level runs every step (`held_joint_projection`).
+pub fn controller_step_held(iterations: usize) -> Result<StepTiming, String> {
+    let (setup, _, mut input) = eleven_contacts()?;
+    let robot = &setup.world.robot;
+    let margin = RunConfig::preset("exp1").controller().control.limit_margin;
+    let desired: Vec<usize> = input
+        .contacts
+        .iter()
+        .map(|c| c.link)
+        .filter(|l| input.desired.contains(l))
+        .take(2)
+        .collect();
+    for l in desired {
+        let Some(&j) = robot.links[l].chain.last() else {
+            continue;
+        };
+        input.q[j] = robot.joints[j].upper - 0.5 * margin;
+        input.qd[j] = 0.05;
+    }
+    let structure = Structure::new(robot);
+    time_controller_steps(structure, setup.task, input, iterations)
+}
+
+/// Times `iterations` steps of a controller with the `exp1` preset on `input`.
+fn time_controller_steps(
+    structure: Structure,
+    task: ArmTask,
+    mut input: ControlInput,
+    iterations: usize,
+) -> Result<StepTiming, String> {
     let cfg = RunConfig::preset("exp1");
     let mut ctrl = Controller::new(structure, cfg.controller(), task).map_err(|e| e.to_string())?;
     let free = input
@@ -244,6 +281,7 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
     input.t = -1e-3;
     ctrl.step_into(&input, &mut out)
         .map_err(|e| e.to_string())?;
+    let held = out.tau_limits.iter().filter(|&&x| x != 0.0).count();
     let (a0, b0) = allocations();
     for k in 0..iterations.max(1) {
         input.t = k as f64 * 1e-3;
@@ -263,6 +301,7 @@ pub fn controller_step(iterations: usize) -> Result<StepTiming, String> {
         dof: input.q.len(),
         contacts: input.contacts.len(),
         free_desired: free,
+        held_joints: held,
         iterations: times.len(),
         mean_us: mean,
         median_us: times[times.len() / 2],

@@ -2,7 +2,10 @@
 //! inertia matrices and Jacobians, singular and ill-conditioned cases, the sets of Eq. 13,
 //! the contact torque of Eq. 14, the exploration velocity of Eq. 18 and Appendix A's frames.
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
-use palpate::control::nullspace::{contact_projection, Inertia, ProjectionWorkspace, Projector};
+use palpate::control::nullspace::{
+    contact_projection, held_joint_projection, HeldJointWorkspace, Inertia, ProjectionWorkspace,
+    Projector,
+};
 use palpate::control::*;
 use palpate::model::{HandKind, JointSpec, LinkPart, LinkSpec, RobotSpec};
 use rand::{Rng, SeedableRng};
@@ -139,6 +142,135 @@ fn single_pass_algorithm1_blocks_exactly_the_pushed_contacts() {
     let out = project(&[], &undesired, &tau0, &inertia, false);
     assert_eq!(out.blocking, expected);
     assert!(!expected.is_empty() && expected.len() < 6);
+}
+
+/// N x = x − Jᵀ (J M⁻¹ Jᵀ)⁻¹ J M⁻¹ x for the rows of J, from dense matrices (the test's own
+/// arithmetic, independent of `nullspace.rs`).
+fn dense_projector(rows: &[DVector<f64>], mass: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = mass.nrows();
+    if rows.is_empty() {
+        return DMatrix::identity(n, n);
+    }
+    let jac = stack(rows, n);
+    let chol = mass.clone().cholesky().unwrap();
+    let minv_jt = chol.solve(&jac.transpose());
+    let a = &jac * &minv_jt;
+    let a_inv = a.cholesky().unwrap().inverse();
+    DMatrix::identity(n, n) - jac.transpose() * a_inv * minv_jt.transpose()
+}
+
+/// Issue 28: the joint-limit level added to τ_0 before Algorithm 1's projection keeps Eq. 8
+/// and Eq. 9 exact for the whole projected torque, and gives the held joints the
+/// acceleration of their limit torques f through the contacts' null space:
+/// `E M⁻¹ N_τ0 (τ_0 + τ_limits) = S f`, `S = E M⁻¹ N_τ0 Eᵀ`.
+#[test]
+fn held_joints_keep_eqs_8_and_9_exact_and_get_their_limit_torques() {
+    let mut rng = ChaCha8Rng::seed_from_u64(28);
+    let (mut grew, mut worst8, mut worst9) = (0, 0.0_f64, 0.0_f64);
+    for trial in 0..300 {
+        let n = 23;
+        let mass = random_spd(n, &mut rng);
+        let inertia = Inertia::new(&mass).unwrap();
+        let chol = mass.clone().cholesky().unwrap();
+        let desired = random_rows(trial % 6, n, &mut rng);
+        let undesired = random_rows(1 + trial % 5, n, &mut rng);
+        let tau0 = DVector::from_fn(n, |_, _| rng.gen_range(-2.0..2.0));
+        let mut held: Vec<usize> = (0..1 + trial % 4).map(|_| rng.gen_range(0..n)).collect();
+        held.sort_unstable();
+        held.dedup();
+        let f: Vec<f64> = held.iter().map(|_| rng.gen_range(-0.5..0.5)).collect();
+        let mut ws = ProjectionWorkspace::default();
+        let mut hw = HeldJointWorkspace::default();
+        let mut projected = DVector::zeros(n);
+        contact_projection(
+            &desired,
+            &undesired,
+            &tau0,
+            &inertia,
+            1e-9,
+            true,
+            &mut ws,
+            &mut projected,
+        );
+        let plain_blocking = ws.blocking.clone();
+        let (mut tau_limits, mut tau0_held) = (vec![0.0; n], vec![0.0; n]);
+        held_joint_projection(
+            &desired,
+            &undesired,
+            tau0.as_slice(),
+            &inertia,
+            1e-9,
+            true,
+            &held,
+            &f,
+            &mut ws,
+            &mut hw,
+            &mut tau_limits,
+            &mut tau0_held,
+            projected.as_mut_slice(),
+        );
+        grew += usize::from(ws.blocking.len() > plain_blocking.len());
+        assert!(plain_blocking.iter().all(|i| ws.blocking.contains(i)));
+        // τ_limits acts on the held joints only, and the projected torque is τ_0 + τ_limits.
+        for k in 0..n {
+            if !held.contains(&k) {
+                assert_eq!(tau_limits[k], 0.0, "trial {trial}: joint {k} not held");
+            }
+            assert_eq!(tau0_held[k], tau0[k] + tau_limits[k]);
+        }
+        let tau0_held = DVector::from_vec(tau0_held);
+        // Eqs. 8 and 9 for all of N_τ0 (τ_0 + τ_limits), relative to its unprojected
+        // acceleration.
+        let acc = chol.solve(&projected);
+        let unprojected = chol.solve(&tau0_held);
+        let scale = desired
+            .iter()
+            .chain(&undesired)
+            .map(|r| r.dot(&unprojected).abs())
+            .fold(0.0, f64::max);
+        for r in &desired {
+            worst8 = worst8.max(r.dot(&acc).abs() / scale);
+        }
+        for r in &undesired {
+            worst9 = worst9.max(r.dot(&acc) / scale);
+        }
+        // The projection is N_τ0 (τ_0 + τ_limits) for J_τ0 = C∩D and the blocking rows.
+        let rows: Vec<DVector<f64>> = desired
+            .iter()
+            .cloned()
+            .chain(ws.blocking.iter().map(|&i| undesired[i].clone()))
+            .collect();
+        let n_c = dense_projector(&rows, &mass);
+        let expected = &n_c * &tau0_held;
+        assert!(
+            (&expected - &projected).amax() < 1e-9 * tau0_held.amax(),
+            "trial {trial}: not N_τ0 (τ_0 + τ_limits)"
+        );
+        // The held joints: E M⁻¹ N_τ0 (τ_0 + τ_limits) = S f.
+        let minv_n = chol.solve(&n_c);
+        for (j, &a) in held.iter().enumerate() {
+            let sf: f64 = held
+                .iter()
+                .zip(&f)
+                .map(|(&b, fb)| minv_n[(a, b)] * fb)
+                .sum();
+            let size = held
+                .iter()
+                .map(|&b| minv_n[(a, b)].abs())
+                .fold(0.0, f64::max);
+            assert!(
+                (acc[a] - sf).abs() < 1e-8 * size.max(1e-300) * (1.0 + tau0.amax()),
+                "trial {trial}: held joint {j} ({a}) accelerates by {} instead of {sf}",
+                acc[a]
+            );
+        }
+    }
+    assert!(worst8 < 1e-12, "Eq. 8 to {worst8:e}");
+    assert!(worst9 < 1e-12, "Eq. 9 to {worst9:e}");
+    assert!(
+        grew > 10,
+        "the limit torques made rows blocking in only {grew} trials"
+    );
 }
 
 #[test]
@@ -359,6 +491,64 @@ fn controller_torques_respect_the_contact_tasks() {
         assert_eq!(out.sets.c_minus_d, vec![7]);
         assert_eq!(out.sets.d_minus_c, vec![4, 5]);
     }
+}
+
+/// Issue 28: with joints in their limit band and pushed towards the limit, a desired contact
+/// (C∩D) and two undesired ones (C\D), everything the motors get besides τ_c,
+/// `τ − (b + g) − τ_c`, satisfies Eq. 8 and Eq. 9 to 1e-12 of the unprojected acceleration,
+/// as in a step without a held joint; it is N_τ0 τ_0 of the logged τ_0 (with τ_limits).
+#[test]
+fn a_held_joint_keeps_eqs_8_and_9_exact_for_the_applied_torque() {
+    let mut rng = ChaCha8Rng::seed_from_u64(28);
+    let mut held_steps = 0;
+    for trial in 0..100 {
+        let mut ctrl = toy_controller();
+        // Link 4 (finger 0's middle link, desired) and links 7, 8 (finger 1, undesired).
+        let mut input = toy_input(&mut rng, &[4, 7, 8]);
+        input.bias.fill(0.0);
+        // Joint 3 (on the desired contact's chain) near its upper limit and joint 6 (on
+        // the undesired ones') near its lower limit, both moving towards it.
+        (input.q[3], input.qd[3]) = (0.95, 0.05);
+        (input.q[6], input.qd[6]) = (-0.97, -0.02);
+        let out = ctrl.step(&input).unwrap();
+        assert_eq!(out.sets.c_and_d, vec![4]);
+        assert_eq!(out.sets.c_minus_d, vec![7, 8]);
+        let held: Vec<usize> = (0..8).filter(|&k| out.tau_limits[k] != 0.0).collect();
+        assert!(
+            held.iter().all(|k| [3, 6].contains(k)),
+            "trial {trial}: {held:?}"
+        );
+        held_steps += usize::from(!held.is_empty());
+        let chol = input.mass.clone().cholesky().unwrap();
+        let applied = &out.tau - &out.tau_bias - &out.tau_c;
+        let acc = chol.solve(&applied);
+        let unprojected = chol.solve(&out.tau0);
+        let row = |c: &Contact| c.jac.tr_mul(&c.normal);
+        let scale = input
+            .contacts
+            .iter()
+            .map(|c| row(c).dot(&unprojected).abs())
+            .fold(0.0, f64::max);
+        assert!(scale > 0.0);
+        let eq8 = row(&input.contacts[0]).dot(&acc).abs() / scale;
+        assert!(eq8 < 1e-12, "trial {trial}: Eq. 8 to {eq8:e}");
+        for c in &input.contacts[1..] {
+            let eq9 = row(c).dot(&acc) / scale;
+            assert!(
+                eq9 < 1e-12,
+                "trial {trial}: Eq. 9 to {eq9:e} on link {}",
+                c.link
+            );
+        }
+        // What is projected is the logged τ_0 = τ_d + τ_r + τ_e + τ_limits.
+        let parts = &out.tau_d + &out.tau_r + &out.tau_e + &out.tau_limits;
+        assert!((&parts - &out.tau0).amax() <= 1e-15 * out.tau0.amax());
+        assert!((&applied - &out.tau_null).amax() <= 1e-15 * out.tau.amax());
+    }
+    assert!(
+        held_steps > 90,
+        "a joint was held in only {held_steps} steps"
+    );
 }
 
 #[test]

@@ -189,6 +189,11 @@ pub fn bench(
         "controller step ({} dof, {} contacts, {} free desired points, {} steps): mean {:.2} µs, median {:.2} µs, p99 {:.2} µs ({:.0} Hz){allocs}",
         t.dof, t.contacts, t.free_desired, t.iterations, t.mean_us, t.median_us, t.p99_us, 1e6 / t.mean_us
     ))?;
+    let t = palpate::bench::controller_step_held(steps).map_err(CliError)?;
+    super::print_line(&format!(
+        "controller step with {} joints held at a limit ({} steps): mean {:.2} µs, median {:.2} µs, p99 {:.2} µs",
+        t.held_joints, t.iterations, t.mean_us, t.median_us, t.p99_us
+    ))?;
     if sim_seconds > 0.0 {
         let dir = std::env::temp_dir().join(format!("palpate-bench-{}", std::process::id()));
         std::fs::create_dir_all(&dir)

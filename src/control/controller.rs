@@ -1,8 +1,10 @@
 //! The multi-contact controller: Eq. 12 inside the priority stack of Algorithm 2.
 //!
-//! Priority levels, lowest first: (1) τ_0 = τ_d + τ_r + τ_e; (2) the contact tasks, τ_c with
-//! the modified projector N_τ0 of Algorithm 1; (3) joint-limit avoidance. Gravity and
-//! Coriolis torques are compensated outside the projections.
+//! Priority levels, lowest first: (1) τ_d + τ_r + τ_e; (2) joint-limit avoidance, on the
+//! joints held near a limit, added to τ_0 inside the contacts' null space
+//! ([`held_joint_projection`]); (3) the contact tasks, τ_c with the modified projector
+//! N_τ0 of Algorithm 1, so that Eqs. 8–9 hold for everything but τ_c. Gravity and Coriolis
+//! torques are compensated outside the projections.
 //!
 //! [`Controller::step_into`] writes into a caller-owned [`ControlOutput`] and works in the
 //! controller's [`Workspace`]: after the first steps have sized the buffers, a step makes no
@@ -13,7 +15,7 @@ use super::desired::{desired_torque_into, DesiredPoint, DesiredReference, Desire
 use super::exploration::{exploration_step, ExplorationState, ExploreTask, Phase};
 use super::hold::HeldContacts;
 use super::linalg::reserve_to;
-use super::nullspace::contact_projection;
+use super::nullspace::{contact_projection, held_joint_projection};
 use super::workspace::{resize_rows, sized, zeroed, Workspace};
 use super::{
     Contact, ContactSets, ControlError, ControlInput, ControllerOptions, DesiredMotion, Structure,
@@ -47,7 +49,7 @@ pub struct ControllerState {
 /// Everything the controller computed in one step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlOutput {
-    /// Torques to apply (N·m): τ_limits + N_limits (τ_c + N_τ0 τ_0) + b + g.
+    /// Torques to apply (N·m): τ_c + N_τ0 τ_0 + b + g, τ_0 with τ_limits.
     pub tau: DVector<f64>,
     /// τ_c (Eq. 14).
     pub tau_c: DVector<f64>,
@@ -57,9 +59,10 @@ pub struct ControlOutput {
     pub tau_r: DVector<f64>,
     /// τ_e, exploration task.
     pub tau_e: DVector<f64>,
-    /// N_τ0 τ_0.
+    /// N_τ0 τ_0 (of [`ControlOutput::tau0`], with τ_limits).
     pub tau_null: DVector<f64>,
-    /// Joint-limit avoidance torques.
+    /// Joint-limit torques on the held joints, added to τ_0 before the projection (zero
+    /// when no joint is held).
     pub tau_limits: DVector<f64>,
     /// The compensated b + g.
     pub tau_bias: DVector<f64>,
@@ -83,7 +86,7 @@ pub struct ControlOutput {
     pub rows_c_and_d: Vec<DVector<f64>>,
     /// Contact Jacobian rows of C\D.
     pub rows_c_minus_d: Vec<DVector<f64>>,
-    /// τ_0 before projection.
+    /// The torque the contact level projects: τ_0 = τ_d + τ_r + τ_e + τ_limits.
     pub tau0: DVector<f64>,
 }
 
@@ -595,12 +598,12 @@ impl Controller {
             .map(|(c, p)| c + p);
         ws.tau_contact.extend(sum);
 
-        // Top priority: joint-limit avoidance on the joints near a limit that the lower
-        // levels would accelerate further towards it. The acceleration M⁻¹ (τ_c + N_τ0 τ_0)
-        // is only solved for when some joint is near a limit.
+        // Joint-limit avoidance on the joints near a limit that the contact level would
+        // accelerate further towards it (or that move towards it). The acceleration
+        // M⁻¹ (τ_c + N_τ0 τ_0) is only solved for when some joint is near a limit.
         let mut acc_solved = false;
         ws.limit_rows.clear();
-        zeroed(&mut out.tau_limits, n);
+        ws.limit_torques.clear();
         let (q, qd) = (input.q.as_slice(), input.qd.as_slice());
         for i in 0..n {
             if !structure.limited[i] {
@@ -625,31 +628,44 @@ impl Controller {
             let pushed = dir * ws.acc[i] < 0.0 || dir * qd[i] < 0.0;
             if pushed {
                 ws.limit_rows.push(i);
-                out.tau_limits[i] =
-                    dir * opts.limit_kp * (opts.limit_margin - dist) - opts.limit_kd * qd[i];
+                ws.limit_torques
+                    .push(dir * opts.limit_kp * (opts.limit_margin - dist) - opts.limit_kd * qd[i]);
             }
         }
-        // τ = τ_task + b + g, τ_task = τ_limits + N_limits (τ_c + N_τ0 τ_0).
+        // With a held joint, the limit level acts on τ_0 before the contact projection
+        // (`held_joint_projection`): τ_0 ← τ_0 + τ_limits, N_τ0 τ_0 again, so that Eqs. 8–9
+        // hold for everything but τ_c.
+        zeroed(&mut out.tau_limits, n);
+        if !ws.limit_rows.is_empty() {
+            ws.tau0_plain.clear();
+            ws.tau0_plain.extend_from_slice(out.tau0.as_slice());
+            held_joint_projection(
+                &out.rows_c_and_d,
+                protected,
+                &ws.tau0_plain,
+                &ws.inertia,
+                opts.pinv_tolerance,
+                opts.iterate_undesired,
+                &ws.limit_rows,
+                &ws.limit_torques,
+                &mut ws.projection,
+                &mut ws.held,
+                out.tau_limits.as_mut_slice(),
+                out.tau0.as_mut_slice(),
+                out.tau_null.as_mut_slice(),
+            );
+            ws.tau_contact.clear();
+            let sum = out
+                .tau_c
+                .as_slice()
+                .iter()
+                .zip(out.tau_null.as_slice())
+                .map(|(c, p)| c + p);
+            ws.tau_contact.extend(sum);
+        }
+        // τ = τ_c + N_τ0 τ_0 + b + g.
         sized(&mut out.tau, n);
-        if ws.limit_rows.is_empty() {
-            out.tau.copy_from_slice(&ws.tau_contact);
-        } else {
-            let p = &mut ws.limits;
-            p.start(n, ws.limit_rows.len());
-            for (r, &i) in ws.limit_rows.iter().enumerate() {
-                p.set_unit_row(r, i, &ws.inertia);
-            }
-            p.finish(opts.pinv_tolerance);
-            p.apply_into(&ws.tau_contact, out.tau.as_mut_slice());
-            for (t, l) in out
-                .tau
-                .as_mut_slice()
-                .iter_mut()
-                .zip(out.tau_limits.as_slice())
-            {
-                *t += l;
-            }
-        }
+        out.tau.copy_from_slice(&ws.tau_contact);
         for (t, b) in out.tau.as_mut_slice().iter_mut().zip(input.bias.as_slice()) {
             *t += b;
         }

@@ -287,7 +287,7 @@ impl Projector {
     }
 
     /// Starts refilling the projector for a task of `rows` rows on `dof` joints: set every
-    /// row with [`Projector::set_row`] (or [`Projector::set_unit_row`]), then call
+    /// row with [`Projector::set_row`], then call
     /// [`Projector::finish`].
     pub fn start(&mut self, dof: usize, rows: usize) {
         self.dof = dof;
@@ -306,19 +306,6 @@ impl Projector {
             self.jac[c * rows + r] = x;
         }
         self.minv_jt[r * dof..(r + 1) * dof].copy_from_slice(minv_row);
-    }
-
-    /// Row `r` of J is the unit row of joint `joint` (a joint-space task): M⁻¹ Jᵀ is then
-    /// a column of M⁻¹.
-    pub fn set_unit_row(&mut self, r: usize, joint: usize, inertia: &Inertia) {
-        let (rows, dof) = (self.rows, self.dof);
-        for c in 0..dof {
-            self.jac[c * rows + r] = if c == joint { 1.0 } else { 0.0 };
-        }
-        let col = &mut self.minv_jt[r * dof..(r + 1) * dof];
-        col.fill(0.0);
-        col[joint] = 1.0;
-        inertia.solve_in_place(col);
     }
 
     /// Computes A = J M⁻¹ Jᵀ and decides how to invert it.
@@ -476,6 +463,8 @@ pub struct ProjectionWorkspace {
     pushes: Vec<f64>,
     /// Undesired rows found pushed in the last iteration.
     newly: Vec<usize>,
+    /// Whether the last projection's half-solved columns are in `lanes` (else `solved`).
+    in_lanes: bool,
 }
 
 impl ProjectionWorkspace {
@@ -495,6 +484,19 @@ impl ProjectionWorkspace {
         reserve_to(&mut self.minv_proj, dof);
         reserve_to(&mut self.pushes, rows);
         reserve_to(&mut self.newly, rows);
+    }
+
+    /// Column `col` of the last projection's half-solved columns (W⁻¹ of a desired row,
+    /// τ_0 or an undesired row, in [`contact_projection`]'s order) into `out` (N entries).
+    fn half_solved_into(&self, col: usize, out: &mut [f64]) {
+        if self.in_lanes {
+            for (o, row) in out.iter_mut().zip(&self.lanes) {
+                *o = row[col];
+            }
+        } else {
+            let dof = out.len();
+            out.copy_from_slice(&self.solved[col * dof..(col + 1) * dof]);
+        }
     }
 }
 
@@ -522,6 +524,33 @@ pub fn contact_projection(
     ws: &mut ProjectionWorkspace,
     projected: &mut DVector<f64>,
 ) {
+    ws.blocking.clear();
+    project_keeping(
+        desired_rows,
+        undesired_rows,
+        tau0.as_slice(),
+        inertia,
+        tolerance,
+        iterate,
+        ws,
+        projected.as_mut_slice(),
+    );
+}
+
+/// [`contact_projection`] that starts from the blocking rows already in `ws.blocking`
+/// (sorted, each once) instead of none: J_τ0 gets those rows, the rows `tau0` pushes and,
+/// with `iterate`, the rows the projected torque pushes.
+#[allow(clippy::too_many_arguments)]
+fn project_keeping(
+    desired_rows: &[DVector<f64>],
+    undesired_rows: &[DVector<f64>],
+    tau0: &[f64],
+    inertia: &Inertia,
+    tolerance: f64,
+    iterate: bool,
+    ws: &mut ProjectionWorkspace,
+    projected: &mut [f64],
+) {
     let dof = tau0.len();
     let (nd, nu) = (desired_rows.len(), undesired_rows.len());
     // Columns: the desired rows 0..nd, τ_0 at nd, the undesired rows after it.
@@ -529,18 +558,20 @@ pub fn contact_projection(
     let k = nd + 1 + nu;
     let columns = desired_rows
         .iter()
+        .map(|r| r.as_slice())
         .chain(std::iter::once(tau0))
-        .chain(undesired_rows);
+        .chain(undesired_rows.iter().map(|r| r.as_slice()));
     ws.gram.resize(k * k, 0.0);
     // Few enough columns are gathered as lanes once, half-solved and multiplied there;
     // more are solved and multiplied [`LANES`] at a time from `solved`. Both give the
     // same bits.
     let in_lanes = k <= LANES && dof <= LANE_DIM;
+    ws.in_lanes = in_lanes;
     if in_lanes {
         ws.lanes.clear();
         ws.lanes.resize(dof, [0.0; LANES]);
         for (l, c) in columns.enumerate() {
-            for (row, &v) in ws.lanes.iter_mut().zip(c.as_slice()) {
+            for (row, &v) in ws.lanes.iter_mut().zip(c) {
                 row[l] = v;
             }
         }
@@ -549,7 +580,7 @@ pub fn contact_projection(
     } else {
         ws.solved.clear();
         for c in columns {
-            ws.solved.extend_from_slice(c.as_slice());
+            ws.solved.extend_from_slice(c);
         }
         inertia.half_solve_columns_in_place(&mut ws.solved);
         linalg::gram_into(&ws.solved, dof, &mut ws.gram);
@@ -558,8 +589,17 @@ pub fn contact_projection(
     let g = |r: usize, s: usize| gram[s * k + r];
     let undesired_col = |i: usize| nd + 1 + i;
     let blocking = &mut ws.blocking;
-    blocking.clear();
-    blocking.extend((0..nu).filter(|&i| g(undesired_col(i), t0) > 0.0));
+    if blocking.is_empty() {
+        blocking.extend((0..nu).filter(|&i| g(undesired_col(i), t0) > 0.0));
+    } else {
+        let kept = blocking.len();
+        for i in 0..nu {
+            if g(undesired_col(i), t0) > 0.0 && !blocking[..kept].contains(&i) {
+                blocking.push(i);
+            }
+        }
+        blocking.sort_unstable();
+    }
     loop {
         ws.task.clear();
         ws.task.extend(0..nd);
@@ -584,8 +624,8 @@ pub fn contact_projection(
             ws.a_pinv.apply_to(&ws.task_acc, &mut ws.lambda);
         }
         // N_τ0 τ_0 = τ_0 − J_τ0ᵀ λ.
-        let out = projected.as_mut_slice();
-        out.copy_from_slice(tau0.as_slice());
+        let out = &mut *projected;
+        out.copy_from_slice(tau0);
         let rows = desired_rows
             .iter()
             .chain(blocking.iter().map(|&i| &undesired_rows[i]));
@@ -647,5 +687,181 @@ pub fn contact_projection(
         }
         blocking.extend_from_slice(&ws.newly);
         blocking.sort_unstable();
+    }
+}
+
+/// The buffers of [`held_joint_projection`], reused from step to step.
+#[derive(Debug, Clone, Default)]
+pub struct HeldJointWorkspace {
+    /// W⁻¹ e_k for the held joints k, one column after the other.
+    unit: Vec<f64>,
+    /// W⁻¹ N_C e_k (N_C the projector of J_τ0), likewise.
+    projected_unit: Vec<f64>,
+    /// W⁻¹ of the rows of J_τ0, one after the other.
+    rows: Vec<f64>,
+    /// W⁻¹ N_C τ for the torque τ of the last projection.
+    projected: Vec<f64>,
+    /// J_τ0 M⁻¹ e_k, then A⁺ of it.
+    task_acc: Vec<f64>,
+    nu: Vec<f64>,
+    /// S = E M⁻¹ N_C Eᵀ (column-major), E the unit rows of the held joints.
+    s: Vec<f64>,
+    /// S⁺.
+    s_pinv: TaskInverse,
+    /// S f − E M⁻¹ N_C τ.
+    rhs: Vec<f64>,
+    /// S⁺ of it, the step of h.
+    delta: Vec<f64>,
+    /// The held joints' torques h (τ_limits = Eᵀ h).
+    h: Vec<f64>,
+}
+
+impl HeldJointWorkspace {
+    /// Makes room for up to `dof` held joints and `rows` contact rows on `dof` joints (only
+    /// an ill-conditioned S then allocates, in its eigen-decomposition).
+    pub fn reserve(&mut self, dof: usize, rows: usize) {
+        reserve_to(&mut self.unit, dof * dof);
+        reserve_to(&mut self.projected_unit, dof * dof);
+        reserve_to(&mut self.rows, rows * dof);
+        reserve_to(&mut self.projected, dof);
+        reserve_to(&mut self.task_acc, rows);
+        reserve_to(&mut self.nu, rows);
+        reserve_to(&mut self.s, dof * dof);
+        self.s_pinv.chol.reserve(dof);
+        reserve_to(&mut self.s_pinv.pinv, dof * dof);
+        reserve_to(&mut self.rhs, dof);
+        reserve_to(&mut self.delta, dof);
+        reserve_to(&mut self.h, dof);
+    }
+}
+
+/// The joint-limit level between τ_0 and the contacts: the held joints' torques h, added
+/// to τ_0 *before* Algorithm 1's projection, so that the torque sent on is
+/// `N_τ0 (τ_0 + Eᵀ h)` and Eqs. 8–9 hold for all of it exactly as without a limit.
+///
+/// E stacks the unit rows e_kᵀ of the `held` joints, f their limit torques (the PD away
+/// from the limit), N_C the projector of J_τ0 and `S = E M⁻¹ N_C Eᵀ` the held joints' task
+/// inertia inverse inside the contacts' null space. h solves
+///
+/// ```text
+/// E M⁻¹ N_C (τ_0 + Eᵀ h) = S f
+/// ```
+///
+/// with S⁺: what τ_0 alone would do to the held joints through the projection is removed,
+/// and the held joints get the acceleration of f acting through N_C. In Algorithm 2's
+/// terms, `N_C (τ_0 + Eᵀ h) = N_C (Eᵀ f + N_{E|C} τ_0)`: the limit task ranks above τ_0
+/// and below the contact tasks. A held joint that the contact rows fix (a zero or
+/// dropped eigenvalue of S) gets no torque along that direction: the contacts win.
+///
+/// On entry `ws` holds [`contact_projection`] of `tau0` (the same rows, tolerance and
+/// `iterate`). Adding h can make more undesired rows blocking; then h is corrected for
+/// the grown J_τ0 and projected again until J_τ0 stays (rows are only added, so at most
+/// |C\D| + 1 passes). On return `tau_limits` holds Eᵀ h, `projected_tau` τ_0 + Eᵀ h,
+/// `projected` N_τ0 (τ_0 + Eᵀ h), and `ws` that projection.
+#[allow(clippy::too_many_arguments)]
+pub fn held_joint_projection(
+    desired_rows: &[DVector<f64>],
+    undesired_rows: &[DVector<f64>],
+    tau0: &[f64],
+    inertia: &Inertia,
+    tolerance: f64,
+    iterate: bool,
+    held: &[usize],
+    f: &[f64],
+    ws: &mut ProjectionWorkspace,
+    hw: &mut HeldJointWorkspace,
+    tau_limits: &mut [f64],
+    projected_tau: &mut [f64],
+    projected: &mut [f64],
+) {
+    let dof = tau0.len();
+    let e = held.len();
+    debug_assert_eq!(f.len(), e);
+    let t0 = desired_rows.len();
+    hw.unit.clear();
+    hw.unit.resize(e * dof, 0.0);
+    for (col, &k) in hw.unit.chunks_exact_mut(dof).zip(held) {
+        col[k] = 1.0;
+    }
+    inertia.half_solve_columns_in_place(&mut hw.unit);
+    hw.h.clear();
+    hw.h.resize(e, 0.0);
+    projected_tau.copy_from_slice(tau0);
+    loop {
+        // The half-solved rows of J_τ0 and W⁻¹ N_C τ = W⁻¹ τ − Σ_r λ_r W⁻¹ J_rᵀ.
+        let m = ws.task.len();
+        hw.rows.clear();
+        hw.rows.resize(m * dof, 0.0);
+        for (out, &c) in hw.rows.chunks_exact_mut(dof).zip(&ws.task) {
+            ws.half_solved_into(c, out);
+        }
+        hw.projected.clear();
+        hw.projected.resize(dof, 0.0);
+        ws.half_solved_into(t0, &mut hw.projected);
+        for (row, &l) in hw.rows.chunks_exact(dof).zip(&ws.lambda) {
+            for (x, y) in hw.projected.iter_mut().zip(row) {
+                *x -= y * l;
+            }
+        }
+        // W⁻¹ N_C e_k = W⁻¹ e_k − Σ_r ν_r W⁻¹ J_rᵀ, ν = A⁺ J_τ0 M⁻¹ e_k.
+        hw.projected_unit.clear();
+        hw.projected_unit.extend_from_slice(&hw.unit);
+        if m > 0 {
+            hw.task_acc.resize(m, 0.0);
+            hw.nu.resize(m, 0.0);
+            for (unit, out) in hw
+                .unit
+                .chunks_exact(dof)
+                .zip(hw.projected_unit.chunks_exact_mut(dof))
+            {
+                for (a, row) in hw.task_acc.iter_mut().zip(hw.rows.chunks_exact(dof)) {
+                    *a = nalgebra_dot(unit, row);
+                }
+                ws.a_pinv.apply_to(&hw.task_acc, &mut hw.nu);
+                for (row, &l) in hw.rows.chunks_exact(dof).zip(&hw.nu) {
+                    for (x, y) in out.iter_mut().zip(row) {
+                        *x -= y * l;
+                    }
+                }
+            }
+        }
+        // S (j, k) = e_jᵀ M⁻¹ N_C e_k, and S f − E M⁻¹ N_C τ.
+        hw.s.clear();
+        for pk in hw.projected_unit.chunks_exact(dof) {
+            for uj in hw.unit.chunks_exact(dof) {
+                hw.s.push(nalgebra_dot(uj, pk));
+            }
+        }
+        hw.rhs.clear();
+        for (j, uj) in hw.unit.chunks_exact(dof).enumerate() {
+            let sf: f64 = (0..e).map(|k| hw.s[k * e + j] * f[k]).sum();
+            hw.rhs.push(sf - nalgebra_dot(uj, &hw.projected));
+        }
+        hw.s_pinv.decide(&hw.s, e, tolerance);
+        hw.delta.clear();
+        hw.delta.resize(e, 0.0);
+        hw.s_pinv.apply_to(&hw.rhs, &mut hw.delta);
+        for ((h, d), &k) in hw.h.iter_mut().zip(&hw.delta).zip(held) {
+            *h += d;
+            projected_tau[k] = tau0[k] + *h;
+        }
+        let before = ws.blocking.len();
+        project_keeping(
+            desired_rows,
+            undesired_rows,
+            projected_tau,
+            inertia,
+            tolerance,
+            iterate,
+            ws,
+            projected,
+        );
+        if ws.blocking.len() == before {
+            break;
+        }
+    }
+    tau_limits.fill(0.0);
+    for (&h, &k) in hw.h.iter().zip(held) {
+        tau_limits[k] = h;
     }
 }

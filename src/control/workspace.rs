@@ -6,7 +6,7 @@ use nalgebra::DVector;
 use super::linalg::reserve_to;
 
 use super::contact_buffer::ContactBuffer;
-use super::nullspace::{Inertia, ProjectionWorkspace, Projector};
+use super::nullspace::{HeldJointWorkspace, Inertia, ProjectionWorkspace};
 use super::tree::TreePattern;
 use super::Structure;
 
@@ -24,10 +24,14 @@ pub struct Workspace {
     pub desired: Vec<usize>,
     /// Algorithm 1.
     pub projection: ProjectionWorkspace,
-    /// The joint-limit task's projector.
-    pub limits: Projector,
-    /// Joints whose limit task is active.
+    /// The joint-limit level's buffers.
+    pub held: HeldJointWorkspace,
+    /// Joints whose limit task is active (the held joints).
     pub limit_rows: Vec<usize>,
+    /// Their limit torques f (the PD away from the limit).
+    pub limit_torques: Vec<f64>,
+    /// τ_d + τ_r + τ_e, kept while the limit level adds to τ_0.
+    pub tau0_plain: Vec<f64>,
     /// The sensed contacts sorted by link, when the input's were not.
     pub sorted_contacts: ContactBuffer,
     /// τ_c + N_τ0 τ_0.
@@ -54,8 +58,10 @@ impl Workspace {
         reserve_to(&mut ws.contact_links, links);
         reserve_to(&mut ws.desired, links);
         ws.projection.reserve(dof, links);
-        ws.limits.reserve(dof, dof);
+        ws.held.reserve(dof, links);
         reserve_to(&mut ws.limit_rows, dof);
+        reserve_to(&mut ws.limit_torques, dof);
+        reserve_to(&mut ws.tau0_plain, dof);
         reserve_to(&mut ws.tau_contact, dof);
         reserve_to(&mut ws.acc, dof);
         ws.spare_rows = vec![DVector::zeros(dof); links];
