@@ -215,7 +215,9 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
             .runs
             .iter()
             .filter_map(|(r, o)| match o {
-                RunOutcome::Failed(why) => Some(format!("{} ({why})", r.log_name())),
+                RunOutcome::Failed(why) if !palpate::experiment::is_failed_run(why) => {
+                    Some(format!("{} ({why})", r.log_name()))
+                }
                 _ => None,
             })
             .collect();

@@ -3,7 +3,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use palpate::model::HandKind;
-use palpate::scenario::{run_watched, Method, RunRequest, Scenario};
+use palpate::scenario::{run_watched, Method, RunError, RunRequest, Scenario};
 
 use super::CliError;
 
@@ -77,7 +77,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         progress: !a.quiet && std::io::stderr().is_terminal(),
     };
     let (server, watch) = a.live.start()?;
-    let result = run_watched(&req, &watch).map_err(|e| CliError::from_err(&e))?;
+    let result = run_watched(&req, &watch).map_err(|e| run_error(&e, a.json, &a.out))?;
     drop(server);
     let summary = result.summary;
     if a.json {
@@ -87,4 +87,21 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         super::print_line(&format!("log written to {}", a.out.display()))?;
     }
     Ok(())
+}
+
+/// A run's error as the command's; a run that failed ([`RunError::Failed`]: the guard
+/// latched, implausible physics) first prints the summary of the steps it logged, as a run
+/// that completed does, so the output ends with the summary and the failure.
+fn run_error(e: &RunError, json: bool, out: &std::path::Path) -> CliError {
+    if let RunError::Failed(f) = e {
+        let text = if json {
+            serde_json::to_string_pretty(&f.summary).expect("summary serialises")
+        } else {
+            f.summary.to_text()
+        };
+        // A closed pipe only loses the summary: the error is still reported.
+        let _ = super::print_line(&text);
+        let _ = super::print_line(&format!("log written to {}", out.display()));
+    }
+    CliError::from_err(e)
 }

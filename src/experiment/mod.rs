@@ -12,8 +12,8 @@ pub use grasp_table::{
 };
 pub use grid::{default_duration, default_seeds, grid, grid_with_sweep, GridRun};
 pub use runner::{
-    collect_experiment, log_status, run_experiment, ExperimentError, ExperimentOptions,
-    ExperimentReport, RunOutcome,
+    collect_experiment, is_failed_run, log_status, run_experiment, ExperimentError,
+    ExperimentOptions, ExperimentReport, RunOutcome,
 };
 pub use sweep::{
     apply_point, check_sweep, name_safe, point_map, point_tag, points, SweepAxis, SweepError,

@@ -9,7 +9,7 @@ use indicatif::ProgressBar;
 use super::{apply_point, check_sweep, grid_with_sweep, results_table, GridRun, GroupRow};
 use super::{SweepAxis, SweepError};
 use crate::log::LogReader;
-use crate::metrics::{summarize_log, Summary};
+use crate::metrics::Summary;
 use crate::scenario::{run, RunConfig, RunRequest, Scenario};
 use crate::shard::Shard;
 
@@ -145,6 +145,18 @@ pub enum ExperimentError {
     },
 }
 
+/// How [`log_status`] begins its reason for the complete log of a run that failed (its
+/// footer says it stopped before its end: an error, or a
+/// [`RunFailure`](crate::scenario::verdict::RunFailure)). The log is this run's and final:
+/// running it again would fail again, so an experiment lists it as failed without rerunning
+/// it, and `--collect` lists it as failed rather than as a missing log.
+pub const FAILED_RUN: &str = "failed: ";
+
+/// Whether a reason of [`log_status`] is that of a failed run's log ([`FAILED_RUN`]).
+pub fn is_failed_run(reason: &str) -> bool {
+    reason.starts_with(FAILED_RUN)
+}
+
 /// `Ok` with the log's summary when `path` holds a complete, undamaged log of exactly this
 /// run and configuration written by this program version; else why not (`missing`, …).
 pub fn log_status(path: &Path, req: &RunRequest) -> Result<Summary, String> {
@@ -175,7 +187,7 @@ pub fn log_status(path: &Path, req: &RunRequest) -> Result<Summary, String> {
         ));
     }
     drop(reader);
-    let (summary, damage) = summarize_log(path)
+    let (summary, damage, completed) = summarize_and_completed(path)
         .map_err(|e| format!("unreadable: {}", crate::scenario::error_chain(&e)))?;
     if let Some(d) = damage {
         return Err(format!("damaged: {d}"));
@@ -183,7 +195,55 @@ pub fn log_status(path: &Path, req: &RunRequest) -> Result<Summary, String> {
     if summary.wall_time_s.is_none() {
         return Err("incomplete: no footer (the run was killed or is still running)".into());
     }
+    if !completed {
+        let why = stop_reason(path).unwrap_or_else(|| "no reason logged".into());
+        let why = why.strip_prefix("run failed: ").unwrap_or(&why);
+        return Err(format!(
+            "{FAILED_RUN}{why} (the log stops after {} steps)",
+            summary.steps
+        ));
+    }
     Ok(summary)
+}
+
+/// [`crate::metrics::summarize_log`] (the same loop) and whether the footer says the run
+/// completed (false without a footer).
+fn summarize_and_completed(
+    path: &Path,
+) -> Result<(Summary, Option<crate::log::LogError>, bool), crate::log::LogError> {
+    let mut reader = LogReader::open(path)?;
+    let mut builder = crate::metrics::SummaryBuilder::new();
+    let mut damage = None;
+    while let Some(step) = reader.next_step_as::<crate::log::StepForces>() {
+        match step {
+            Ok(f) => builder.push_forces(&f),
+            Err(e) => {
+                damage = Some(e);
+                break;
+            }
+        }
+    }
+    let footer = reader.footer();
+    let wall = footer.map(|f| f.wall_time_s);
+    let completed = footer.is_some_and(|f| f.completed);
+    let summary = builder.finish(reader.header(), wall, damage.is_some());
+    Ok((summary, damage, completed))
+}
+
+/// The reason a run that did not complete gives on its log channel (`the run stopped:
+/// ...`, the last such message), if its log has one.
+fn stop_reason(path: &Path) -> Option<String> {
+    const PREFIX: &str = "the run stopped: ";
+    let bytes = std::fs::read(path).ok()?;
+    let stream = mcap::MessageStream::new(&bytes).ok()?;
+    stream
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == crate::log::topic::LOG)
+        .filter_map(|m| {
+            let log = <crate::log::foxglove::Log as prost::Message>::decode(&m.data[..]).ok()?;
+            log.message.strip_prefix(PREFIX).map(str::to_string)
+        })
+        .last()
 }
 
 /// The exploration experiments' outcomes with their coverage milestones, from the log (a
@@ -229,6 +289,7 @@ pub fn run_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, Expe
             Err(e) => RunOutcome::Failed(e.to_string()),
             Ok(req) => match log_status(&req.out, &req) {
                 Ok(s) => RunOutcome::Skipped(s),
+                Err(why) if is_failed_run(&why) => RunOutcome::Failed(why),
                 Err(_) => match run(&req) {
                     Ok(res) => RunOutcome::Ran(res.summary),
                     Err(e) => {

@@ -27,6 +27,9 @@ pub fn split_pose(p: [f64; 7]) -> ([f64; 3], [f64; 4]) {
     ([p[0], p[1], p[2]], [p[3] / n, p[4] / n, p[5] / n, p[6] / n])
 }
 
+/// Default of [`MeshObjectOptions::start_clearance`] (m).
+pub const DEFAULT_START_CLEARANCE: f64 = 0.01;
+
 /// The `[object_mesh]` table: a user mesh as the scenario's object.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -45,6 +48,11 @@ pub struct MeshObjectOptions {
     pub limits: MeshLimits,
     /// Options of the convex decomposition.
     pub decomposition: DecompositionOptions,
+    /// An exploration whose robot overlaps the object at its start is raised until nothing
+    /// overlaps, then by this much more (m, default 0.01;
+    /// [`crate::scenario::clearance`]): a link that starts inside the convex pieces is
+    /// wedged between them with kilonewtons.
+    pub start_clearance: f64,
     /// blake3 of the file's bytes (hex), filled when the file is loaded.
     pub blake3: String,
     /// The loaded object; filled when the file is loaded.
@@ -60,6 +68,7 @@ impl Default for MeshObjectOptions {
             mass: DEFAULT_OBJECT_MASS,
             limits: MeshLimits::default(),
             decomposition: DecompositionOptions::default(),
+            start_clearance: DEFAULT_START_CLEARANCE,
             blake3: String::new(),
             embedded: None,
         }
@@ -116,6 +125,12 @@ impl MeshObjectOptions {
         }
         if !(self.mass.is_finite() && self.mass > 0.0) {
             return Err(format!("object_mesh.mass must be > 0, got {}", self.mass));
+        }
+        if !(self.start_clearance.is_finite() && self.start_clearance >= 0.0) {
+            return Err(format!(
+                "object_mesh.start_clearance must be a length >= 0 (m), got {}",
+                self.start_clearance
+            ));
         }
         if let Some(p) = &self.pose {
             let qn = (p[3] * p[3] + p[4] * p[4] + p[5] * p[5] + p[6] * p[6]).sqrt();

@@ -23,4 +23,4 @@ mod guard;
 mod options;
 
 pub use guard::{hold_torque, Guard, GuardInput, GuardState, GuardStep, Intervention};
-pub use options::{GuardOptions, JointLimits};
+pub use options::{GuardOptions, JointLimits, DEFAULT_MAX_CONTACT_FORCE};

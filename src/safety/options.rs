@@ -34,6 +34,22 @@ pub struct GuardOptions {
     /// (N·m·s/rad per N·m: 0.05 gives 8.8 N·m·s/rad on the arm's first joint, 0.035 on a
     /// finger).
     pub hold_damping: f64,
+    /// Largest normal force one link may take in a simulated run (N, summed over the link's
+    /// contacts, what the perfect skin reports; default 100). Above it the physics is no
+    /// longer plausible (a link wedged inside the object's convex pieces reads kilonewtons)
+    /// and the run fails ([`crate::scenario::verdict`]); `inf` turns the check off. Not
+    /// enforced on a robot, whose skin does not measure newtons.
+    #[serde(skip_serializing_if = "is_default_max_contact_force")]
+    pub max_contact_force: f64,
+}
+
+/// Default of [`GuardOptions::max_contact_force`] (N).
+pub const DEFAULT_MAX_CONTACT_FORCE: f64 = 100.0;
+
+/// Whether `f` is the default bound, which the options' TOML leaves out: the options text
+/// of every log written before the bound existed stays what it was.
+fn is_default_max_contact_force(f: &f64) -> bool {
+    *f == DEFAULT_MAX_CONTACT_FORCE
 }
 
 impl Default for GuardOptions {
@@ -49,6 +65,7 @@ impl Default for GuardOptions {
             deadline_window: 1.0,
             start_cycles: 10,
             hold_damping: 0.05,
+            max_contact_force: DEFAULT_MAX_CONTACT_FORCE,
         }
     }
 }
@@ -84,6 +101,13 @@ impl GuardOptions {
             if !(v >= 0.0) || !v.is_finite() {
                 return Err(format!("{name} must be a number >= 0, got {v}"));
             }
+        }
+        if !(self.max_contact_force > 0.0) {
+            return Err(format!(
+                "safety.max_contact_force must be a positive number of newtons (inf: no \
+                 bound), got {}",
+                self.max_contact_force
+            ));
         }
         if self.torque_scale > 1.0 {
             return Err(format!(

@@ -1,4 +1,5 @@
 //! The experiments and the run loop that drives the simulation, the controller and the log.
+pub mod clearance;
 mod config;
 pub mod cycle;
 pub mod exp1;
@@ -9,6 +10,7 @@ mod method;
 mod policy;
 mod record;
 mod run;
+pub mod verdict;
 
 pub use config::{ConfigError, Exp1Options, Exp2Options, Exp3Options, LogOptions, RunConfig};
 pub use cycle::{guarded_cycle, Cycle, CycleError, Measured};

@@ -291,6 +291,9 @@ pub enum RunError {
     /// Invalid request.
     #[error("invalid run request: {0}")]
     Invalid(String),
+    /// The run went wrong: the guard latched, or its physics became implausible.
+    #[error(transparent)]
+    Failed(Box<super::verdict::FailedRun>),
 }
 
 /// An error with its chain of causes on one line.
@@ -501,7 +504,9 @@ pub fn setup(req: &RunRequest) -> Result<(Setup, Option<Plan>), RunError> {
                     "exp1 explores 'spheres', not '{object}'"
                 )));
             }
-            Ok((exp1::setup(req.hand, &req.config, &mut rng)?, None))
+            let mut s = exp1::setup(req.hand, &req.config, &mut rng)?;
+            super::clearance::clear_mesh_start(&mut s, &req.config)?;
+            Ok((s, None))
         }
         Scenario::Exp2 => {
             let (s, plan) = exp2::setup(req.hand, &object, &req.config, &mut rng)?;
@@ -513,7 +518,9 @@ pub fn setup(req: &RunRequest) -> Result<(Setup, Option<Plan>), RunError> {
                 Some(_) => exp3::OBJECTS[0],
                 None => object.as_str(),
             };
-            Ok((exp3::setup(req.hand, placed, &req.config, &mut rng)?, None))
+            let mut s = exp3::setup(req.hand, placed, &req.config, &mut rng)?;
+            super::clearance::clear_mesh_start(&mut s, &req.config)?;
+            Ok((s, None))
         }
         Scenario::Exp4a | Scenario::Exp4b => {
             let perturb = req.scenario == Scenario::Exp4b;
@@ -779,6 +786,7 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
     let mut outcome: Result<(), RunError> = Ok(());
     let mut events = RunEvents::new(&sim);
     let mut guard = Guard::new(req.config.safety.clone(), JointLimits::of_robot(&robot));
+    let mut verdict = super::verdict::Verdict::new(&req.config.safety, &sim);
     // The controller's output and phase name, reused from step to step.
     let mut out = ControlOutput::default();
     let mut phase = String::new();
@@ -790,6 +798,7 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
         // What follows the physics (warnings, progress, pacing) belongs to no part.
         mark = Instant::now();
         let skin = sim.read_skin();
+        verdict.observe(&sim);
         RunProfile::lap(&mut profile.skin, &mut mark);
         sim.step1();
         RunProfile::lap(&mut profile.physics, &mut mark);
@@ -847,6 +856,10 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
             writer.write_poses(input.t, &sim.body_poses())?;
         }
         done = step + 1;
+        if let Err(f) = verdict.check(step, input.t, &guard, &summary, &header) {
+            outcome = Err(RunError::Failed(Box::new(f)));
+            break;
+        }
         RunProfile::lap(&mut profile.log, &mut mark);
         if let Err(e) = sim.step2() {
             outcome = Err(e.into());

@@ -13,4 +13,4 @@ pub use ik::IkResult;
 pub use skin::{merge_contacts, RawContact, SensorKind, SkinContact, SkinOptions};
 pub use spring::{spring_wrench, BodyState, SpringBody, SpringOptions};
 pub use tekscan::TekscanOptions;
-pub use world::{quat_of, Sim, Snapshot, WARNING_NAMES};
+pub use world::{quat_of, ContactPair, Sim, Snapshot, WARNING_NAMES};

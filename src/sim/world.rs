@@ -434,6 +434,11 @@ impl Sim {
             .collect()
     }
 
+    /// [`Sim::warning_counts`] without allocating.
+    pub fn warning_counts_iter(&self) -> impl Iterator<Item = u64> + '_ {
+        self.data.warning().iter().map(|w| w.number.max(0) as u64)
+    }
+
     /// Number of MuJoCo warnings raised so far (all kinds).
     pub fn warnings(&self) -> u64 {
         self.data
@@ -714,6 +719,90 @@ impl Sim {
                 })
             })
             .collect()
+    }
+}
+
+/// One simulator contact between a robot geom and an environment geom (the object's hulls,
+/// the floor), as MuJoCo's solver left it: for diagnosing where a force comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactPair {
+    /// The robot link.
+    pub link: usize,
+    /// The robot geom's name (empty when unnamed) and index.
+    pub robot_geom: (String, usize),
+    /// The environment geom's name (`object_geom<k>`, `floor`) and index.
+    pub env_geom: (String, usize),
+    /// Signed distance of the geoms (m; negative: penetration).
+    pub dist: f64,
+    /// Contact position (m).
+    pub pos: Vector3<f64>,
+    /// Unit normal from the robot geom into the environment geom.
+    pub normal: Vector3<f64>,
+    /// Normal force of the last solve (N; 0 for a contact outside the solver).
+    pub force: f64,
+}
+
+impl Sim {
+    /// The robot–environment contacts of the last forward pass or step, with their geoms,
+    /// distances and normal forces ([`ContactPair`]), in MuJoCo's order.
+    pub fn contact_pairs(&self) -> Vec<ContactPair> {
+        let model = self.data.model();
+        let geom_body = model.geom_bodyid();
+        let ncon = self.data.ncon().max(0) as usize;
+        let name = |g: i32| {
+            let g = g as usize;
+            let n = model.id_to_name(MjtObjBase::mjOBJ_GEOM, g).unwrap_or("");
+            (n.to_string(), g)
+        };
+        let mut out = Vec::new();
+        for (i, c) in self.data.contact().iter().enumerate().take(ncon) {
+            if c.exclude != 0 {
+                continue;
+            }
+            let Some((link, sign)) = self.robot_side(geom_body, c.geom1, c.geom2) else {
+                continue;
+            };
+            let (rg, eg) = if sign > 0.0 {
+                (c.geom1, c.geom2)
+            } else {
+                (c.geom2, c.geom1)
+            };
+            let force = if c.efc_address >= 0 {
+                self.data.contact_force(i)[0].max(0.0)
+            } else {
+                0.0
+            };
+            out.push(ContactPair {
+                link,
+                robot_geom: name(rg),
+                env_geom: name(eg),
+                dist: c.dist,
+                pos: Vector3::new(c.pos[0], c.pos[1], c.pos[2]),
+                normal: Vector3::new(c.frame[0], c.frame[1], c.frame[2]) * sign,
+                force,
+            });
+        }
+        out
+    }
+
+    /// The summed normal force of the last solve's robot–environment contacts on each robot
+    /// link into `out` (N, one entry per link, what the perfect skin reports before its
+    /// threshold): without allocating, whatever the skin's sensor.
+    pub fn link_forces_into(&self, out: &mut [f64]) {
+        out.fill(0.0);
+        let geom_body = self.data.model().geom_bodyid();
+        let ncon = self.data.ncon().max(0) as usize;
+        for (i, c) in self.data.contact().iter().enumerate().take(ncon) {
+            if c.exclude != 0 || c.efc_address < 0 {
+                continue;
+            }
+            let Some((link, _)) = self.robot_side(geom_body, c.geom1, c.geom2) else {
+                continue;
+            };
+            if let Some(f) = out.get_mut(link) {
+                *f += self.data.contact_force(i)[0].max(0.0);
+            }
+        }
     }
 }
 
