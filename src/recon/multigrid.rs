@@ -143,6 +143,11 @@ fn zero_boundary(dims: [usize; 3], v: &mut [f64]) {
     }
 }
 
+/// Whether a node grid of `dims` has interior nodes (at least 3 along every axis).
+fn has_interior(dims: [usize; 3]) -> bool {
+    dims.iter().all(|&d| d >= 3)
+}
+
 /// Whether a level assembles its small-kernel samples into node stencils.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Assembly {
@@ -155,6 +160,9 @@ enum Assembly {
 /// estimate from how many distinct nodes their kernels touch (27 products per stencil
 /// row against about 24 operations per sample).
 fn stencils_cheaper(dims: [usize; 3], samples: &[[f64; 3]], radii: &[f64], coef: &[f64]) -> bool {
+    if !has_interior(dims) {
+        return false;
+    }
     let mut touched = vec![false; node_count(dims)];
     let (mut rows, mut eligible) = (0usize, 0usize);
     let mut w = Vec::new();
@@ -166,7 +174,7 @@ fn stencils_cheaper(dims: [usize; 3], samples: &[[f64; 3]], radii: &[f64], coef:
         let mut first = [0usize; 3];
         let mut len = [0usize; 3];
         for a in 0..3 {
-            first[a] = tent_axis(u[a], r, 1, dims[a].saturating_sub(2).max(1), &mut w);
+            first[a] = tent_axis(u[a], r, 1, dims[a] - 2, &mut w);
             len[a] = w.len();
         }
         for k in 0..len[2] {
@@ -197,7 +205,6 @@ impl Level {
         coef: &[f64],
         assembly: Assembly,
     ) -> Level {
-        let n = samples.len();
         let assemble = match assembly {
             Assembly::Always => true,
             Assembly::IfCheaper => stencils_cheaper(dims, samples, radii, coef),
@@ -221,6 +228,15 @@ impl Level {
         let (sy, sz) = (dims[0], dims[0] * dims[1]);
         let mut diag = vec![7.0 * lap; node_count(dims)];
         let mut w: [Vec<f64>; 3] = Default::default();
+        // Interior nodes only: boundary values are fixed at zero. A level without interior
+        // nodes (fewer than 3 along an axis) has no unknowns, so no sample acts on it: its
+        // operator is zero and its correction nothing. (Kernels placed on its boundary
+        // nodes would give stencil rows whose neighbours lie outside the grid.)
+        let n = if has_interior(dims) {
+            samples.len().min(radii.len()).min(coef.len())
+        } else {
+            0
+        };
         for p in 0..n {
             let c = coef[p];
             if c == 0.0 {
@@ -228,14 +244,7 @@ impl Level {
             }
             let mut first = [0usize; 3];
             for a in 0..3 {
-                // Interior nodes only: boundary values are fixed at zero.
-                first[a] = tent_axis(
-                    samples[p][a],
-                    radii[p],
-                    1,
-                    dims[a].saturating_sub(2).max(1),
-                    &mut w[a],
-                );
+                first[a] = tent_axis(samples[p][a], radii[p], 1, dims[a] - 2, &mut w[a]);
             }
             let b = first[0] + sy * first[1] + sz * first[2];
             let [wx, wy, wz] = [&w[0], &w[1], &w[2]];
@@ -365,7 +374,8 @@ impl Level {
                 out[r] += acc;
             }
         }
-        // Kernels stay on interior nodes, except on a grid too small to have any.
+        // Kernels stay on interior nodes (a grid without any holds no samples), so this
+        // only keeps the boundary contract explicit.
         zero_boundary(self.dims, out);
     }
 
@@ -841,6 +851,92 @@ mod tests {
         let one = ScreenedPoisson::new(dims, 3, &samples, &radii, &coef, 1).solve(&b, 20, 1e-8);
         let three = ScreenedPoisson::new(dims, 3, &samples, &radii, &coef, 3).solve(&b, 20, 1e-8);
         assert_eq!(one, three);
+    }
+
+    /// Axis `a` of a permuted grid holds the canonical axis `axes[a]`.
+    fn permute<T: Copy>(v: [T; 3], axes: [usize; 3]) -> [T; 3] {
+        axes.map(|c| v[c])
+    }
+
+    /// Node values of a canonical grid `dims` rearranged for the grid whose axis `a` is
+    /// the canonical axis `axes[a]`.
+    fn permute_nodes(v: &[f64], dims: [usize; 3], axes: [usize; 3]) -> Vec<f64> {
+        let pd = permute(dims, axes);
+        let mut out = vec![0.0; v.len()];
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    let q = permute([i, j, k], axes);
+                    out[q[0] + pd[0] * (q[1] + pd[1] * q[2])] = v[i + dims[0] * (j + dims[1] * k)];
+                }
+            }
+        }
+        out
+    }
+
+    /// Issue 29 (`palpate recon` panicked with "index out of bounds: the len is 50 but the
+    /// index is 55" in `Level::apply`): a flat cloud's thin axis is rounded up to a single
+    /// coarsest-level cell, so the coarsest level has 2 nodes along it and no interior node.
+    /// Its samples were clamped onto the boundary node 1 and assembled into 27-point
+    /// stencils whose +1 neighbour along that axis lies outside the axis: past the end of
+    /// the array when the axis is z (on x and y it wrapped into the next row). Here the
+    /// coarsest level is 5×5×2 = 50 nodes, as in the report; the same system with the thin
+    /// axis along x or y must give the same solution, rearranged.
+    #[test]
+    fn a_thin_axis_whose_coarsest_level_has_no_interior_solves_along_every_axis() {
+        let dims = [33, 33, 9];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let samples: Vec<[f64; 3]> = (0..400)
+            .map(|_| {
+                [
+                    rng.gen_range(6.0..26.0),
+                    rng.gen_range(6.0..26.0),
+                    4.0 + rng.gen_range(-0.3..0.3),
+                ]
+            })
+            .collect();
+        let coef = vec![4.0; samples.len()];
+        let radii: Vec<f64> = (0..samples.len())
+            .map(|_| rng.gen_range(1.0..2.5))
+            .collect();
+        let b = random_interior(dims, 30);
+        let canonical = ScreenedPoisson::new(dims, 3, &samples, &radii, &coef, 1);
+        assert_eq!(canonical.levels[3].dims, [5, 5, 2]);
+        let (x, info) = canonical.solve(&b, 200, 1e-10);
+        assert!(info.relative_residual <= 1e-10, "{info:?}");
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(scale > 0.0 && scale.is_finite());
+        for axes in [[2, 0, 1], [0, 2, 1], [1, 0, 2]] {
+            let ps: Vec<[f64; 3]> = samples.iter().map(|u| permute(*u, axes)).collect();
+            let pd = permute(dims, axes);
+            let s = ScreenedPoisson::new(pd, 3, &ps, &radii, &coef, 1);
+            let (y, info) = s.solve(&permute_nodes(&b, dims, axes), 200, 1e-10);
+            assert!(info.relative_residual <= 1e-10, "{axes:?} {info:?}");
+            let want = permute_nodes(&x, dims, axes);
+            let err = y
+                .iter()
+                .zip(&want)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(err <= 1e-8 * scale, "{axes:?}: {err} against {scale}");
+        }
+    }
+
+    /// Grids with no interior node at all (an axis of 1 or 2 nodes) hold no unknowns: the
+    /// solution is zero, whatever the samples (a sample used to be clamped to node 1, past
+    /// the end of an axis of 1 node).
+    #[test]
+    fn grids_without_interior_nodes_solve_to_zero() {
+        for dims in [[9, 9, 1], [1, 5, 5], [9, 2, 9], [2, 2, 2], [1, 1, 1]] {
+            let samples = vec![[0.5, 0.5, 0.5], [3.2, 1.0, 0.0], [-4.0, 9.0, 2.5]];
+            let s = ScreenedPoisson::new(dims, 0, &samples, &[1.0, 2.0, 1.0], &[4.0; 3], 1);
+            let n = node_count(dims);
+            let (x, info) = s.solve(&vec![1.0; n], 10, 1e-8);
+            assert_eq!(x, vec![0.0; n], "{dims:?}");
+            assert_eq!(info.iterations, 0, "{dims:?}");
+            let mut out = vec![1.0; n];
+            s.apply(&vec![0.5; n], &mut out);
+            assert_eq!(out, vec![0.0; n], "{dims:?}");
+        }
     }
 
     #[test]

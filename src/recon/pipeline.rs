@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 pub struct ReconOptions {
     /// Voxel down-sampling (default: 1 mm voxels).
     pub voxel: VoxelOptions,
-    /// Statistical outlier removal (default: k = 8, 2 σ).
+    /// Statistical outlier removal (default: k = 8, 3 σ).
     pub outliers: OutlierOptions,
     /// Normal estimation (default: k = 12, outward).
     pub normals: NormalOptions,
@@ -94,7 +94,7 @@ pub fn reconstruct(cloud: &PointCloud, opts: &ReconOptions) -> Result<Reconstruc
 #[cfg(test)]
 mod tests {
     use super::super::distance::{points_mesh_distance, DistanceOptions};
-    use super::super::topology::edge_report;
+    use super::super::topology::{edge_report, validate_mesh};
     use super::*;
     use rand::{Rng, SeedableRng};
 
@@ -302,6 +302,373 @@ mod tests {
         assert!(matches!(e, Err(ReconError::TooFewPoints { .. })), "{e:?}");
         let msg = e.err().map(|e| e.to_string()).unwrap_or_default();
         assert!(msg.contains("at least 10"), "{msg}");
+    }
+
+    /// What every cloud must give (issue 29, "nothing panics"): a typed error, or a valid
+    /// mesh (indices in range, finite vertices inside the grid) on a grid no larger than
+    /// the requested depth allows, however large the cloud's bounding box.
+    fn outcome(cloud: &PointCloud, opts: &ReconOptions) -> Result<Reconstruction, ReconError> {
+        let r = reconstruct(cloud, opts);
+        if let Ok(rec) = &r {
+            validate_mesh(&rec.mesh).unwrap_or_else(|e| panic!("{e}"));
+            let s = &rec.stats.poisson;
+            assert!((4..=opts.poisson.depth).contains(&s.depth), "{s:?}");
+            let most = (1usize << s.depth) + 1;
+            assert!(
+                s.grid_nodes.iter().all(|&n| (9..=most).contains(&n)),
+                "{s:?}"
+            );
+            let (lo, hi) = rec.cloud.bounds().unwrap_or_default();
+            for v in &rec.mesh.vertices {
+                for a in 0..3 {
+                    let half = 0.5 * (s.grid_nodes[a] - 1) as f64 * s.cell_size;
+                    let off = (v[a] - 0.5 * (lo[a] + hi[a])).abs();
+                    assert!(off <= half * (1.0 + 1e-9), "{v:?} outside the grid {s:?}");
+                }
+            }
+        }
+        r
+    }
+
+    fn unit(v: [f64; 3]) -> [f64; 3] {
+        let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        v.map(|c| c / l)
+    }
+
+    fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    }
+
+    fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+        a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    }
+
+    /// Options for a cloud of contacts (reference normals pointing into the object) at
+    /// `depth`.
+    fn contacts_at(depth: u32) -> ReconOptions {
+        let mut o = ReconOptions::default();
+        o.normals.reference_inward = true;
+        o.poisson.depth = depth;
+        o
+    }
+
+    /// Issue 29: a flat cloud made the multigrid solve index past its coarsest level (see
+    /// `multigrid::tests::a_thin_axis_whose_coarsest_level_has_no_interior_solves_along_every_axis`).
+    /// Points on a plane, the three axis planes and random ones, at every depth the CLI
+    /// accepts, with contact normals and without: a valid surface, and with the contact
+    /// normals one along the plane.
+    #[test]
+    fn planar_clouds_give_a_surface_along_the_plane() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(290);
+        for case in 0..12 {
+            let n = match case {
+                0 => [0.0, 0.0, 1.0],
+                1 => [1.0, 0.0, 0.0],
+                2 => [0.0, -1.0, 0.0],
+                _ => unit([
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ]),
+            };
+            let a = unit(cross(
+                n,
+                if n[0].abs() < 0.9 {
+                    [1.0, 0.0, 0.0]
+                } else {
+                    [0.0, 1.0, 0.0]
+                },
+            ));
+            let b = cross(n, a);
+            let c = [0.01, -0.02, 0.3];
+            let pts: Vec<[f64; 3]> = (0..800)
+                .map(|_| {
+                    let (s, t) = (rng.gen_range(-0.03..0.03), rng.gen_range(-0.02..0.02));
+                    [0, 1, 2].map(|k| c[k] + s * a[k] + t * b[k])
+                })
+                .collect();
+            let depth = 4 + case % 6;
+            let mut cloud = PointCloud::new(pts);
+            let bare = outcome(&cloud, &contacts_at(depth));
+            assert!(
+                matches!(bare, Ok(_) | Err(ReconError::Degenerate(_))),
+                "case {case}: {bare:?}"
+            );
+            cloud.normals = Some(vec![n.map(|x| -x); cloud.len()]);
+            let rec = outcome(&cloud, &contacts_at(depth))
+                .unwrap_or_else(|e| panic!("case {case}, depth {depth}: {e}"));
+            assert!(!rec.mesh.faces.is_empty(), "case {case}");
+            let h = rec.stats.poisson.cell_size;
+            let max = rec
+                .mesh
+                .vertices
+                .iter()
+                .map(|v| dot([0, 1, 2].map(|k| v[k] - c[k]), n).abs())
+                .fold(0.0, f64::max);
+            // The surface passes through the points.
+            let to_mesh =
+                super::super::distance::points_to_mesh_distances(&rec.cloud.points, &rec.mesh)
+                    .unwrap_or_else(|e| panic!("{e}"));
+            let far = to_mesh.iter().copied().fold(0.0, f64::max);
+            let mean = to_mesh.iter().sum::<f64>() / to_mesh.len() as f64;
+            eprintln!(
+                "plane case {case} depth {depth}: points to the mesh mean {:.3}, max {:.2} cells; vertices off the plane {:.2} cells at most (cells {h:.2e} m), {} faces",
+                mean / h,
+                far / h,
+                max / h,
+                rec.mesh.faces.len()
+            );
+            assert!(
+                far < h,
+                "case {case}: a point {far} m from the mesh (cells {h})"
+            );
+            // The rest lies within the trimming distance of the plane.
+            assert!(
+                max < 0.005 + 2.0 * h,
+                "case {case}: {max} m off the plane (cells {h})"
+            );
+        }
+    }
+
+    /// Points on a line (no plane to fit a normal to) and on a line's two ends: a typed
+    /// error or a valid surface, never a panic.
+    #[test]
+    fn collinear_clouds_do_not_panic() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(291);
+        for case in 0..8 {
+            let d = match case {
+                0 => [0.0, 0.0, 1.0],
+                1 => [1.0, 0.0, 0.0],
+                2 => [0.0, 1.0, 0.0],
+                _ => unit([
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ]),
+            };
+            let pts: Vec<[f64; 3]> = (0..300)
+                .map(|_| {
+                    let t = rng.gen_range(-0.05..0.05);
+                    d.map(|x| 0.2 + t * x)
+                })
+                .collect();
+            let mut cloud = PointCloud::new(pts);
+            let depth = 4 + case % 6;
+            let perpendicular = unit(cross(d, [0.3, 0.5, 0.7]));
+            for normals in [None, Some(vec![perpendicular; cloud.len()])] {
+                cloud.normals = normals;
+                let r = outcome(&cloud, &contacts_at(depth));
+                assert!(
+                    matches!(r, Ok(_) | Err(ReconError::Degenerate(_))),
+                    "case {case}: {r:?}"
+                );
+            }
+            // Two clumps at the ends of a segment.
+            let ends: Vec<[f64; 3]> = (0..40)
+                .map(|i| d.map(|x| if i % 2 == 0 { 0.05 * x } else { -0.05 * x }))
+                .collect();
+            let e = outcome(&PointCloud::new(ends), &contacts_at(depth));
+            assert!(e.is_err(), "{:?}", e.map(|r| r.stats));
+        }
+    }
+
+    /// One point a million times (a log where the hand never moved): down-sampled to one
+    /// voxel in one sort, then too few points, whatever the normals and times.
+    #[test]
+    fn a_million_copies_of_one_point_are_one_voxel() {
+        let mut cloud = PointCloud::new(vec![[0.01, -0.02, 0.03]; 1_000_000]);
+        cloud.normals = Some(vec![[0.0, 0.0, -1.0]; cloud.len()]);
+        cloud.times = Some((0..cloud.len()).map(|i| i as f64 * 1e-3).collect());
+        let t = std::time::Instant::now();
+        let e = reconstruct(&cloud, &contacts_at(7));
+        eprintln!("a million copies: {:?}", t.elapsed());
+        assert!(
+            matches!(
+                e,
+                Err(ReconError::TooFewPoints {
+                    stage: "after voxel down-sampling",
+                    got: 1,
+                    needed: MIN_SURFACE_POINTS
+                })
+            ),
+            "{e:?}"
+        );
+    }
+
+    /// Empty, one, two and nine points: typed errors naming the count.
+    #[test]
+    fn tiny_clouds_are_too_few() {
+        assert!(matches!(
+            reconstruct(&PointCloud::default(), &contacts_at(7)),
+            Err(ReconError::NoPoints)
+        ));
+        for n in [1, 2, 9] {
+            let pts = (0..n).map(|i| [i as f64 * 0.01, 0.0, 0.0]).collect();
+            let e = reconstruct(&PointCloud::new(pts), &contacts_at(7));
+            assert!(
+                matches!(e, Err(ReconError::TooFewPoints { got, stage: "in the cloud", .. }) if got == n),
+                "{n}: {e:?}"
+            );
+        }
+    }
+
+    /// A NaN or an infinity anywhere (a coordinate, a normal, a time): an invalid-input
+    /// error naming what and which point, before any work.
+    #[test]
+    fn non_finite_values_are_named() {
+        let base = {
+            let mut c = sphere_cloud(500, 0.03, 12);
+            c.normals = Some(c.points.iter().map(|p| unit(p.map(|x| -x))).collect());
+            c.times = Some((0..c.len()).map(|i| i as f64).collect());
+            c
+        };
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for (what, at) in [("point", 0), ("point", 499), ("normal", 17), ("time", 250)] {
+                let mut c = base.clone();
+                match what {
+                    "point" => c.points[at][at % 3] = bad,
+                    "normal" => {
+                        if let Some(n) = c.normals.as_mut() {
+                            n[at][1] = bad;
+                        }
+                    }
+                    _ => {
+                        if let Some(t) = c.times.as_mut() {
+                            t[at] = bad;
+                        }
+                    }
+                }
+                let e = reconstruct(&c, &contacts_at(6));
+                let msg = e.as_ref().err().map(|e| e.to_string()).unwrap_or_default();
+                assert!(matches!(e, Err(ReconError::InvalidInput(_))), "{e:?}");
+                assert!(
+                    msg.contains(&format!("{what} {at} is not finite")),
+                    "{what} {at} {bad}: {msg}"
+                );
+            }
+        }
+    }
+
+    /// Every depth `palpate recon --depth` takes (a u32): 4 to 9 reconstruct (no deeper
+    /// than asked, lower for sparse points), anything else is an option error naming it.
+    #[test]
+    fn every_depth_is_reconstructed_or_refused() {
+        let mut cloud = sphere_cloud(1500, 0.03, 13);
+        cloud.normals = Some(cloud.points.iter().map(|p| unit(p.map(|x| -x))).collect());
+        for depth in [0, 1, 2, 3, 10, 11, 12, 31, 32, 63, 64, 65, 1000, u32::MAX] {
+            let e = reconstruct(&cloud, &contacts_at(depth));
+            assert!(
+                matches!(
+                    e,
+                    Err(ReconError::InvalidOption {
+                        name: "poisson.depth",
+                        ..
+                    })
+                ),
+                "{depth}: {e:?}"
+            );
+        }
+        for depth in 4..=9 {
+            let rec =
+                outcome(&cloud, &contacts_at(depth)).unwrap_or_else(|e| panic!("{depth}: {e}"));
+            assert!(!rec.mesh.faces.is_empty());
+        }
+    }
+
+    /// Huge coordinates: a sphere 10^12 m from the origin (the millimetre voxels still
+    /// have exact keys), points spread over ±10^12 m (the grid is by depth, not by extent:
+    /// a few thousand nodes), and coordinates beyond what the voxel keys hold (an option
+    /// error naming the voxel size). Tiny ones: a sphere of 10^-12 m (one voxel, too few
+    /// points; without down-sampling a sphere again) and of 10^-300 m.
+    #[test]
+    fn huge_and_tiny_coordinates() {
+        let far = [1e12, -1e12, 1e12];
+        let r = 0.05;
+        let mut sphere = sphere_cloud(3000, r, 14);
+        sphere.normals = Some(sphere.points.iter().map(|p| unit(p.map(|x| -x))).collect());
+        let mut moved = sphere.clone();
+        for p in &mut moved.points {
+            for k in 0..3 {
+                p[k] += far[k];
+            }
+        }
+        let rec = outcome(&moved, &contacts_at(6)).unwrap_or_else(|e| panic!("{e}"));
+        let h = rec.stats.poisson.cell_size;
+        let err = rec
+            .mesh
+            .vertices
+            .iter()
+            .map(|v| {
+                let d = [0, 1, 2].map(|k| v[k] - far[k]);
+                (dot(d, d).sqrt() - r).abs()
+            })
+            .fold(0.0, f64::max);
+        assert!(err < 2.0 * h, "{err} {:?}", rec.stats.poisson);
+
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(15);
+        let spread: Vec<[f64; 3]> = (0..400)
+            .map(|_| [0, 1, 2].map(|_| rng.gen_range(-1e12..1e12)))
+            .collect();
+        let e = outcome(&PointCloud::new(spread), &contacts_at(9));
+        if let Ok(rec) = &e {
+            assert_eq!(rec.stats.poisson.depth, 4, "{:?}", rec.stats);
+        }
+
+        let mut beyond = sphere.clone();
+        beyond.points[7][1] = 1e20;
+        let e = reconstruct(&beyond, &contacts_at(7));
+        assert!(
+            matches!(
+                e,
+                Err(ReconError::InvalidOption {
+                    name: "voxel.voxel_size",
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
+
+        for scale in [1e-12, 1e-300] {
+            let mut small = sphere.clone();
+            for p in &mut small.points {
+                *p = p.map(|x| x / r * scale);
+            }
+            // The sphere at the origin: one voxel per octant.
+            let e = reconstruct(&small, &contacts_at(7));
+            assert!(
+                matches!(
+                    e,
+                    Err(ReconError::TooFewPoints {
+                        got: 8,
+                        stage: "after voxel down-sampling",
+                        ..
+                    })
+                ),
+                "{e:?}"
+            );
+            let mut o = contacts_at(6);
+            o.voxel.enabled = false;
+            let e = outcome(&small, &o);
+            if scale == 1e-12 {
+                let rec = e.unwrap_or_else(|e| panic!("{e}"));
+                let h = rec.stats.poisson.cell_size;
+                let err = rec
+                    .mesh
+                    .vertices
+                    .iter()
+                    .map(|v| (dot(*v, *v).sqrt() - scale).abs())
+                    .fold(0.0, f64::max);
+                assert!(err < 2.0 * h, "{err} {:?}", rec.stats.poisson);
+            } else {
+                // 10^-300 m: cells whose square underflows.
+                let msg = e.err().map(|e| e.to_string()).unwrap_or_default();
+                assert!(msg.contains("too little for a grid"), "{msg}");
+            }
+        }
     }
 
     #[test]

@@ -187,7 +187,12 @@ fn cell_at(emax: f64, depth: u32) -> (f64, usize) {
 fn layout(lo: [f64; 3], hi: [f64; 3], depth: u32, min_cell: f64) -> Result<Layout, ReconError> {
     let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
     let emax = ext[0].max(ext[1]).max(ext[2]);
-    if !(emax > 0.0 && emax.is_finite()) {
+    if emax.is_infinite() {
+        return Err(ReconError::Degenerate(format!(
+            "the points span more than a grid can hold (from {lo:?} to {hi:?})"
+        )));
+    }
+    if !(emax > 0.0) {
         return Err(ReconError::Degenerate(
             "all points coincide; they span no surface".into(),
         ));
@@ -197,6 +202,12 @@ fn layout(lo: [f64; 3], hi: [f64; 3], depth: u32, min_cell: f64) -> Result<Layou
         depth -= 1;
     }
     let (h, margin) = cell_at(emax, depth);
+    // Areas are divided by h² (`solve_on`): it must not underflow.
+    if !(h * h).is_normal() {
+        return Err(ReconError::Degenerate(format!(
+            "the points span only {emax:e} m, too little for a grid"
+        )));
+    }
     let q = 1usize << (depth - 2);
     let mut dims = [0usize; 3];
     let mut origin = [0.0; 3];
@@ -593,6 +604,62 @@ mod tests {
             .sum::<f64>()
             / s.mesh.vertices.len() as f64;
         assert!(mean < 0.1 * r, "{mean} {:?}", s.stats);
+    }
+
+    /// The grid is by depth, not by extent (issue 29): for every depth the CLI accepts and
+    /// bounding boxes from 10^-12 m to 10^12 m across, flat, linear or not, near the origin
+    /// or 10^12 m from it, at most 2^depth + 1 nodes along an axis and at least 9, a whole
+    /// number of coarsest cells, and the data inside the margins. Coincident or unbounded
+    /// points are errors.
+    #[test]
+    fn the_grid_is_bounded_by_the_depth() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        for depth in 4..=9 {
+            let q = 1usize << (depth - 2);
+            for case in 0..60 {
+                let scale = [1e-12, 1e-3, 0.1, 1.0, 1e6, 1e12][case % 6];
+                let far = [0.0, 1.0, 1e12][case / 6 % 3];
+                let centre: [f64; 3] = [0, 1, 2].map(|_| rng.gen_range(-1.0..1.0) * far);
+                let mut ext: [f64; 3] = [0, 1, 2].map(|_| rng.gen_range(0.1..1.0) * scale);
+                match case % 4 {
+                    0 => ext[2] = 0.0,
+                    1 => ext[..2].fill(0.0),
+                    2 => ext[1] *= 1e-6,
+                    _ => {}
+                }
+                let lo = [0, 1, 2].map(|a| centre[a] - 0.5 * ext[a]);
+                let hi = [0, 1, 2].map(|a| centre[a] + 0.5 * ext[a]);
+                let lay = layout(lo, hi, depth, 0.0);
+                if (0..3).all(|a| hi[a] == lo[a]) {
+                    assert!(matches!(lay, Err(ReconError::Degenerate(_))));
+                    continue;
+                }
+                let lay = lay.unwrap_or_else(|e| panic!("{e}"));
+                assert_eq!(lay.depth, depth);
+                for a in 0..3 {
+                    let d = lay.dims[a];
+                    assert!((9..=(1 << depth) + 1).contains(&d), "{depth} {case}: {d}");
+                    assert_eq!((d - 1) % q, 0, "{depth} {case}: {d}");
+                    let slack = 1e-12 * (lo[a].abs() + hi[a].abs()) + 1e-9 * lay.h;
+                    let m = lay.margin as f64 * lay.h;
+                    assert!(
+                        lay.origin[a] + m <= lo[a] + slack,
+                        "{depth} {case} axis {a}"
+                    );
+                    assert!(
+                        lay.origin[a] + (d - 1) as f64 * lay.h - m >= hi[a] - slack,
+                        "{depth} {case} axis {a}"
+                    );
+                }
+            }
+        }
+        let same = layout([1.0; 3], [1.0; 3], 7, 0.0);
+        assert!(matches!(same, Err(ReconError::Degenerate(_))));
+        let unbounded = layout([-1e308; 3], [1e308; 3], 7, 0.0);
+        assert!(matches!(unbounded, Err(ReconError::Degenerate(_))));
+        let subnormal = layout([0.0; 3], [1e-160, 0.0, 0.0], 7, 0.0);
+        assert!(matches!(subnormal, Err(ReconError::Degenerate(_))));
     }
 
     #[test]
