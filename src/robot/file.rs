@@ -36,6 +36,11 @@ use crate::model::{robot_spec, HandKind, RobotSpec};
 /// Name of the built-in robot file of the paper's set-up.
 pub const BUILTIN_ALLEGRO_KUKA: &str = "builtin:allegro-kuka";
 
+/// Most readings a tactile topic's patches may span (`offset + rows·cols` of each patch):
+/// the simulated robot publishes arrays of that length, and the bridge checks readings
+/// against it.
+pub const MAX_TACTILE_READINGS: usize = 1 << 20;
+
 /// How a device takes its torque commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -348,6 +353,15 @@ impl RobotFile {
                         p.link, p.rows, p.cols
                     )));
                 }
+                if p.offset.saturating_add(p.taxels()) > MAX_TACTILE_READINGS {
+                    return Err(what(format!(
+                        "link `{}`: its readings (offset {}, {} taxels) end beyond the \
+                         {MAX_TACTILE_READINGS} a topic may hold",
+                        p.link,
+                        p.offset,
+                        p.taxels()
+                    )));
+                }
                 if !(p.pitch > 0.0)
                     || !p.pitch.is_finite()
                     || p.center.iter().any(|x| !x.is_finite())
@@ -470,6 +484,18 @@ mod tests {
         assert!(e.contains("model joints no device drives"), "{e}");
         let e = builtin_with(|f| f.tactile[0].links[0].link = "tail".into());
         assert!(e.contains("link `tail` is not in the allegro model"), "{e}");
+        // Issue 29 (found by the robot_file fuzz target): an offset of 2^32 was accepted,
+        // and the simulated robot then allocated 2^32 readings (32 GiB) per message.
+        let e = builtin_with(|f| f.tactile[0].links[5].offset = 1 << 32);
+        assert!(
+            e.contains("(offset 4294967296, 16 taxels) end beyond the 1048576 a topic may hold"),
+            "{e}"
+        );
+        let e = builtin_with(|f| f.tactile[0].links[0].offset = i64::MAX as usize);
+        assert!(e.contains("beyond the 1048576"), "{e}");
+        let mut f = RobotFile::allegro_kuka();
+        f.tactile[0].links[0].offset = MAX_TACTILE_READINGS - f.tactile[0].links[0].taxels();
+        assert!(f.resolve("t").is_ok());
         let e = builtin_with(|f| f.devices[0].joints[1] = "lbr_A1".into());
         assert!(e.contains("joint `lbr_A1` is listed twice"), "{e}");
         // A missing field is named by the parser.
