@@ -28,11 +28,22 @@ fn normal(t: [[f64; 3]; 3]) -> [f32; 3] {
     }
 }
 
-/// Writes `mesh` as binary STL (coordinates rounded to `f32`).
+/// Writes `mesh` as binary STL (coordinates rounded to `f32`). A coordinate beyond `f32`'s
+/// range is an error (it would be written as an infinity, which no reader accepts).
 pub fn write_binary<W: Write>(w: &mut W, mesh: &TriMesh) -> Result<(), ReconError> {
     validate_mesh(mesh)?;
     let count = u32::try_from(mesh.faces.len())
         .map_err(|_| ReconError::InvalidInput("too many faces for STL".into()))?;
+    if let Some(&k) = mesh.faces.iter().flatten().find(|&&k| {
+        !mesh.vertices[k as usize]
+            .iter()
+            .all(|&c| (c as f32).is_finite())
+    }) {
+        return Err(ReconError::InvalidInput(format!(
+            "vertex {k} {:?} is beyond the range of STL's single precision",
+            mesh.vertices[k as usize]
+        )));
+    }
     let mut out = std::io::BufWriter::new(w);
     let mut header = [b' '; 80];
     let tag = b"binary STL, palpate recon";
@@ -254,6 +265,23 @@ pub(crate) mod tests {
         let mut longer = b.clone();
         longer.push(0);
         assert!(read(&longer).is_err());
+        // Issue 29 (found by the stl_mesh fuzz target): an ASCII STL may hold coordinates
+        // beyond f32's range; they were written as infinities, a file nothing reads back.
+        let mut far = m.clone();
+        far.vertices[2][1] = 1e308;
+        let e = write_binary(&mut Vec::new(), &far)
+            .err()
+            .map(|e| e.to_string());
+        let e = e.unwrap_or_default();
+        assert!(
+            e.contains("vertex 2") && e.contains("single precision"),
+            "{e}"
+        );
+        // The largest f32 is fine.
+        far.vertices[2][1] = f32::MAX as f64;
+        let mut b = Vec::new();
+        write_binary(&mut b, &far).unwrap_or_else(|e| panic!("{e}"));
+        assert!(read(&b).is_ok());
     }
 
     #[test]
