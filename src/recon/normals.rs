@@ -62,14 +62,16 @@ pub fn pca_normal(points: &[[f64; 3]]) -> Option<[f64; 3]> {
     if points.len() < 3 {
         return None;
     }
-    let n = points.len() as f64;
-    let mean = points.iter().fold(Vector3::zeros(), |s, p| s + v(*p)) / n;
-    let mut cov = Matrix3::zeros();
-    for p in points {
-        let d = v(*p) - mean;
-        cov += d * d.transpose();
+    let mut cov = covariance(points, 1.0);
+    if !cov.iter().all(|c| c.is_finite()) {
+        // Coordinates so large that the products overflow (beyond about 10^154): the same
+        // directions from the points scaled down by their largest coordinate.
+        let s = points.iter().flatten().fold(0.0f64, |m, c| m.max(c.abs()));
+        cov = covariance(points, 1.0 / s);
+        if !cov.iter().all(|c| c.is_finite()) {
+            return None;
+        }
     }
-    cov /= n;
     let eig = SymmetricEigen::new(cov);
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
@@ -86,6 +88,21 @@ pub fn pca_normal(points: &[[f64; 3]]) -> Option<[f64; 3]> {
     }
     let e = e / len;
     Some([e.x, e.y, e.z])
+}
+
+/// The covariance of `points` scaled by `scale`.
+fn covariance(points: &[[f64; 3]], scale: f64) -> Matrix3<f64> {
+    let n = points.len() as f64;
+    let mean = points
+        .iter()
+        .fold(Vector3::zeros(), |s, p| s + v(*p) * scale)
+        / n;
+    let mut cov = Matrix3::zeros();
+    for p in points {
+        let d = v(*p) * scale - mean;
+        cov += d * d.transpose();
+    }
+    cov / n
 }
 
 /// Estimates one unit normal per point (see the module doc).
@@ -324,6 +341,28 @@ mod tests {
         let n = estimate_normals(&line, None, &NormalOptions::default()).unwrap_or_default();
         assert!(n.iter().all(|x| (v(*x).norm() - 1.0).abs() < 1e-12));
         assert!(estimate_normals(&line, Some(&[[0.0; 3]]), &NormalOptions::default()).is_err());
+    }
+
+    /// Issue 29: a neighbourhood whose covariance overflows (coordinates of 10^200 m, which
+    /// reach the normals when voxel down-sampling is off) handed infinities to the eigen
+    /// solver, and the plane got no normal (its points fell back to the direction from the
+    /// centroid). Such a plane has its normal.
+    #[test]
+    fn huge_coordinates_have_a_normal() {
+        let n = Vector3::new(1.0, 2.0, 2.0) / 3.0;
+        for scale in [1e200, 1e300, -1e305] {
+            let pts: Vec<[f64; 3]> = plane_points()
+                .iter()
+                .map(|p| p.map(|c| c * scale))
+                .collect();
+            let got = pca_normal(&pts).map(v);
+            assert!(
+                got.is_some_and(|g| g.dot(&n).abs() > 1.0 - 1e-9),
+                "{scale}: {got:?}"
+            );
+            let all = estimate_normals(&pts, None, &NormalOptions::default()).unwrap_or_default();
+            assert!(all.iter().all(|x| (v(*x).norm() - 1.0).abs() < 1e-12));
+        }
     }
 
     pub(crate) fn fibonacci_sphere(n: usize, r: f64) -> Vec<[f64; 3]> {
