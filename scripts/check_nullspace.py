@@ -4,19 +4,24 @@ independently of palpate (numpy, and the official MCAP reader with its protobuf 
 
 For each control step the dynamics channel holds M, the contact rows J_{C∩D} and J_{C\\D},
 the torque the contact level projects (`tau0` = τ_d + τ_r + τ_e + τ_limits) and its
-projection (`n_tau0` = N_τ0 τ_0); the step channel holds the applied torque τ and its
-parts. Per frame, with a = J M⁻¹ x for a row J:
+projection (`n_tau0` = N_τ0 τ_0); the step channel holds the applied torque τ, its parts
+and the blocking links. J_τ0 = the rows of C∩D and the blocking rows of C\\D. Per frame,
+for x = n_tau0 (the logged projection) and x = τ − (b + g) − τ_c (what the motors get
+besides the contact force task; τ the controller's, before the safety guard):
 
-- Eq. 8:  max over C∩D of |J M⁻¹ x|          (should be 0)
-- Eq. 9:  max over C\\D of max(J M⁻¹ x, 0)    (should be 0)
+- eq8:  max over C∩D of |J M⁻¹ x|
+- eq9:  max over the blocking rows and the other rows of C\\D of max(J M⁻¹ x, 0)
 
-both divided by the unprojected acceleration, the largest |J M⁻¹ τ_0| over all rows of C,
-for x = n_tau0 (the logged projection) and for x = τ − (b + g) − τ_c (what the motors get
-besides the contact force task; τ the controller's, before the safety guard). It also rebuilds N_τ0 from the logged rows of C∩D and the
-blocking rows (the step's `blocking` links) and reports |N_τ0 τ_0 − n_tau0| / |τ_0|.
+divided by the unprojected acceleration, the largest |J M⁻¹ τ_0| over all rows of C.
+palpate's pseudo-inverse of A = J_τ0 M⁻¹ J_τ0ᵀ drops the task directions with an
+eigenvalue ≤ pinv_tolerance × λ_max when A is ill conditioned (book, "The null space of the
+contact tasks"); along those, (I − A A⁺) J_τ0 M⁻¹ τ_0 passes (`dropped_part`). The
+`_kept_` figures are eq8 and eq9 with that part subtracted: what must be zero to round-off.
+Every figure is the maximum over the frames, split into frames with a held joint (`limit`,
+non-zero `tau_limits`) and without (`free`).
 
 Usage: check_nullspace.py LOG [--tolerance 1e-12] [--json OUT]
-Exit status 1 when a residual of Eq. 8 or 9 exceeds the tolerance on some frame.
+Exit status 1 when a `_kept_` figure exceeds the tolerance.
 """
 import argparse
 import json

@@ -1,7 +1,7 @@
 //! Controller tests on synthetic inputs: the null-space identities of Eqs. 8–9 on random
 //! inertia matrices and Jacobians, singular and ill-conditioned cases, the sets of Eq. 13,
 //! the contact torque of Eq. 14, the exploration velocity of Eq. 18 and Appendix A's frames.
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SymmetricEigen, Vector3};
 use palpate::control::nullspace::{
     contact_projection, held_joint_projection, HeldJointWorkspace, Inertia, ProjectionWorkspace,
     Projector,
@@ -142,6 +142,55 @@ fn single_pass_algorithm1_blocks_exactly_the_pushed_contacts() {
     let out = project(&[], &undesired, &tau0, &inertia, false);
     assert_eq!(out.blocking, expected);
     assert!(!expected.is_empty() && expected.len() < 6);
+}
+
+/// Two desired rows that differ by δ (two contacts on adjacent phalanxes at their knuckle,
+/// as in Exp 3): A = J M⁻¹ Jᵀ is ill conditioned and inverted from its eigen-decomposition.
+/// Eq. 8 holds to 1e-12 of the unprojected acceleration along every direction the
+/// pseudo-inverse keeps; along a dropped one (eigenvalue ≤ 1e-9 λ_max), exactly the lower
+/// levels' acceleration passes, `(I − A A⁺) J M⁻¹ τ_0`.
+#[test]
+fn nearly_parallel_rows_keep_eq8_exact_on_the_kept_directions() {
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let n = 23;
+    let (mut kept, mut dropped) = (0, 0);
+    for trial in 0..60 {
+        let mass = random_spd(n, &mut rng);
+        let inertia = Inertia::new(&mass).unwrap();
+        let chol = mass.clone().cholesky().unwrap();
+        let mut rows = random_rows(2 + trial % 4, n, &mut rng);
+        let delta = [3e-3, 3e-4, 1e-4, 1e-7][trial % 4];
+        let d = DVector::from_fn(n, |_, _| rng.gen_range(-1.0..1.0));
+        rows.push(&rows[0] + d * delta);
+        let tau0 = DVector::from_fn(n, |_, _| rng.gen_range(-2.0..2.0));
+        let out = project(&rows, &[], &tau0, &inertia, true);
+        let jac = stack(&rows, n);
+        let unprojected = &jac * chol.solve(&tau0);
+        let task = &jac * chol.solve(&out.projected);
+        let scale = unprojected.amax();
+        // The directions palpate's pseudo-inverse drops, from the test's own decomposition.
+        let a = &jac * chol.solve(&jac.transpose());
+        let eig = SymmetricEigen::new((&a + a.transpose()) * 0.5);
+        let lmax = eig.eigenvalues.max();
+        let mut passed = DVector::zeros(rows.len());
+        for (k, &l) in eig.eigenvalues.iter().enumerate() {
+            if l <= 1e-9 * lmax {
+                let v = eig.eigenvectors.column(k);
+                passed += v * v.dot(&unprojected);
+            }
+        }
+        if passed.amax() > 0.0 {
+            dropped += 1;
+        } else {
+            kept += 1;
+        }
+        let left = (&task - &passed).amax() / scale;
+        assert!(
+            left < 1e-12,
+            "trial {trial} (δ = {delta:e}): Eq. 8 to {left:e}"
+        );
+    }
+    assert!(kept > 30 && dropped > 10, "{kept} kept, {dropped} dropped");
 }
 
 /// N x = x − Jᵀ (J M⁻¹ Jᵀ)⁻¹ J M⁻¹ x for the rows of J, from dense matrices (the test's own

@@ -5,7 +5,8 @@
 //! - the log of a real run reads back to the run's own figures and is a valid MCAP with the
 //!   Foxglove channels;
 //! - the controller's null-space property holds on the logged dynamics of a real run, checked
-//!   offline from M, the contact Jacobian rows and N τ0 alone.
+//!   offline from M, the contact Jacobian rows and N τ0 alone (also by
+//!   `scripts/check_nullspace.py`, with numpy, on an Exp 3 run with joints held at a limit).
 use std::path::Path;
 
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -521,6 +522,69 @@ fn the_null_space_property_holds_offline_on_the_logged_dynamics() {
     let (_, log) = run_exp1(dir.path(), "dyn.mcap", 2.0, config);
     let (desired, _) = check_null_space("exp1 log", &log.dynamics, &log.steps);
     assert!(desired > 1000, "only {desired} desired contact rows");
+}
+
+/// Issue 28: `scripts/check_nullspace.py` (numpy, with the project's `.venv` from
+/// scripts/setup-python.sh) checks Eqs. 8 and 9 on every frame of an Exp 3 log (mailbox,
+/// hand2, seed 1, 2 s: joints held at their limits, and nearly parallel contact rows) to
+/// 1e-12 of the unprojected acceleration, on the logged N_τ0 τ0 and on the applied torque.
+#[test]
+fn the_independent_check_of_eqs_8_and_9_passes_with_held_joints() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let python = root.join(".venv/bin/python");
+    assert!(
+        python.exists(),
+        "{} is missing: run scripts/setup-python.sh first (`make test` does)",
+        python.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("exp3.mcap");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_palpate"))
+        .args([
+            "run", "exp3", "--object", "mailbox", "--hand", "hand2", "--seed", "1",
+        ])
+        .args(["--duration", "2", "--log-dynamics", "--quiet", "--out"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let json = dir.path().join("check.json");
+    let check = std::process::Command::new(&python)
+        .arg(root.join("scripts/check_nullspace.py"))
+        .arg(&log)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    let report = String::from_utf8_lossy(&check.stdout);
+    assert!(
+        check.status.success(),
+        "{report}{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(result["frames"], 2000, "{report}");
+    assert!(
+        result["frames_with_limits"].as_u64().unwrap() > 100,
+        "{report}"
+    );
+    assert!(
+        result["frames_with_dropped_directions"].as_u64().unwrap() > 0,
+        "{report}"
+    );
+    for key in [
+        "eq8_kept_applied_limit",
+        "eq9_kept_applied_limit",
+        "eq8_kept_logged_free",
+    ] {
+        let v = result["max"][key]["value"].as_f64().unwrap();
+        assert!(v < 1e-12, "{key} = {v:e}\n{report}");
+    }
 }
 
 /// Exp 1 has hardly any undesired contact in its first seconds; with the desired points on

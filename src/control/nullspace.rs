@@ -192,6 +192,11 @@ impl TaskInverse {
         self.pinv.extend_from_slice(pinv.as_slice());
     }
 
+    /// Whether A⁺ comes from the eigen-decomposition (A ill conditioned, not zero).
+    pub fn is_pseudo_inverse(&self) -> bool {
+        !self.factored && self.pinv.iter().any(|&x| x != 0.0)
+    }
+
     /// A⁺ v.
     pub fn apply(&self, v: &DVector<f64>) -> DVector<f64> {
         let mut out = DVector::zeros(v.len());
@@ -465,6 +470,11 @@ pub struct ProjectionWorkspace {
     newly: Vec<usize>,
     /// Whether the last projection's half-solved columns are in `lanes` (else `solved`).
     in_lanes: bool,
+    /// W⁻¹ N_τ0 τ_0, for the refinement of an ill-conditioned task.
+    refine: Vec<f64>,
+    /// J_τ0 M⁻¹ N_τ0 τ_0 computed from it, and A⁺ of that (the correction of λ).
+    residual: Vec<f64>,
+    correction: Vec<f64>,
 }
 
 impl ProjectionWorkspace {
@@ -484,6 +494,9 @@ impl ProjectionWorkspace {
         reserve_to(&mut self.minv_proj, dof);
         reserve_to(&mut self.pushes, rows);
         reserve_to(&mut self.newly, rows);
+        reserve_to(&mut self.refine, dof);
+        reserve_to(&mut self.residual, rows);
+        reserve_to(&mut self.correction, rows);
     }
 
     /// Column `col` of the last projection's half-solved columns (W⁻¹ of a desired row,
@@ -632,6 +645,40 @@ fn project_keeping(
         for (row, &l) in rows.zip(&ws.lambda) {
             for (o, x) in out.iter_mut().zip(row.as_slice()) {
                 *o -= x * l;
+            }
+        }
+        if m > 0 && ws.a_pinv.is_pseudo_inverse() {
+            // An ill-conditioned A (nearly parallel rows): λ from the eigen-decomposition
+            // carries its round-off, about ε λ_max / λ_min of the task acceleration. One step
+            // of iterative refinement on J_τ0 M⁻¹ N_τ0 τ_0, computed afresh from the
+            // projected torque, removes it along the kept directions (A⁺ drops the others).
+            ws.refine.clear();
+            ws.refine.extend_from_slice(out);
+            inertia.half_solve_columns_in_place(&mut ws.refine);
+            ws.residual.clear();
+            for &c in &ws.task {
+                let r = if in_lanes {
+                    ws.lanes
+                        .iter()
+                        .zip(&ws.refine)
+                        .map(|(row, h)| row[c] * h)
+                        .sum()
+                } else {
+                    nalgebra_dot(&ws.solved[c * dof..(c + 1) * dof], &ws.refine)
+                };
+                ws.residual.push(r);
+            }
+            ws.correction.clear();
+            ws.correction.resize(m, 0.0);
+            ws.a_pinv.apply_to(&ws.residual, &mut ws.correction);
+            let rows = desired_rows
+                .iter()
+                .chain(blocking.iter().map(|&i| &undesired_rows[i]));
+            for ((row, &d), l) in rows.zip(&ws.correction).zip(ws.lambda.iter_mut()) {
+                *l += d;
+                for (o, x) in out.iter_mut().zip(row.as_slice()) {
+                    *o -= x * d;
+                }
             }
         }
         if !iterate {
