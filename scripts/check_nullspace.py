@@ -7,7 +7,8 @@ the torque the contact level projects (`tau0` = τ_d + τ_r + τ_e + τ_limits) 
 projection (`n_tau0` = N_τ0 τ_0); the step channel holds the applied torque τ, its parts
 and the blocking links. J_τ0 = the rows of C∩D and the blocking rows of C\\D. Per frame,
 for x = n_tau0 (the logged projection) and x = τ − (b + g) − τ_c (what the motors get
-besides the contact force task; τ the controller's, before the safety guard):
+besides the contact force task; τ the controller's, before the safety guard; of the last
+n joints when the controller has only those, as Exp 2's hand):
 
 - eq8:  max over C∩D of |J M⁻¹ x|
 - eq9:  max over the blocking rows and the other rows of C\\D of max(J M⁻¹ x, 0)
@@ -139,10 +140,16 @@ def check(log):
         tau = s.tau if s is not None else []
         if s is not None and s.HasField("guard") and len(s.guard.tau_controller):
             tau = s.guard.tau_controller
-        if s is not None and len(tau) == n and len(s.tau_c) == n:
-            candidates["applied"] = (np.array(tau, dtype=float)
-                                     - np.array(s.tau_bias, dtype=float)
-                                     - np.array(s.tau_c, dtype=float))
+        # A controller of the last n joints only (Exp 2's hand, under a position-controlled
+        # arm): its part of the step's vectors, when the step's tau_null ends with n_tau0.
+        if s is not None and len(tau) > n and list(s.tau_null[len(tau) - n:]) == list(n_tau0):
+            first = len(tau) - n
+        else:
+            first = 0
+        if s is not None and len(tau) - first == n and len(s.tau_c) - first == n:
+            candidates["applied"] = (np.array(tau[first:], dtype=float)
+                                     - np.array(s.tau_bias[first:], dtype=float)
+                                     - np.array(s.tau_c[first:], dtype=float))
         for name, x in candidates.items():
             task = jac @ np.linalg.solve(mass, x)
             others = undesired[free_rows] @ np.linalg.solve(mass, x)
