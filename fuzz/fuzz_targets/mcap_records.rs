@@ -1,8 +1,7 @@
-//! ROS 2 MCAP parsing: summary, chunks (none, zstd, lz4), schema, channel and message
-//! records, and CDR decoding of the messages with the definitions found.
+//! `mcap_records`: ROS 2 MCAP parsing (summary, chunks with none, zstd or lz4, schema,
+//! channel and message records) and CDR decoding of the messages with the definitions
+//! found.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
-fuzz_target!(|data: &[u8]| {
-    palpate_fuzz::read_bag_bytes(data, "mcap");
-});
+fuzz_target!(|data: &[u8]| palpate_fuzz::targets::mcap_records(data));
