@@ -398,6 +398,53 @@ fn a_moving_object_still_gives_one_shape() {
     assert!(j["chamfer_mm"].as_f64().unwrap() < 1.0, "{j}");
 }
 
+/// Issue 29: `palpate recon` panicked ("index out of bounds: the len is 50 but the index is
+/// 55" in the multigrid solve) on logs whose contacts lie close to one plane normal to z: a
+/// patch 6 × 4 cm wide and 4 mm deep here, explored from above. Every depth now gives a
+/// surface through the contacts.
+#[test]
+fn a_flat_patch_of_contacts_reconstructs_at_every_depth() {
+    let dir = tempfile::tempdir().unwrap();
+    let (nx, ny) = (60, 40);
+    let steps: Vec<StepFrame> = (0..nx * ny)
+        .map(|i| {
+            let (x, y) = ((i % nx) as f64 * 1e-3 - 0.03, (i / nx) as f64 * 1e-3 - 0.02);
+            let z = 0.07 - 0.002 * (1.0 - (x * x + y * y) / 0.0013);
+            StepFrame {
+                step: i as u64,
+                t: i as f64 * 0.01,
+                contacts: vec![contact([x, y, z], [0.0, 0.0, -1.0])],
+                object_quat: [1.0, 0.0, 0.0, 0.0],
+                ..StepFrame::default()
+            }
+        })
+        .collect();
+    write_log(&dir.path().join("flat.mcap"), &header("sphere"), &steps);
+    let cloud = cloud_from_log(&dir.path().join("flat.mcap")).unwrap().cloud;
+    for depth in ["5", "7", "9"] {
+        let out = palpate(
+            dir.path(),
+            &[
+                "recon",
+                "flat.mcap",
+                "--out",
+                "m.ply",
+                "--json",
+                "--depth",
+                depth,
+            ],
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "depth {depth}: {err}");
+        let j = json_of(&out);
+        assert!(j["faces"].as_u64().unwrap() > 100, "{j}");
+        let mesh = read_mesh_file(&dir.path().join("m.ply")).unwrap();
+        let d = points_to_mesh_distances(&cloud.points, &mesh).unwrap();
+        let far = d.iter().copied().fold(0.0, f64::max);
+        assert!(far < 2e-3, "depth {depth}: a contact {far} m from the mesh");
+    }
+}
+
 #[test]
 fn bad_input_is_a_one_line_error() {
     let dir = tempfile::tempdir().unwrap();
