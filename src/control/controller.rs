@@ -18,7 +18,8 @@ use super::linalg::reserve_to;
 use super::nullspace::{contact_projection, held_joint_projection};
 use super::workspace::{resize_rows, sized, zeroed, Workspace};
 use super::{
-    Contact, ContactSets, ControlError, ControlInput, ControllerOptions, DesiredMotion, Structure,
+    Contact, ContactSets, ControlError, ControlInput, ControllerOptions, DesiredMotion, LimitLevel,
+    Structure,
 };
 
 /// What the arm does besides the contact tasks.
@@ -579,6 +580,8 @@ impl Controller {
             &[]
         };
         sized(&mut out.tau_null, n);
+        let top_priority = opts.limit_level == LimitLevel::TopPriority;
+        ws.projection.skip_refinement = top_priority;
         contact_projection(
             &out.rows_c_and_d,
             protected,
@@ -636,7 +639,33 @@ impl Controller {
         // (`held_joint_projection`): τ_0 ← τ_0 + τ_limits, N_τ0 τ_0 again, so that Eqs. 8–9
         // hold for everything but τ_c.
         zeroed(&mut out.tau_limits, n);
-        if !ws.limit_rows.is_empty() {
+        sized(&mut out.tau, n);
+        if top_priority {
+            // The controller of earlier versions: the held joints' task above the contacts,
+            // τ_task = τ_limits + N_limits (τ_c + N_τ0 τ_0).
+            if ws.limit_rows.is_empty() {
+                out.tau.copy_from_slice(&ws.tau_contact);
+            } else {
+                for (&i, &f) in ws.limit_rows.iter().zip(&ws.limit_torques) {
+                    out.tau_limits[i] = f;
+                }
+                let p = &mut ws.limits;
+                p.start(n, ws.limit_rows.len());
+                for (r, &i) in ws.limit_rows.iter().enumerate() {
+                    p.set_unit_row(r, i, &ws.inertia);
+                }
+                p.finish(opts.pinv_tolerance);
+                p.apply_into(&ws.tau_contact, out.tau.as_mut_slice());
+                for (t, l) in out
+                    .tau
+                    .as_mut_slice()
+                    .iter_mut()
+                    .zip(out.tau_limits.as_slice())
+                {
+                    *t += l;
+                }
+            }
+        } else if !ws.limit_rows.is_empty() {
             ws.tau0_plain.clear();
             ws.tau0_plain.extend_from_slice(out.tau0.as_slice());
             held_joint_projection(
@@ -663,9 +692,10 @@ impl Controller {
                 .map(|(c, p)| c + p);
             ws.tau_contact.extend(sum);
         }
-        // τ = τ_c + N_τ0 τ_0 + b + g.
-        sized(&mut out.tau, n);
-        out.tau.copy_from_slice(&ws.tau_contact);
+        // τ = τ_c + N_τ0 τ_0 + b + g (with the top-priority level, τ_task + b + g).
+        if !top_priority {
+            out.tau.copy_from_slice(&ws.tau_contact);
+        }
         for (t, b) in out.tau.as_mut_slice().iter_mut().zip(input.bias.as_slice()) {
             *t += b;
         }

@@ -43,7 +43,7 @@ pub use exploration::{
 pub use hold::HeldContacts;
 pub use input::{Contact, ControlInput, EndEffector, PointKinematics};
 pub use motion::{DesiredMotion, Opposition};
-pub use options::{ContactOptions, ControllerOptions, ExplorationOptions};
+pub use options::{ContactOptions, ControllerOptions, ExplorationOptions, LimitLevel};
 pub use sets::ContactSets;
 pub use structure::Structure;
 pub use subchain::SubChain;

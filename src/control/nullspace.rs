@@ -313,6 +313,19 @@ impl Projector {
         self.minv_jt[r * dof..(r + 1) * dof].copy_from_slice(minv_row);
     }
 
+    /// Row `r` of J is the unit row of joint `joint` (a joint-space task): M⁻¹ Jᵀ is then
+    /// a column of M⁻¹.
+    pub fn set_unit_row(&mut self, r: usize, joint: usize, inertia: &Inertia) {
+        let (rows, dof) = (self.rows, self.dof);
+        for c in 0..dof {
+            self.jac[c * rows + r] = if c == joint { 1.0 } else { 0.0 };
+        }
+        let col = &mut self.minv_jt[r * dof..(r + 1) * dof];
+        col.fill(0.0);
+        col[joint] = 1.0;
+        inertia.solve_in_place(col);
+    }
+
     /// Computes A = J M⁻¹ Jᵀ and decides how to invert it.
     pub fn finish(&mut self, tolerance: f64) {
         if self.rows == 0 {
@@ -470,6 +483,10 @@ pub struct ProjectionWorkspace {
     newly: Vec<usize>,
     /// Whether the last projection's half-solved columns are in `lanes` (else `solved`).
     in_lanes: bool,
+    /// Leave an ill-conditioned task's λ unrefined, as the controller of earlier versions
+    /// did ([`super::LimitLevel::TopPriority`]; set by the controller every step; default
+    /// false: refine).
+    pub skip_refinement: bool,
     /// W⁻¹ N_τ0 τ_0, for the refinement of an ill-conditioned task.
     refine: Vec<f64>,
     /// J_τ0 M⁻¹ N_τ0 τ_0 computed from it, and A⁺ of that (the correction of λ).
@@ -647,7 +664,7 @@ fn project_keeping(
                 *o -= x * l;
             }
         }
-        if m > 0 && ws.a_pinv.is_pseudo_inverse() {
+        if m > 0 && !ws.skip_refinement && ws.a_pinv.is_pseudo_inverse() {
             // An ill-conditioned A (nearly parallel rows): λ from the eigen-decomposition
             // carries its round-off, about ε λ_max / λ_min of the task acceleration. One step
             // of iterative refinement on J_τ0 M⁻¹ N_τ0 τ_0, computed afresh from the

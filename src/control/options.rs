@@ -64,6 +64,25 @@ pub struct ContactOptions {
     /// few centimetres away); `true` weighs both equally, 0.5 n + 0.5 unit(p_c − p), the
     /// authors' code.
     pub balanced_direction: bool,
+    /// Where joint-limit avoidance ranks (see the book's controller chapter):
+    /// `inside_null_space` (default) adds the held joints' limit torques to τ_0 before
+    /// Algorithm 1's projection, so Eqs. 8–9 hold for everything but τ_c, and refines λ
+    /// once when J_τ0 M⁻¹ J_τ0ᵀ is inverted from its eigen-decomposition; `top_priority`
+    /// is the controller before both (τ = τ_lim + N_lim (τ_c + N_τ0 τ_0), the held joints'
+    /// task above the contacts, which then move the contacts). A log without the key
+    /// replays with `top_priority`.
+    pub limit_level: LimitLevel,
+}
+
+/// Where joint-limit avoidance ranks in the controller ([`ContactOptions::limit_level`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LimitLevel {
+    /// Above the contact tasks (the controller of earlier versions).
+    TopPriority,
+    /// On τ_0, inside the contacts' null space.
+    #[default]
+    InsideNullSpace,
 }
 
 impl Default for ContactOptions {
@@ -87,6 +106,7 @@ impl Default for ContactOptions {
             contact_hold_steps: 0,
             protect_undesired: true,
             balanced_direction: false,
+            limit_level: LimitLevel::InsideNullSpace,
         }
     }
 }

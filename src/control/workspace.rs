@@ -6,7 +6,7 @@ use nalgebra::DVector;
 use super::linalg::reserve_to;
 
 use super::contact_buffer::ContactBuffer;
-use super::nullspace::{HeldJointWorkspace, Inertia, ProjectionWorkspace};
+use super::nullspace::{HeldJointWorkspace, Inertia, ProjectionWorkspace, Projector};
 use super::tree::TreePattern;
 use super::Structure;
 
@@ -26,6 +26,8 @@ pub struct Workspace {
     pub projection: ProjectionWorkspace,
     /// The joint-limit level's buffers.
     pub held: HeldJointWorkspace,
+    /// The top-priority joint-limit task's projector ([`super::LimitLevel::TopPriority`]).
+    pub limits: Projector,
     /// Joints whose limit task is active (the held joints).
     pub limit_rows: Vec<usize>,
     /// Their limit torques f (the PD away from the limit).
@@ -59,6 +61,7 @@ impl Workspace {
         reserve_to(&mut ws.desired, links);
         ws.projection.reserve(dof, links);
         ws.held.reserve(dof, links);
+        ws.limits.reserve(dof, dof);
         reserve_to(&mut ws.limit_rows, dof);
         reserve_to(&mut ws.limit_torques, dof);
         reserve_to(&mut ws.tau0_plain, dof);

@@ -161,24 +161,7 @@ mod tests {
     fn schemas_name_exactly_the_serialized_fields() {
         let mut step = StepFrame::default();
         step.contacts.push(ContactRecord::default());
-        let mut h = serde_json::to_value(super::super::frame::RunHeader {
-            program: String::new(),
-            version: String::new(),
-            scenario: String::new(),
-            controller: String::new(),
-            hand: String::new(),
-            object: String::new(),
-            seed: 0,
-            dt: 0.0,
-            duration: 0.0,
-            options_toml: String::new(),
-            robot_json: String::new(),
-            model_xml: String::new(),
-            task_json: String::new(),
-            object_pos: [0.0; 3],
-            object_quat: [0.0; 4],
-        })
-        .unwrap();
+        let mut h = serde_json::to_value(super::super::frame::RunHeader::default()).unwrap();
         // The writer adds the format version to the header's fields.
         h["log_format"] = json!(super::super::topic::LOG_FORMAT);
         assert_eq!(keys(&h), schema_keys(&run_header()));

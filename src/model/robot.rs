@@ -101,6 +101,12 @@ pub struct JointSpec {
 }
 
 impl JointSpec {
+    /// The joint's place along its finger, from its name (`index_j2` → 2); `None` for a
+    /// name without a `_j<k>` suffix (the arm's `arm_j<k>` give their index too).
+    pub fn segment(&self) -> Option<usize> {
+        self.name.rsplit("_j").next().and_then(|d| d.parse().ok())
+    }
+
     /// Makes `angle`, clamped to the limits, both the rest posture and the start position.
     pub fn set_rest_and_initial(&mut self, angle: f64) {
         let v = angle.clamp(self.lower, self.upper);

@@ -517,6 +517,11 @@ impl RunConfig {
                 .as_ref()
                 .and_then(|t| t.get(name).and_then(|v| v.as_table()).cloned())
         };
+        if let Some(control) = table("control") {
+            if !control.contains_key("limit_level") {
+                cfg.control.limit_level = crate::control::LimitLevel::TopPriority;
+            }
+        }
         if let Some(exp1) = table("exp1") {
             if !exp1.contains_key("rest_flexion") {
                 cfg.exp1.rest_flexion = crate::model::hand::REST_FLEXION;
@@ -702,6 +707,7 @@ mod tests {
     fn keys_a_log_predates_take_the_old_behaviour() {
         let mut old = toml::Table::try_from(RunConfig::default()).unwrap();
         for (table, key) in [
+            ("control", "limit_level"),
             ("exp1", "rest_flexion"),
             ("exp2", "placement"),
             ("exp2", "thumb_desired"),
@@ -709,6 +715,10 @@ mod tests {
             old[table].as_table_mut().unwrap().remove(key);
         }
         let cfg = RunConfig::from_log_toml(&toml::to_string(&old).unwrap()).unwrap();
+        assert_eq!(
+            cfg.control.limit_level,
+            crate::control::LimitLevel::TopPriority
+        );
         assert_eq!(cfg.exp1.rest_flexion, crate::model::hand::REST_FLEXION);
         assert_eq!(cfg.exp2.placement, CupPlacement::EndEffector);
         assert!(cfg.exp2.thumb_desired);

@@ -35,11 +35,7 @@ pub fn set_thumb_posture(robot: &mut RobotSpec, posture: &[f64; 4]) {
 /// to `flexion` (clamped to their limits).
 pub fn set_finger_flexion(robot: &mut RobotSpec, flexion: f64) {
     for j in robot.joints.iter_mut().skip(robot.n_arm) {
-        let seg = j
-            .name
-            .rsplit("_j")
-            .next()
-            .and_then(|d| d.parse::<usize>().ok());
+        let seg = j.segment();
         if !j.name.starts_with("thumb") && matches!(seg, Some(1..=3)) {
             j.set_rest_and_initial(flexion);
         }

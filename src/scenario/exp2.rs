@@ -183,11 +183,7 @@ impl CupDriver {
 /// `o.rest_flexion`.
 pub fn set_hand_rest(robot: &mut RobotSpec, o: &Exp2Options) {
     for j in robot.joints.iter_mut().skip(robot.n_arm) {
-        let k = j
-            .name
-            .rsplit("_j")
-            .next()
-            .and_then(|d| d.parse::<usize>().ok());
+        let k = j.segment();
         let thumb = j.name.starts_with("thumb");
         let v = match (thumb, k) {
             (true, Some(k)) if o.thumb_rest.len() == 4 && k < 4 => o.thumb_rest[k],

@@ -352,11 +352,7 @@ fn finger_link(robot: &RobotSpec, finger: usize, segment: usize) -> Option<usize
 /// `flexion` (or at `joints`' three values), the thumb's four joints from `thumb`.
 pub fn set_preshape(robot: &mut RobotSpec, flexion: f64, joints: &[f64], thumb: [f64; 4]) {
     for j in robot.joints.iter_mut().skip(robot.n_arm) {
-        let k = j
-            .name
-            .rsplit("_j")
-            .next()
-            .and_then(|s| s.parse::<usize>().ok());
+        let k = j.segment();
         let v = match (j.name.starts_with("thumb"), k) {
             (true, Some(k)) if k < 4 => thumb[k],
             (false, Some(0)) => 0.0,
