@@ -22,7 +22,7 @@ use crate::recon::error::ReconError;
 use crate::recon::io::{decode_mesh, MeshFormat};
 
 /// Version of the cache file's contents (part of the key).
-const CACHE_VERSION: &str = "palpate-hulls-v1";
+const CACHE_VERSION: &str = "palpate-hulls-v2";
 
 /// Why a mesh file cannot become an object.
 #[derive(Debug, thiserror::Error)]

@@ -207,3 +207,89 @@ fn an_exp2_run_ends_when_the_hand_is_back_above_the_cup() {
     assert!(!phases.contains(&"done"));
     assert_eq!(log.footer.unwrap().steps, res.steps);
 }
+
+/// Issue 29: a run whose guard latches, or whose contact force exceeds
+/// `safety.max_contact_force`, fails: `run` returns `RunError::Failed` with the reason and the
+/// summary so far, the log's footer says it did not complete, and an experiment lists the run
+/// as failed (outside the table) without rerunning it, also from its log alone.
+#[test]
+fn a_run_that_latches_or_presses_too_hard_fails_and_the_experiment_lists_it() {
+    use palpate::experiment::{collect_experiment, is_failed_run, log_status, SweepAxis};
+    use palpate::scenario::verdict::RunFailure;
+    use palpate::scenario::{run, RunError, RunRequest};
+    let dir = tempfile::tempdir().unwrap();
+    let request = |set: &str, name: &str| RunRequest {
+        scenario: Scenario::Exp1,
+        seed: 0,
+        duration: 0.5,
+        hand: HandKind::Allegro,
+        object: Some("spheres".into()),
+        method: Method::Active,
+        config: RunConfig::preset("exp1")
+            .with_overrides(None, &[set.to_string()])
+            .unwrap(),
+        out: dir.path().join(name),
+        progress: false,
+    };
+    // A joint-speed limit below the approach's speeds latches the guard.
+    let latch = request("safety.max_velocity=0.05", "latch.mcap");
+    let Err(RunError::Failed(f)) = run(&latch) else {
+        panic!("the latched run did not fail")
+    };
+    let RunFailure::GuardLatched { step, fault, .. } = &f.failure else {
+        panic!("{:?}", f.failure)
+    };
+    assert_eq!(fault, "over_velocity");
+    // The run stopped at the latch: its log ends with that step.
+    assert_eq!(f.summary.steps, step + 1);
+    assert!(f.summary.guard.interventions.contains_key("latched"));
+    let why = log_status(&latch.out, &latch).unwrap_err();
+    assert!(is_failed_run(&why) && why.contains("latched"), "{why}");
+    // A bound below the first touch's force: implausible physics.
+    let press = request("safety.max_contact_force=0.2", "press.mcap");
+    let Err(RunError::Failed(f)) = run(&press) else {
+        panic!("the pressing run did not fail")
+    };
+    let RunFailure::ContactForce { force, bound, .. } = f.failure else {
+        panic!("{:?}", f.failure)
+    };
+    assert!(force > bound && bound == 0.2);
+    // The default bound (100 N) and speed limit: the same run completes.
+    let fine = request("safety.max_contact_force=100", "fine.mcap");
+    assert!(run(&fine).is_ok());
+    assert!(log_status(&fine.out, &fine).is_ok());
+
+    // An experiment of the two speed limits: the latched seed is failed, out of the table,
+    // and stays failed (not rerun) on a second call and when collected.
+    let opts = ExperimentOptions {
+        scenario: Scenario::Exp1,
+        out_dir: dir.path().join("grid"),
+        seeds: 1,
+        jobs: 1,
+        duration: 0.3,
+        config: RunConfig::preset("exp1"),
+        sweep: vec!["safety.max_velocity=12,0.05".parse::<SweepAxis>().unwrap()],
+        shard: None,
+        progress: false,
+    };
+    for report in [
+        run_experiment(&opts).unwrap(),
+        run_experiment(&opts).unwrap(),
+        collect_experiment(&opts).unwrap(),
+    ] {
+        assert_eq!(report.runs.len(), 2);
+        for (r, outcome) in &report.runs {
+            let slow = r.sweep.iter().any(|(_, v)| v == "0.05");
+            match outcome {
+                RunOutcome::Failed(why) => assert!(slow && why.contains("latched"), "{why}"),
+                _ => assert!(!slow, "the latched run did not fail"),
+            }
+        }
+        assert_eq!(report.table.len(), 2);
+        for row in &report.table {
+            let slow = row.sweep.values().any(|v| v == "0.05");
+            // The failed run is counted as failed, never averaged.
+            assert_eq!((row.runs, row.failed), if slow { (0, 1) } else { (1, 0) });
+        }
+    }
+}

@@ -418,3 +418,110 @@ fn objects_round_trip_through_json_with_their_surface() {
     assert!(!json.contains("surface"));
     assert_eq!(serde_json::from_str::<ObjectSpec>(&json).unwrap(), o);
 }
+
+/// Issue 29: the start of Exp 1 over palpate's torus (seed 1) put middle_link3 14 mm inside
+/// it, wedged between two convex hulls with 6 250 N. The start is raised until the robot
+/// overlaps nothing: the setup says so, nothing overlaps at the start, and the first second
+/// of the run stays below 10 N.
+#[test]
+fn a_mesh_exploration_that_would_start_inside_the_torus_starts_above_it() {
+    use palpate::scenario::clearance::clear_mesh_start;
+    use palpate::scenario::{run, setup, start_sim, Method, RunConfig, RunRequest, Scenario};
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("torus.stl");
+    palpate::recon::io::write_mesh_file(&file, &test_meshes::torus_mesh(0.06, 0.025, 48)).unwrap();
+    let loaded = palpate::object_file::load_mesh_object(&MeshObjectOptions::new(
+        file.display().to_string(),
+        1.0,
+    ))
+    .unwrap();
+    let mut config = RunConfig::preset("exp1");
+    config.object_mesh = Some(loaded.options);
+    let req = RunRequest {
+        scenario: Scenario::Exp1,
+        seed: 1,
+        duration: 1.0,
+        hand: HandKind::Allegro,
+        object: None,
+        method: Method::Active,
+        config: config.clone(),
+        out: dir.path().join("torus.mcap"),
+        progress: false,
+    };
+    // Without the lift (the setup of the scenario alone) the hand starts inside the torus.
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
+    let mut unlifted = palpate::scenario::exp1::setup(req.hand, &config, &mut rng).unwrap();
+    let (sim, _) = start_sim(&unlifted, &config, 1).unwrap();
+    let (_, depth) = sim
+        .deepest_penetration()
+        .expect("the unlifted start overlaps");
+    assert!(depth > 0.005, "{depth}");
+    let lift = clear_mesh_start(&mut unlifted, &config).unwrap().unwrap();
+    assert!(lift.lift > 0.01 && lift.lift < 0.1, "{lift:?}");
+    // The run's setup is the lifted one, and nothing overlaps there.
+    let (s, _) = setup(&req).unwrap();
+    assert_eq!(s.start_pos, unlifted.start_pos);
+    let (sim, _) = start_sim(&s, &config, 1).unwrap();
+    assert_eq!(sim.deepest_penetration(), None);
+    let res = run(&req).unwrap();
+    assert!(
+        res.summary.max_force_n.max < 10.0,
+        "{}",
+        res.summary.max_force_n.max
+    );
+    // A built-in object keeps its start.
+    let mut builtin = setup(&RunRequest {
+        config: RunConfig::preset("exp1"),
+        ..req.clone()
+    })
+    .unwrap()
+    .0;
+    let before = builtin.start_pos;
+    assert_eq!(
+        clear_mesh_start(&mut builtin, &RunConfig::preset("exp1")).unwrap(),
+        None
+    );
+    assert_eq!(builtin.start_pos, before);
+}
+
+/// Issue 29: the stress sweep's short subset (a coarse torus, a thin plate, a dented blob, a
+/// 2.4 cm cube; both strategies, 1 s each): every run completes, none latches or blows up,
+/// none panics, and the decomposition gives the convex plate and cube one hull each.
+#[test]
+fn the_quick_stress_sweep_completes_without_blow_up_latch_or_panic() {
+    use palpate::experiment::stress::{run_stress, StressOptions, StressOutcome};
+    let dir = tempfile::tempdir().unwrap();
+    let opts = StressOptions {
+        out_dir: dir.path().to_path_buf(),
+        seeds: 1,
+        duration: 1.0,
+        jobs: 2,
+        mesh_seed: 0,
+        quick: true,
+        config: palpate::scenario::RunConfig::preset("exp1"),
+        progress: false,
+    };
+    let report = run_stress(&opts).unwrap();
+    assert!(report.unloadable.is_empty(), "{:?}", report.unloadable);
+    assert_eq!(report.runs.len(), 8);
+    for r in &report.runs {
+        assert_eq!(r.outcome, StressOutcome::Completed, "{r:?}");
+        assert!(!r.latched && r.steps == 1000, "{r:?}");
+        assert!(
+            r.largest_force < palpate::safety::DEFAULT_MAX_CONTACT_FORCE,
+            "{r:?}"
+        );
+    }
+    for convex in ["plate", "cube-tiny"] {
+        let row = report.rows.iter().find(|r| r.mesh == convex).unwrap();
+        assert_eq!(row.hulls, 1, "{convex}");
+    }
+    assert!(report
+        .totals()
+        .starts_with("8 runs on 4 meshes: 0 blow-ups, 0 latched"));
+    let md = std::fs::read_to_string(dir.path().join("stress.md")).unwrap();
+    assert!(
+        md.contains("| torus-r6-coarse |") && md.contains("0 panics"),
+        "{md}"
+    );
+}

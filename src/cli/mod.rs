@@ -18,6 +18,7 @@ mod replay;
 mod robot;
 mod run;
 mod slurm;
+mod stress;
 mod summary;
 
 use std::path::PathBuf;
@@ -154,6 +155,10 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         write_gws_grasps: Option<PathBuf>,
     },
+    /// Stress sweep: Exp 1 on a seeded family of generated meshes (tori, mugs, plates, blobs,
+    /// tiny and large objects) with both exploration strategies; the largest force, latches,
+    /// blow-ups and panics per mesh (non-zero exit when a run did not complete).
+    Stress(stress::StressArgs),
     /// Run a whole experiment grid in parallel (resumable), then write its results table;
     /// or one shard of it (--shard), its plan (--plan), its tables from logs made elsewhere
     /// (--collect).
@@ -265,6 +270,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             write_gws_grasps.as_deref(),
         ),
         Command::Experiment(args) => experiment::experiment(args),
+        Command::Stress(args) => stress::stress(args),
         Command::Slurm(cmd) => slurm::slurm(cmd),
         Command::Figure { figure, runs, out } => figure::figure(&figure, &runs, &out),
         Command::Replay(args) => replay::replay(args),

@@ -3,6 +3,7 @@
 mod grasp_table;
 mod grid;
 mod runner;
+pub mod stress;
 mod sweep;
 mod table;
 

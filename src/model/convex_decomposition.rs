@@ -35,6 +35,12 @@ pub struct DecompositionOptions {
     pub max_hulls: u32,
     /// Surface samples of the error report (default 4000).
     pub report_samples: usize,
+    /// Neighbouring hulls are merged while the hull of a pair's union exceeds the pair's
+    /// volume by at most this fraction (default 0.01; 0: no merging). VHACD measures
+    /// concavity on voxels, so it cuts even a box into pieces (a 2.4 cm cube into 26, a
+    /// thin plate into 66); every cut is a pair of faces inside the solid along which a
+    /// link that sinks in is pushed sideways.
+    pub merge: f64,
 }
 
 impl Default for DecompositionOptions {
@@ -44,6 +50,7 @@ impl Default for DecompositionOptions {
             concavity: 0.0025,
             max_hulls: 64,
             report_samples: 4000,
+            merge: 0.01,
         }
     }
 }
@@ -61,6 +68,12 @@ impl DecompositionOptions {
             return Err(format!(
                 "object_mesh.decomposition.concavity must be in (0, 1], got {}",
                 self.concavity
+            ));
+        }
+        if !(self.merge >= 0.0 && self.merge.is_finite()) {
+            return Err(format!(
+                "object_mesh.decomposition.merge must be a fraction >= 0, got {}",
+                self.merge
             ));
         }
         if self.max_hulls == 0 || self.max_hulls > 1024 {
@@ -158,7 +171,84 @@ pub fn decompose(
     if hulls.is_empty() {
         return Err(DecompositionError::NoHull);
     }
-    Ok(hulls)
+    Ok(merge_hulls(hulls, opts.merge))
+}
+
+/// Whether two boxes `(min, max)` overlap or touch within `eps` on every axis.
+fn boxes_touch(a: &([f64; 3], [f64; 3]), b: &([f64; 3], [f64; 3]), eps: f64) -> bool {
+    (0..3).all(|k| a.0[k] <= b.1[k] + eps && b.0[k] <= a.1[k] + eps)
+}
+
+/// The hull of two hulls' vertices and its relative excess volume over theirs (negative
+/// when they overlap); `None` when the pair is not neighbours (boxes apart) or the hull
+/// fails.
+fn union_cost(a: &ConvexHull, b: &ConvexHull, eps: f64) -> Option<(f64, ConvexHull)> {
+    if !boxes_touch(&a.aabb(), &b.aabb(), eps) {
+        return None;
+    }
+    let pts: Vec<[f64; 3]> = a.vertices.iter().chain(&b.vertices).copied().collect();
+    let u = ConvexHull::try_from_points(&pts).ok()?;
+    let (va, vb) = (a.volume(), b.volume());
+    Some(((u.volume() - va - vb) / (va + vb), u))
+}
+
+/// Greedily merges the pair of neighbouring hulls whose union's hull adds the least volume,
+/// while that excess is at most `tolerance` of the pair's volume (deterministic: ties go to
+/// the first pair in index order).
+pub fn merge_hulls(mut hulls: Vec<ConvexHull>, tolerance: f64) -> Vec<ConvexHull> {
+    if tolerance <= 0.0 || hulls.len() < 2 {
+        return hulls;
+    }
+    // Touching within a thousandth of the object's size.
+    let (lo, hi) = hulls.iter().map(ConvexHull::aabb).fold(
+        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+        |(lo, hi), (a, b)| {
+            (
+                std::array::from_fn(|k| lo[k].min(a[k])),
+                std::array::from_fn(|k| hi[k].max(b[k])),
+            )
+        },
+    );
+    let eps = 1e-3 * (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+    let cost = |a: &ConvexHull, b: &ConvexHull| union_cost(a, b, eps).map(|(c, _)| c);
+    // costs[i][j] for i < j.
+    let mut costs: Vec<Vec<Option<f64>>> = (0..hulls.len())
+        .map(|i| {
+            (0..hulls.len())
+                .map(|j| (j > i).then(|| cost(&hulls[i], &hulls[j])).flatten())
+                .collect()
+        })
+        .collect();
+    loop {
+        let mut best: Option<(usize, usize, f64)> = None;
+        for (i, row) in costs.iter().enumerate() {
+            for (j, c) in row.iter().enumerate().skip(i + 1) {
+                if let Some(c) = *c {
+                    if c <= tolerance && best.is_none_or(|b| c < b.2) {
+                        best = Some((i, j, c));
+                    }
+                }
+            }
+        }
+        let Some((i, j, _)) = best else {
+            return hulls;
+        };
+        let Some((_, union)) = union_cost(&hulls[i], &hulls[j], eps) else {
+            return hulls;
+        };
+        hulls[i] = union;
+        hulls.remove(j);
+        costs.remove(j);
+        for row in &mut costs {
+            row.remove(j);
+        }
+        for k in 0..hulls.len() {
+            if k != i {
+                let c = cost(&hulls[i.min(k)], &hulls[i.max(k)]);
+                costs[i.min(k)][i.max(k)] = c;
+            }
+        }
+    }
 }
 
 fn parry_mesh(m: &TriMesh) -> Result<parry3d_f64::shape::TriMesh, DecompositionError> {
@@ -246,4 +336,45 @@ pub fn decomposition_report(
         mesh_to_hull_mean_mm: mm,
         mesh_to_hull_max_mm: mx,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cuboid(lo: [f64; 3], hi: [f64; 3]) -> ConvexHull {
+        let corners: Vec<[f64; 3]> = (0..8)
+            .map(|k| std::array::from_fn(|a| if k >> a & 1 == 1 { hi[a] } else { lo[a] }))
+            .collect();
+        ConvexHull::try_from_points(&corners).unwrap()
+    }
+
+    #[test]
+    fn a_box_cut_in_pieces_merges_back_into_one_and_an_l_stays_two() {
+        // Eight octants of the unit cube: one hull again, of the cube's volume.
+        let octants: Vec<ConvexHull> = (0..8)
+            .map(|k| {
+                let lo: [f64; 3] =
+                    std::array::from_fn(|a| if k >> a & 1 == 1 { 0.0 } else { -0.5 });
+                cuboid(lo, lo.map(|x| x + 0.5))
+            })
+            .collect();
+        let merged = merge_hulls(octants.clone(), 0.01);
+        assert_eq!(merged.len(), 1);
+        assert!((merged[0].volume() - 1.0).abs() < 1e-9);
+        // Merging off: unchanged.
+        assert_eq!(merge_hulls(octants, 0.0).len(), 8);
+        // An L of two boxes: their hull adds a quarter of their volume, far above 1 %.
+        let l = vec![
+            cuboid([0.0, 0.0, 0.0], [2.0, 1.0, 1.0]),
+            cuboid([0.0, 1.0, 0.0], [1.0, 2.0, 1.0]),
+        ];
+        assert_eq!(merge_hulls(l, 0.01).len(), 2);
+        // Two boxes apart are not neighbours, even when their hull would be cheap.
+        let apart = vec![
+            cuboid([0.0, 0.0, 0.0], [1.0, 1.0, 1.0]),
+            cuboid([1.5, 0.0, 0.0], [2.5, 1.0, 1.0]),
+        ];
+        assert_eq!(merge_hulls(apart, 1.0).len(), 2);
+    }
 }

@@ -1,7 +1,9 @@
 //! Meshes generated from primitives that no built-in object resembles, for trying user
-//! objects (`palpate object generate torus|mug`) and for the tests of `--object-mesh`: a
-//! torus (a hole through the middle) and a mug (a cup with a handle: a cavity and a loop).
-//! Both are closed and outward-facing, in metres, z up.
+//! objects (`palpate object generate torus|mug`), for the tests of `--object-mesh` and for
+//! the stress sweep (`palpate stress`): a torus (a hole through the middle), a mug (a cup
+//! with a handle: a cavity and a loop), a box (a thin plate) and a star-shaped blob whose
+//! radius varies with the direction (dents, lumps, a waist). All are closed and
+//! outward-facing, in metres, z up.
 use super::mesh::TriMesh;
 use std::f64::consts::PI;
 
@@ -140,6 +142,94 @@ pub fn mug_mesh(radius: f64, height: f64, wall: f64, segments: usize) -> TriMesh
     m
 }
 
+/// The closed surface of the box `[−h, h]`, its longest side cut in `segments` (at least
+/// one) and the others in proportion.
+pub fn box_mesh(h: [f64; 3], segments: usize) -> TriMesh {
+    let longest = h.iter().copied().fold(0.0, f64::max);
+    let counts = h.map(|x| ((segments.max(1) as f64 * x / longest).ceil() as usize).max(1));
+    weld(TriMesh::box_grid(h, counts))
+}
+
+/// A closed star-shaped surface about the origin: the point in the unit direction `d` is at
+/// `radius(d)` (m; clamped to at least 1 % of its largest value, so the surface never passes
+/// through the origin). A cube's faces cut in `segments × segments` (at least 2) are pushed
+/// out onto it.
+pub fn star_mesh(radius: impl Fn([f64; 3]) -> f64, segments: usize) -> TriMesh {
+    let n = segments.max(2);
+    let mut m = weld(TriMesh::box_grid([1.0; 3], [n; 3]));
+    let radii: Vec<f64> = m
+        .vertices
+        .iter()
+        .map(|v| {
+            let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            radius(v.map(|x| x / l))
+        })
+        .collect();
+    let floor = 0.01 * radii.iter().copied().fold(0.0, f64::max);
+    for (v, r) in m.vertices.iter_mut().zip(radii) {
+        let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        *v = v.map(|x| x / l * r.max(floor));
+    }
+    outward(m)
+}
+
+/// One Gaussian lump (positive `amplitude`) or dent (negative) of a [`blob_mesh`]: the
+/// radius at direction `d` is scaled by `1 + amplitude · exp(−angle(d, centre)² / width²)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lump {
+    /// Unit direction of its centre.
+    pub centre: [f64; 3],
+    /// Relative change of the radius at the centre.
+    pub amplitude: f64,
+    /// Angular width (rad).
+    pub width: f64,
+}
+
+/// A sphere of radius `radius` with `lumps` on it ([`star_mesh`]).
+pub fn blob_mesh(radius: f64, lumps: &[Lump], segments: usize) -> TriMesh {
+    star_mesh(
+        |d| {
+            let scale: f64 = lumps
+                .iter()
+                .map(|l| {
+                    let c = d[0] * l.centre[0] + d[1] * l.centre[1] + d[2] * l.centre[2];
+                    let angle = c.clamp(-1.0, 1.0).acos();
+                    l.amplitude * (-(angle / l.width).powi(2)).exp()
+                })
+                .sum();
+            radius * (1.0 + scale)
+        },
+        segments,
+    )
+}
+
+/// A peanut along x: radius `radius · (a + (1 − a) d_x²)` in direction `d`, with the waist
+/// `a · radius` (concave for `a < 2/3`).
+pub fn peanut_mesh(radius: f64, waist: f64, segments: usize) -> TriMesh {
+    star_mesh(|d| radius * (waist + (1.0 - waist) * d[0] * d[0]), segments)
+}
+
+/// Merges the vertices `box_grid` repeats along the cube's edges (exactly equal
+/// coordinates), so that the surface is closed.
+fn weld(m: TriMesh) -> TriMesh {
+    let mut index = std::collections::HashMap::new();
+    let mut out = TriMesh::default();
+    let remap: Vec<u32> = m
+        .vertices
+        .iter()
+        .map(|v| {
+            let key = v.map(f64::to_bits);
+            *index.entry(key).or_insert_with(|| out.push_vertex(*v))
+        })
+        .collect();
+    out.faces = m
+        .faces
+        .iter()
+        .map(|f| f.map(|k| remap[k as usize]))
+        .collect();
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -171,5 +261,49 @@ mod tests {
         );
         let (lo, hi) = super::super::mesh_repair::mesh_aabb(&m);
         assert!(hi[0] > 0.04 + 0.03 && lo[0] < -0.039 && hi[2] <= 0.1 + 1e-12);
+    }
+
+    #[test]
+    fn boxes_blobs_and_peanuts_are_closed_with_the_expected_volumes() {
+        let plate = box_mesh([0.1, 0.075, 0.004], 20);
+        assert!(plate.is_closed());
+        let v = 8.0 * 0.1 * 0.075 * 0.004;
+        assert!((plate.signed_volume() - v).abs() < 1e-12 * v.max(1.0));
+        // A plain blob is a sphere (within the facets' chord error).
+        let ball = blob_mesh(0.05, &[], 24);
+        assert!(ball.is_closed());
+        let v = 4.0 / 3.0 * PI * 0.05f64.powi(3);
+        assert!(
+            (ball.signed_volume() - v).abs() / v < 0.01,
+            "{}",
+            ball.signed_volume()
+        );
+        // A dent takes volume away, a lump adds it.
+        let dent = Lump {
+            centre: [0.0, 0.0, 1.0],
+            amplitude: -0.4,
+            width: 0.5,
+        };
+        let dented = blob_mesh(0.05, &[dent], 24);
+        let lumped = blob_mesh(
+            0.05,
+            &[Lump {
+                amplitude: 0.4,
+                ..dent
+            }],
+            24,
+        );
+        assert!(dented.is_closed() && lumped.is_closed());
+        assert!(dented.signed_volume() < 0.97 * v && lumped.signed_volume() > 1.03 * v);
+        // The peanut's ends are at ± radius on x, its waist radius × waist on y at x = 0.
+        let p = peanut_mesh(0.06, 0.5, 24);
+        assert!(p.is_closed() && p.signed_volume() > 0.0);
+        let (lo, hi) = super::super::mesh_repair::mesh_aabb(&p);
+        assert!((hi[0] - 0.06).abs() < 1e-9 && (lo[0] + 0.06).abs() < 1e-9);
+        let waist = p
+            .vertices
+            .iter()
+            .any(|v| v[0].abs() < 1e-12 && v[2].abs() < 1e-12 && (v[1] - 0.03).abs() < 1e-12);
+        assert!(waist, "no vertex on the waist");
     }
 }
