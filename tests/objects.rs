@@ -437,6 +437,9 @@ fn a_mesh_exploration_that_would_start_inside_the_torus_starts_above_it() {
     .unwrap();
     let mut config = RunConfig::preset("exp1");
     config.object_mesh = Some(loaded.options);
+    // The fingers curled as the hand model's rest posture had them (0.3 rad): they hang
+    // lowest below the end-effector, into the torus (at the default 5° they clear it).
+    config.exp1.rest_flexion = 0.3;
     let req = RunRequest {
         scenario: Scenario::Exp1,
         seed: 1,

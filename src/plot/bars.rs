@@ -115,13 +115,13 @@ impl BarChart {
                     Rectangle::new([(x, y - 6), (x + 18, y + 6)], colour.filled())
                 });
         }
-        // Bands: a separator between them and the label over the middle.
+        // Bands: a separator between them and the label at the band's left end (the
+        // legend, upper right, covers the last band's middle).
         for (k, b) in self.bands.iter().enumerate() {
-            let mid = b.start as f64 + (b.len as f64 - 1.0) / 2.0;
             chart
                 .draw_series(std::iter::once(Text::new(
                     b.label.clone(),
-                    (mid - 0.3, y_max * 1.08),
+                    (b.start as f64 - 0.4, y_max * 1.08),
                     (FONT, style::LABEL_SIZE),
                 )))
                 .map_err(DrawError::from_err)?;
