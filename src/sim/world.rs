@@ -75,6 +75,8 @@ pub struct Sim {
     /// (3×nv each, row-major).
     jacp_buf: Vec<f64>,
     jacr_buf: Vec<f64>,
+    /// [`Sim::contact_census`] of the contacts the last [`Sim::read_skin`] read.
+    census: (usize, usize),
 }
 
 fn find(
@@ -215,6 +217,7 @@ impl Sim {
             mass_map,
             jacp_buf: vec![0.0; 3 * nv],
             jacr_buf: vec![0.0; 3 * nv],
+            census: (0, 0),
         })
     }
 
@@ -412,8 +415,14 @@ impl Sim {
     /// the skin's (one per link above [`SkinOptions::threshold`]): `(entries, links)`, the
     /// simulator's contact entries with a positive normal force (one per colliding geom
     /// pair and point: the authors' count) and the links with any positive force.
+    /// Counted from the contacts [`Sim::read_skin`] read last (the same solve), so the
+    /// run loop does not collect them twice a step.
     pub fn contact_census(&self) -> (usize, usize) {
-        let raw = self.raw_contacts();
+        self.census
+    }
+
+    /// [`Sim::contact_census`] of raw contacts.
+    fn census_of(raw: &[RawContact]) -> (usize, usize) {
         let touching = raw.iter().filter(|c| c.force > 0.0);
         let entries = touching.clone().count();
         let mut links: Vec<usize> = touching.map(|c| c.link).collect();
@@ -431,6 +440,7 @@ impl Sim {
     /// perfect skin or the Tekscan patches ([`SkinOptions::sensor`]).
     pub fn read_skin(&mut self) -> Vec<SkinContact> {
         let raw = self.raw_contacts();
+        self.census = Self::census_of(&raw);
         match self.skin.sensor {
             SensorKind::Perfect => merge_contacts(&raw, self.robot.links.len(), &self.skin),
             SensorKind::Tekscan => {
