@@ -46,6 +46,55 @@ fn contacts_file_gives_volume_epsilon_and_closure() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("note"));
 }
 
+/// `--convention simox` measures ε from the centroid of the hull's vertices: on the
+/// scripts' example grasp (not in force closure at μ 0.5) it is the numpy/scipy
+/// reference's 0.0710797 where the origin's ε is 0; volume and closure are unchanged.
+#[test]
+fn simox_convention_measures_epsilon_from_the_hull_centroid() {
+    let dir = tempfile::tempdir().unwrap();
+    let example =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/gws-conventions-example.json");
+    let file = example.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["metrics", "gws", "--contacts", file];
+        args.extend_from_slice(extra);
+        let out = palpate(dir.path(), &args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let origin = run(&[]);
+    let simox = run(&["--convention", "simox"]);
+    assert_eq!(origin["epsilon"], 0.0);
+    assert_eq!(origin["convention"], "ferrari-canny");
+    assert_eq!(simox["convention"], "simox");
+    assert!(
+        (simox["epsilon"].as_f64().unwrap() - 0.07107967193890757).abs() < 1e-9,
+        "{simox}"
+    );
+    assert_eq!(simox["volume"], origin["volume"]);
+    assert_eq!(simox["force_closure"], false);
+    let only = run(&["--convention", "simox", "--only", "epsilon"]);
+    assert_eq!(only["epsilon"], simox["epsilon"]);
+    assert!(only.get("volume").is_none());
+    let bad = palpate(
+        dir.path(),
+        &[
+            "metrics",
+            "gws",
+            "--contacts",
+            file,
+            "--convention",
+            "graspit",
+        ],
+    );
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("simox"));
+}
+
 #[test]
 fn a_logged_step_is_evaluated_about_the_objects_centre_of_mass() {
     let dir = tempfile::tempdir().unwrap();

@@ -10,7 +10,7 @@ use palpate::experiment::{
     ExperimentReport, GridRun, GroupRow, RunOutcome, SweepAxis,
 };
 use palpate::metrics::grasp::grasp_measurements;
-use palpate::metrics::gws::GwsOptions;
+use palpate::metrics::gws::{GwsConvention, GwsOptions};
 use palpate::plot::{
     build, link_contact_figure, load_runs, method_name, FigureKind, LinkContactGroup,
 };
@@ -80,6 +80,40 @@ pub struct ExperimentArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub gws: GwsTableArgs,
+}
+
+/// How Exp 4's tables measure the grasps (Table 4's GWS volume and ε). The runs do not
+/// depend on them: `--collect` with other values re-measures the logged grasps.
+#[derive(Debug, Clone, Args)]
+pub struct GwsTableArgs {
+    /// Where ε is measured from: `ferrari-canny` (the origin) or `simox` (the centroid of
+    /// the hull's vertices; with `--gws-mu 1.4` it brings the volumes and ε to the paper's
+    /// magnitudes, a calibration described in the book's grasp-metrics chapter).
+    #[arg(long, value_enum, default_value_t = super::metrics::ConventionArg::FerrariCanny)]
+    pub gws_convention: super::metrics::ConventionArg,
+    /// Friction coefficient μ of the GWS.
+    #[arg(long, default_value_t = palpate::metrics::gws::DEFAULT_MU)]
+    pub gws_mu: f64,
+    /// Edges of the GWS's linearised friction cones.
+    #[arg(long, default_value_t = palpate::metrics::gws::DEFAULT_EDGES)]
+    pub gws_edges: usize,
+}
+
+impl GwsTableArgs {
+    /// The GWS options (validated).
+    pub fn options(&self) -> Result<GwsOptions, CliError> {
+        let opts = GwsOptions {
+            mu: self.gws_mu,
+            edges: self.gws_edges,
+            torque_scale: None,
+            convention: self.gws_convention.into(),
+        };
+        opts.validate()
+            .map_err(|e| CliError(format!("--gws-*: {e}")))?;
+        Ok(opts)
+    }
 }
 
 fn write(path: &Path, text: &str) -> Result<(), CliError> {
@@ -197,6 +231,7 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
         return Err(CliError("--shards must be at least 1".into()));
     }
     let opts = options(&a.grid, a.jobs, shard, a.quiet)?;
+    let gws = a.gws.options()?;
     if !a.plan && a.grid.out_dir.is_none() {
         return Err(CliError("--out-dir DIR is required".into()));
     }
@@ -237,7 +272,7 @@ pub fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
     if let Some(s) = &opts.shard {
         return shard_summary(&opts, s, &report, wall);
     }
-    results(&opts, &report, wall)
+    results(&opts, &gws, &report, wall)
 }
 
 /// Runs that ran, runs whose log was up to date, and the failed ones (`label: reason`).
@@ -323,7 +358,12 @@ fn link_groups(rows: &[GroupRow]) -> Vec<LinkContactGroup> {
 }
 
 /// The tables, results files and figure of a whole grid.
-fn results(opts: &ExperimentOptions, report: &ExperimentReport, wall: f64) -> Result<(), CliError> {
+fn results(
+    opts: &ExperimentOptions,
+    gws: &GwsOptions,
+    report: &ExperimentReport,
+    wall: f64,
+) -> Result<(), CliError> {
     let scenario = opts.scenario;
     let (ran, skipped, mut failed) = tally(report);
     let dir = &opts.out_dir;
@@ -337,7 +377,7 @@ fn results(opts: &ExperimentOptions, report: &ExperimentReport, wall: f64) -> Re
             .map(|(r, _)| r)
             .collect();
         let measured = palpate::par::map_ordered(&ok, opts.jobs, |r| {
-            grasp_measurements(&r.log_path(dir), &GwsOptions::default())
+            grasp_measurements(&r.log_path(dir), gws)
         });
         let mut measurements = Vec::new();
         let mut points = Vec::new();
@@ -356,7 +396,16 @@ fn results(opts: &ExperimentOptions, report: &ExperimentReport, wall: f64) -> Re
         let rows = grasp_table_swept(&measurements, &points);
         (
             measurements_csv_swept(&measurements, &points),
-            grasp_markdown(scenario.name(), &rows),
+            format!(
+                "{}GWS: L1, μ {}, {} cone edges, ε {}.\n",
+                grasp_markdown(scenario.name(), &rows),
+                gws.mu,
+                gws.edges,
+                match gws.convention {
+                    GwsConvention::FerrariCanny => "from the origin (ferrari-canny)",
+                    GwsConvention::Simox => "from the centroid of the hull's vertices (simox)",
+                }
+            ),
             serde_json::to_value(&rows).expect("rows serialise"),
         )
     } else {
@@ -379,6 +428,13 @@ fn results(opts: &ExperimentOptions, report: &ExperimentReport, wall: f64) -> Re
         "failed": failed,
         "groups": groups,
     });
+    if grasping {
+        json["gws"] = serde_json::json!({
+            "convention": gws.convention.name(),
+            "mu": gws.mu,
+            "edges": gws.edges,
+        });
+    }
     // Which links touch, per group (every experiment: Exp 4's groups are per object,
     // controller and hand over all its grasps' steps).
     json["link_contact"] = serde_json::Value::Array(

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand, ValueEnum};
 use palpate::metrics::grasp::{grasp_measurements, gws_at};
 use palpate::metrics::gws::{
-    GraspContacts, GraspFile, GwsEpsilon, GwsError, GwsOptions, GwsResult,
+    GraspContacts, GraspFile, GwsConvention, GwsEpsilon, GwsError, GwsOptions, GwsResult,
 };
 
 use super::{print_line, CliError};
@@ -52,6 +52,30 @@ pub struct GwsArgs {
     /// largest centre-to-contact distance). Given here, it wins over the file's.
     #[arg(long)]
     torque_scale: Option<f64>,
+    /// Where ε is measured from: `ferrari-canny`, the origin (0 without force closure;
+    /// GraspIt!'s and Dex-Net's), or `simox`, the centroid of the hull's vertices (Simox
+    /// GraspStudio's; it needs the complete hull). Volume and force closure are the same
+    /// under both.
+    #[arg(long, value_enum, default_value_t = ConventionArg::FerrariCanny)]
+    convention: ConventionArg,
+}
+
+/// The values of `--convention` (and of `palpate experiment --gws-convention`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ConventionArg {
+    /// ε from the origin (Ferrari and Canny).
+    FerrariCanny,
+    /// ε from the centroid of the hull's vertices (Simox GraspStudio).
+    Simox,
+}
+
+impl From<ConventionArg> for GwsConvention {
+    fn from(c: ConventionArg) -> Self {
+        match c {
+            ConventionArg::FerrariCanny => GwsConvention::FerrariCanny,
+            ConventionArg::Simox => GwsConvention::Simox,
+        }
+    }
 }
 
 /// What `--only` restricts the output to.
@@ -73,6 +97,7 @@ pub fn metrics(cmd: MetricsCommand) -> Result<(), CliError> {
                 mu: a.mu,
                 edges: a.edges,
                 torque_scale: a.torque_scale,
+                convention: a.convention.into(),
             };
             if let Some(file) = a.contacts {
                 return contacts_file(&file, &opts, a.torque_scale, a.only);

@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::epsilon::{closest_facet, ClosestFacet};
-use super::hull::{scale_of, Hull, HullError, Point, Tolerances, DIM};
+use super::hull::{dot, scale_of, Hull, HullError, Point, Tolerances, DIM};
 
 /// Singular values of the centred wrench matrix below this fraction of the largest
 /// one count as zero in the rank check.
@@ -59,6 +59,10 @@ pub(crate) struct Measured {
     pub volume_skipped: f64,
     /// Facets of the final hull (complete when the volume was asked for).
     pub facets: usize,
+    /// When the volume was asked for: the distance from the centroid of the complete
+    /// hull's vertices to its nearest facet, and that facet's outward unit normal (see
+    /// [`centroid_offset`]).
+    pub centroid: Option<(f64, Point)>,
 }
 
 /// Why a wrench set has no measured hull.
@@ -123,7 +127,12 @@ pub(crate) fn measure(
         }
         let volume = if want_volume {
             match hull.complete() {
-                Ok(()) => Some((hull.volume(), joggle, hull.skipped() / scale)),
+                Ok(()) => Some((
+                    hull.volume(),
+                    joggle,
+                    hull.skipped() / scale,
+                    centroid_offset(&hull, points),
+                )),
                 Err(e) => {
                     last = Some(e);
                     continue;
@@ -142,6 +151,7 @@ pub(crate) fn measure(
             volume_joggle: volume.map(|v| v.1),
             volume_skipped: volume.map_or(0.0, |v| v.2),
             facets: hull.live_facets().count(),
+            centroid: volume.map(|v| v.3),
         });
     }
     Err(MeasureFailure::Hull(format!(
@@ -149,6 +159,44 @@ pub(crate) fn measure(
         last.map(|e| e.to_string()).unwrap_or_default(),
         JOGGLES[JOGGLES.len() - 1]
     )))
+}
+
+/// The smallest distance from `c̄`, the mean of the complete `hull`'s vertices, to the
+/// hyperplane of one of its facets, with that facet's outward unit normal `u`. Each
+/// facet's distance is measured as `h(u) − u·c̄` with `h(u) = max_i u·w_i` the exact
+/// support of `exact` (the points as given, when the hull was built on jogged copies):
+/// every candidate is the distance from `c̄` to a supporting hyperplane of the points, so
+/// the minimum is within the hull's coplanarity tolerance of the true distance from `c̄`
+/// to the boundary. The mean of a full-dimensional polytope's vertices is inside it, so
+/// the distance is positive. This is the ε of Simox GraspStudio
+/// (`GraspQualityMeasureWrenchSpace::minOffset`), see [`super::GwsConvention::Simox`].
+pub(crate) fn centroid_offset(hull: &Hull, exact: &[Point]) -> (f64, Point) {
+    let mut is_vertex = vec![false; exact.len()];
+    for id in hull.live_facets() {
+        for &v in &hull.facet(id).verts {
+            is_vertex[v as usize] = true;
+        }
+    }
+    let count = is_vertex.iter().filter(|&&v| v).count().max(1) as f64;
+    let mut centroid = [0.0; DIM];
+    for (p, _) in exact.iter().zip(&is_vertex).filter(|(_, &v)| v) {
+        for (c, x) in centroid.iter_mut().zip(p) {
+            *c += x / count;
+        }
+    }
+    let mut best = (f64::INFINITY, [0.0; DIM]);
+    for id in hull.live_facets() {
+        let u = hull.facet(id).normal;
+        let h = exact
+            .iter()
+            .map(|w| dot(&u, w))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let d = h - dot(&u, &centroid);
+        if d < best.0 {
+            best = (d, u);
+        }
+    }
+    best
 }
 
 /// `points` with every coordinate moved by a uniform amount in `[-size, size]`.

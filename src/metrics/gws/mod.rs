@@ -44,6 +44,10 @@
 //!   [`measure`]). Otherwise (the origin on the boundary or outside, to within 1e-10 ×
 //!   that coordinate) the grasp is not in force closure: ε = 0 and
 //!   `force_closure = false`; the volume is still reported.
+//! - **ε from the hull's centroid** ([`GwsConvention::Simox`], an option): Simox
+//!   GraspStudio measures ε from the mean `c̄` of the hull's vertices instead of the
+//!   origin: min over facets of `h(u) − u·c̄`, with `h` the exact support, positive for any
+//!   full-dimensional hull. `force_closure` is still the origin's.
 //!
 //! # Method
 //!
@@ -143,6 +147,8 @@ pub struct GwsOptions {
     /// contact positions. Default `None`: the largest distance from the centre to a
     /// contact. A `torque_scale` in a [`GraspContacts`] file overrides this one.
     pub torque_scale: Option<f64>,
+    /// Where ε is measured from. Default [`GwsConvention::FerrariCanny`] (the origin).
+    pub convention: GwsConvention,
 }
 
 impl Default for GwsOptions {
@@ -151,6 +157,56 @@ impl Default for GwsOptions {
             mu: DEFAULT_MU,
             edges: DEFAULT_EDGES,
             torque_scale: None,
+            convention: GwsConvention::default(),
+        }
+    }
+}
+
+/// Where the ε metric is measured from. The wrenches, the volume and
+/// [`GwsResult::force_closure`] (always the origin's) are the same under both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GwsConvention {
+    /// Ferrari and Canny's ε, as GraspIt! and Dex-Net report it: the distance from the
+    /// origin (the zero wrench) to the hull's boundary, 0 without force closure.
+    #[default]
+    FerrariCanny,
+    /// Simox GraspStudio's ε (`GraspQualityMeasureWrenchSpace`, not normalised): the
+    /// distance from the centroid of the hull's vertices to its nearest facet, positive
+    /// for every full-dimensional hull whether or not the grasp is in force closure. It
+    /// needs the complete hull, so it costs as much as the volume. With palpate's wrenches
+    /// it is the convention that brings Exp 4's ε to the paper's magnitudes (see the
+    /// grasp-metrics chapter of the book, "The paper's magnitudes").
+    Simox,
+}
+
+impl GwsConvention {
+    /// The name used in options files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::FerrariCanny => "ferrari-canny",
+            Self::Simox => "simox",
+        }
+    }
+}
+
+impl std::fmt::Display for GwsConvention {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for GwsConvention {
+    type Err = GwsError;
+
+    fn from_str(s: &str) -> Result<Self, GwsError> {
+        match s {
+            "ferrari-canny" => Ok(Self::FerrariCanny),
+            "simox" => Ok(Self::Simox),
+            other => Err(GwsError::InvalidOption {
+                name: "convention",
+                reason: format!("unknown convention `{other}` (ferrari-canny or simox)"),
+            }),
         }
     }
 }
@@ -209,8 +265,10 @@ pub struct GwsResult {
     /// 6-D volume of the convex hull of the primitive wrenches (0 when the hull
     /// does not span 6-D). Its unit depends on the torque scale.
     pub volume: f64,
-    /// Ferrari–Canny ε: distance from the origin to the nearest hull facet when the
-    /// grasp is in force closure, else 0.
+    /// ε. Under [`GwsConvention::FerrariCanny`]: the distance from the origin to the
+    /// nearest hull facet when the grasp is in force closure, else 0. Under
+    /// [`GwsConvention::Simox`]: the distance from the centroid of the hull's vertices to
+    /// its nearest facet (0 only for a degenerate grasp).
     pub epsilon: f64,
     /// Whether the origin is strictly inside the hull (the grasp resists every
     /// wrench direction).
@@ -224,10 +282,15 @@ pub struct GwsResult {
     /// Why the result is degenerate (too few contacts, hull not spanning 6-D), or
     /// `None` for a full-dimensional hull.
     pub note: Option<String>,
-    /// The unit facet normal `u*` whose exact support is ε (`epsilon = max_i u*·w_i`)
-    /// when the grasp is in force closure, else `None`.
+    /// The unit facet normal `u*` of ε: under [`GwsConvention::FerrariCanny`] its exact
+    /// support is ε (`epsilon = max_i u*·w_i`) when the grasp is in force closure, else
+    /// `None`; under [`GwsConvention::Simox`], `epsilon = max_i u*·w_i − u*·c̄` with `c̄`
+    /// the centroid of the hull's vertices.
     #[serde(default)]
     pub epsilon_direction: Option<[f64; 6]>,
+    /// The convention ε was measured under.
+    #[serde(default)]
+    pub convention: GwsConvention,
 }
 
 /// The ε metric of one grasp without the volume ([`Quantities::EpsilonOnly`]): the
@@ -249,6 +312,9 @@ pub struct GwsEpsilon {
     /// See [`GwsResult::epsilon_direction`].
     #[serde(default)]
     pub epsilon_direction: Option<[f64; 6]>,
+    /// See [`GwsResult::convention`].
+    #[serde(default)]
+    pub convention: GwsConvention,
 }
 
 impl GwsEpsilon {
@@ -263,6 +329,7 @@ impl GwsEpsilon {
             torque_scale: self.torque_scale,
             note: self.note,
             epsilon_direction: self.epsilon_direction,
+            convention: self.convention,
         }
     }
 }
@@ -345,7 +412,13 @@ pub fn grasp_wrench_space(
 ) -> Result<GwsResult, GwsError> {
     let (wrenches, rho) =
         wrenches_with_tangents(contacts, center, opts, |_, n| wrenches::tangent_basis(n))?;
-    let (eps, volume) = result_from_wrenches(&wrenches, contacts.len(), rho, Quantities::All)?;
+    let (eps, volume) = result_from_wrenches(
+        &wrenches,
+        contacts.len(),
+        rho,
+        opts.convention,
+        Quantities::All,
+    )?;
     Ok(eps.with_volume(volume.unwrap_or(0.0)))
 }
 
@@ -359,7 +432,14 @@ pub fn grasp_epsilon(
 ) -> Result<GwsEpsilon, GwsError> {
     let (wrenches, rho) =
         wrenches_with_tangents(contacts, center, opts, |_, n| wrenches::tangent_basis(n))?;
-    result_from_wrenches(&wrenches, contacts.len(), rho, Quantities::EpsilonOnly).map(|r| r.0)
+    result_from_wrenches(
+        &wrenches,
+        contacts.len(),
+        rho,
+        opts.convention,
+        Quantities::EpsilonOnly,
+    )
+    .map(|r| r.0)
 }
 
 /// The figures of the primitive wrenches of `contacts` contacts: the ε result, and the
@@ -368,6 +448,7 @@ fn result_from_wrenches(
     wrenches: &[[f64; 6]],
     contacts: usize,
     torque_scale: f64,
+    convention: GwsConvention,
     quantities: Quantities,
 ) -> Result<(GwsEpsilon, Option<f64>), GwsError> {
     let mut result = GwsEpsilon {
@@ -378,6 +459,7 @@ fn result_from_wrenches(
         torque_scale,
         note: None,
         epsilon_direction: None,
+        convention,
     };
     let no_volume = match quantities {
         Quantities::All => Some(0.0),
@@ -389,14 +471,35 @@ fn result_from_wrenches(
         ));
         return Ok((result, no_volume));
     }
-    match measure(wrenches, quantities) {
+    // The centroid of the hull's vertices needs the complete hull.
+    let hull_quantities = match convention {
+        GwsConvention::FerrariCanny => quantities,
+        GwsConvention::Simox => Quantities::All,
+    };
+    match measure(wrenches, hull_quantities) {
         Ok(m) => {
-            if m.closest.lower > CLOSURE_RTOL * m.scale {
-                result.epsilon = m.closest.support;
-                result.force_closure = true;
-                result.epsilon_direction = Some(m.closest.direction);
+            result.force_closure = m.closest.lower > CLOSURE_RTOL * m.scale;
+            match (convention, m.centroid) {
+                (GwsConvention::FerrariCanny, _) if result.force_closure => {
+                    result.epsilon = m.closest.support;
+                    result.epsilon_direction = Some(m.closest.direction);
+                }
+                (GwsConvention::FerrariCanny, _) => {}
+                (GwsConvention::Simox, Some((eps, u))) => {
+                    result.epsilon = eps;
+                    result.epsilon_direction = Some(u);
+                }
+                (GwsConvention::Simox, None) => {
+                    return Err(GwsError::Hull(
+                        "the complete hull the simox convention needs was not built".into(),
+                    ))
+                }
             }
-            Ok((result, m.volume))
+            let volume = match quantities {
+                Quantities::All => m.volume,
+                Quantities::EpsilonOnly => None,
+            };
+            Ok((result, volume))
         }
         Err(MeasureFailure::Degenerate(why)) => {
             result.note = Some(why);
@@ -926,8 +1029,14 @@ mod tests {
                 (rot * t1, rot * t2)
             })
             .expect("ok");
-            let (rotated, volume) =
-                result_from_wrenches(&wrenches, moved.len(), rho, Quantities::All).expect("ok");
+            let (rotated, volume) = result_from_wrenches(
+                &wrenches,
+                moved.len(),
+                rho,
+                GwsConvention::FerrariCanny,
+                Quantities::All,
+            )
+            .expect("ok");
             let rotated = rotated.with_volume(volume.expect("asked for"));
             assert!(
                 close(rotated.volume, base.volume, 1e-9),
@@ -1589,5 +1698,189 @@ mod tests {
         }
         let back: GwsResult = serde_json::from_value(value).expect("deserialise");
         assert_eq!(back, r);
+    }
+
+    // ------------------------------------------- ε from the hull's centroid (Simox)
+
+    fn simox() -> GwsOptions {
+        GwsOptions {
+            convention: GwsConvention::Simox,
+            ..GwsOptions::default()
+        }
+    }
+
+    /// The centroid distance of a point set's hull, from [`measure`].
+    fn centroid_epsilon(points: &[[f64; 6]]) -> f64 {
+        measure(points, Quantities::All)
+            .expect("hull")
+            .centroid
+            .expect("complete hull")
+            .0
+    }
+
+    /// A hypercube of side 2 is at distance 1 from its centre wherever it sits, the
+    /// origin inside or not; the cross-polytope (±e_i) at 1/√6.
+    #[test]
+    fn simox_epsilon_of_known_polytopes() {
+        for (lo, hi) in [(-1.0, 1.0), (2.0, 4.0), (-7.5, -5.5)] {
+            let e = centroid_epsilon(&hypercube(lo, hi));
+            assert!(close(e, 1.0, 1e-12), "[{lo}, {hi}]^6: {e}");
+        }
+        let mut cross: Vec<[f64; 6]> = Vec::new();
+        for i in 0..6 {
+            for sign in [1.0, -1.0] {
+                let mut p = [3.0, -1.0, 0.5, 0.0, 2.0, 1.0];
+                p[i] += sign;
+                cross.push(p);
+            }
+        }
+        let e = centroid_epsilon(&cross);
+        assert!(close(e, 1.0 / 6f64.sqrt(), 1e-12), "{e}");
+    }
+
+    /// Golden values from the independent numpy/scipy (Qhull) reference
+    /// `scripts/gws-conventions.py` (its `TEST_GRASP`, four contacts on a 3 cm cylinder,
+    /// not in force closure at μ = 0.5): ε from the hull's centroid 0.0710797 at μ 0.5
+    /// and 0.2166041 at μ 1.4; the volume and force closure do not depend on the
+    /// convention. The cube-face grasp is symmetric about the origin, so both
+    /// conventions give 1/√6 there.
+    #[test]
+    fn simox_epsilon_matches_the_scipy_reference() {
+        let grasp = GraspContacts::from_json_str(include_str!(
+            "../../../scripts/gws-conventions-example.json"
+        ))
+        .expect("example parses");
+        for (mu, want_eps, want_fc) in [
+            (0.5, 0.07107967193890757, false),
+            (1.4, 0.21660411259397028, true),
+        ] {
+            let fc = grasp
+                .evaluate(&GwsOptions {
+                    mu,
+                    ..GwsOptions::default()
+                })
+                .expect("ok");
+            let sx = grasp.evaluate(&GwsOptions { mu, ..simox() }).expect("ok");
+            assert!(close(sx.epsilon, want_eps, 1e-9), "μ {mu}: {}", sx.epsilon);
+            assert_eq!((sx.force_closure, fc.force_closure), (want_fc, want_fc));
+            assert_eq!(sx.volume, fc.volume);
+            assert_eq!(sx.convention, GwsConvention::Simox);
+            assert_eq!(fc.convention, GwsConvention::FerrariCanny);
+            // ε-only gives the same ε under both conventions, without the volume.
+            let only = grasp
+                .evaluate_epsilon(&GwsOptions { mu, ..simox() })
+                .expect("ok");
+            assert_eq!(only.epsilon, sx.epsilon);
+            // The reported direction is a facet normal whose support, less its value
+            // at the centroid, is ε; the centroid is not the origin here.
+            let u = sx.epsilon_direction.expect("direction");
+            assert!(close(dot6(&u, &u), 1.0, 1e-12));
+        }
+        let cube = cube_face_grasp();
+        let a = grasp_wrench_space(&cube, [0.0; 3], &GwsOptions::default()).expect("ok");
+        let b = grasp_wrench_space(&cube, [0.0; 3], &simox()).expect("ok");
+        assert!(close(a.epsilon, 1.0 / 6f64.sqrt(), 1e-9), "{}", a.epsilon);
+        assert!(
+            close(b.epsilon, a.epsilon, 1e-9),
+            "{} {}",
+            b.epsilon,
+            a.epsilon
+        );
+    }
+
+    /// Moving every wrench by the same vector moves the centroid with it: the Simox ε
+    /// does not change, while the origin's ε does. Brute force on small grasps: the
+    /// centroid of the points on a supporting hyperplane through six of them, and the
+    /// smallest distance from it to such a hyperplane.
+    #[test]
+    fn simox_epsilon_is_translation_invariant_and_matches_brute_force() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let opts = GwsOptions {
+            mu: 0.65,
+            edges: 4,
+            ..GwsOptions::default()
+        };
+        for _ in 0..4 {
+            let contacts = random_grasp(&mut rng, 4, [0.0; 3]);
+            let w = primitive_wrenches(&contacts, [0.0; 3], &opts).expect("ok");
+            let e = centroid_epsilon(&w);
+            let shift = random_unit6(&mut rng).map(|x| 0.7 * x);
+            let moved: Vec<[f64; 6]> = w
+                .iter()
+                .map(|p| std::array::from_fn(|i| p[i] + shift[i]))
+                .collect();
+            let e_moved = centroid_epsilon(&moved);
+            assert!(close(e, e_moved, 1e-9), "{e} vs {e_moved}");
+
+            // Brute force over every 6-subset: its hyperplane through the six points
+            // (normal from a 6×6 solve of u·(p_k − p_0) = 0 with u_j = 1 for a pivot).
+            let mut planes: Vec<([f64; 6], f64)> = Vec::new();
+            let mut on_facet = vec![false; w.len()];
+            let mut idx = [0, 1, 2, 3, 4, 5];
+            loop {
+                let p0 = w[idx[0]];
+                let d: Vec<[f64; 6]> = idx[1..]
+                    .iter()
+                    .map(|&k| std::array::from_fn(|i| w[k][i] - p0[i]))
+                    .collect();
+                // A zero sixth row makes the SVD square: the right singular vector of
+                // the zero singular value spans the null space of the five differences.
+                let m = nalgebra::Matrix6::from_fn(|r, c| if r < 5 { d[r][c] } else { 0.0 });
+                let svd = m.svd(false, true);
+                let vt = svd.v_t.expect("v_t");
+                let mut order: Vec<usize> = (0..6).collect();
+                let sv = svd.singular_values;
+                order.sort_by(|&a, &b| sv[a].total_cmp(&sv[b]));
+                if sv[order[1]] > 1e-9 * sv[order[5]] {
+                    let u: [f64; 6] = std::array::from_fn(|i| vt[(order[0], i)]);
+                    let b = dot6(&u, &p0);
+                    let dots: Vec<f64> = w.iter().map(|p| dot6(&u, p) - b).collect();
+                    let scale = 1e-9;
+                    let sign = if dots.iter().all(|&x| x <= scale) {
+                        Some(1.0)
+                    } else if dots.iter().all(|&x| x >= -scale) {
+                        Some(-1.0)
+                    } else {
+                        None
+                    };
+                    if let Some(sg) = sign {
+                        planes.push((u.map(|x| sg * x), sg * b));
+                        for (k, x) in dots.iter().enumerate() {
+                            if x.abs() <= scale {
+                                on_facet[k] = true;
+                            }
+                        }
+                    }
+                }
+                if !next_combination(&mut idx, w.len()) {
+                    break;
+                }
+            }
+            let n = on_facet.iter().filter(|&&v| v).count() as f64;
+            let mut c = [0.0; 6];
+            for (p, _) in w.iter().zip(&on_facet).filter(|(_, &v)| v) {
+                for i in 0..6 {
+                    c[i] += p[i] / n;
+                }
+            }
+            let brute = planes
+                .iter()
+                .map(|(u, b)| b - dot6(u, &c))
+                .fold(f64::INFINITY, f64::min);
+            assert!(close(e, brute, 1e-7), "{e} vs brute force {brute}");
+        }
+    }
+
+    #[test]
+    fn convention_names_round_trip() {
+        for c in [GwsConvention::FerrariCanny, GwsConvention::Simox] {
+            assert_eq!(c.name().parse::<GwsConvention>().expect("parses"), c);
+            let json = serde_json::to_string(&c).expect("serialise");
+            assert_eq!(json, format!("\"{}\"", c.name()));
+        }
+        let err = "graspit".parse::<GwsConvention>().expect_err("unknown");
+        assert!(err.to_string().contains("ferrari-canny or simox"), "{err}");
+        let opts: GwsOptions = serde_json::from_str(r#"{"convention": "simox"}"#).expect("ok");
+        assert_eq!(opts, simox());
     }
 }
