@@ -2,10 +2,12 @@
 //! WebSocket server (subprotocol `foxglove.sdk.v1`).
 //!
 //! The live channels are the log's channels. A [`LogWriter`](crate::log::LogWriter) given a
-//! [`LiveTap`] (through [`WriterOptions::live`](crate::log::WriterOptions::live)) advertises
-//! every channel it writes, with the same topic, schema and encoding, and hands the server
-//! the very bytes it writes to the file, on its own thread: the file and the server are two
-//! sinks of one encoder. Messages carry their simulation time as log time.
+//! [`LiveTap`] (as a [`Tee`](crate::log::Tee), through
+//! [`WriterOptions::live`](crate::log::WriterOptions::live)) advertises every channel it
+//! writes, with the same topic, schema and encoding, and hands the server the very bytes it
+//! writes to the file, on its own thread: the file and the server are two sinks of one
+//! encoder. The log defines the tee and the live server implements it, so the log does not
+//! depend on this module. Messages carry their simulation time as log time.
 //!
 //! Nothing live can slow the control loop or change the log: the server queues messages per
 //! client and drops the oldest when a client is slow or stuck ([`LiveOptions::backlog`]); an

@@ -11,10 +11,10 @@ use foxglove::{Context, PartialMetadata, RawChannel, Schema};
 
 use super::error::LiveError;
 use super::options::LiveOptions;
-use crate::log::topic;
+use crate::log::{topic, Tee, TeeError, TeeSink, TeeSource};
 
-/// A handle on a live server that log writers publish through (see
-/// [`crate::log::WriterOptions::live`]). Cheap to clone; two taps are equal when they feed
+/// A handle on a live server that log writers publish through (as a [`Tee`], see
+/// [`LiveTap::tee`] and [`crate::log::WriterOptions::live`]). Cheap to clone; two taps are equal when they feed
 /// the same server.
 #[derive(Clone)]
 pub struct LiveTap {
@@ -37,6 +37,13 @@ impl PartialEq for LiveTap {
 }
 
 impl LiveTap {
+    /// This tap as the second sink of a log writer
+    /// ([`WriterOptions::live`](crate::log::WriterOptions::live)); tees of the same server
+    /// compare equal.
+    pub fn tee(&self) -> Tee {
+        Tee::new(self.clone())
+    }
+
     /// A publisher for one log writer's channels.
     pub fn publisher(&self) -> LivePublisher {
         LivePublisher {
@@ -69,6 +76,16 @@ impl LiveTap {
             }
             std::thread::sleep(Duration::from_millis(10));
         }
+    }
+}
+
+impl TeeSource for LiveTap {
+    fn sink(&self) -> Box<dyn TeeSink> {
+        Box::new(self.publisher())
+    }
+
+    fn identity(&self) -> usize {
+        Arc::as_ptr(&self.ctx) as usize
     }
 }
 
@@ -226,6 +243,33 @@ impl LivePublisher {
     /// What was published so far.
     pub fn counters(&self) -> LiveCounters {
         self.counters
+    }
+}
+
+impl TeeSink for LivePublisher {
+    fn add_channel(
+        &mut self,
+        id: u16,
+        topic: &str,
+        message_encoding: &str,
+        schema_name: &str,
+        schema_encoding: &str,
+        schema: &[u8],
+    ) -> Result<(), TeeError> {
+        LivePublisher::add_channel(
+            self,
+            id,
+            topic,
+            message_encoding,
+            schema_name,
+            schema_encoding,
+            schema,
+        )
+        .map_err(TeeError::from)
+    }
+
+    fn publish(&mut self, id: u16, log_time: u64, data: &[u8]) {
+        LivePublisher::publish(self, id, log_time, data)
     }
 }
 

@@ -53,9 +53,10 @@ pub enum LogError {
         /// What was being written (`a step`, `the footer`, ...).
         what: &'static str,
     },
-    /// A channel could not be advertised on the live server.
+    /// A channel could not be advertised on the second sink of the writer (the live server,
+    /// see [`Tee`](super::Tee)); its own message.
     #[error(transparent)]
-    Live(#[from] crate::live::LiveError),
+    Tee(super::tee::TeeError),
     /// A record could not be encoded as JSON.
     #[error("cannot encode a message for channel {channel}: {source}")]
     Encode {

@@ -20,6 +20,8 @@
 //! - [`reader`] holds [`LogReader`], [`read_all_steps`], [`read_all`], streaming and tolerant
 //!   of truncated files;
 //! - [`error`] holds [`LogError`];
+//! - [`step_row`] holds [`StepRow`], the per-step statistics written on [`topic::STATS`];
+//! - [`tee`] holds [`Tee`], the second sink a writer feeds (the live server implements it);
 //! - [`topic`] names the channels and schemas;
 //! - [`schema`] builds the JSON Schemas of the JSON records;
 //! - [`proto`] holds the protobuf messages of the binary channels and their descriptor;
@@ -36,6 +38,8 @@ pub mod proto;
 mod proto_inputs;
 pub mod reader;
 pub mod schema;
+pub mod step_row;
+pub mod tee;
 pub mod topic;
 pub mod writer;
 
@@ -50,4 +54,6 @@ pub use proto::StepView;
 pub use reader::{
     read_all, read_all_steps, ChunkGap, LogContents, LogReader, LogRecord, ReaderOptions,
 };
+pub use step_row::StepRow;
+pub use tee::{Tee, TeeError, TeeSink, TeeSource};
 pub use writer::{Discard, ExtraChannel, LogSink, LogStats, LogWriter, WriterOptions};

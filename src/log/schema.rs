@@ -111,7 +111,7 @@ pub fn run_footer() -> Value {
     ))
 }
 
-/// Schema of [`crate::metrics::StepRow`] on [`super::topic::STATS`].
+/// Schema of [`super::StepRow`] on [`super::topic::STATS`].
 pub fn step_stats() -> Value {
     root(object(
         "palpate.StepStats",
@@ -174,7 +174,7 @@ mod tests {
         })
         .unwrap();
         assert_eq!(keys(&f), schema_keys(&run_footer()));
-        let stats = serde_json::to_value(crate::metrics::StepRow::of(&step)).unwrap();
+        let stats = serde_json::to_value(crate::log::StepRow::of(&step)).unwrap();
         assert_eq!(keys(&stats), schema_keys(&step_stats()));
     }
 }

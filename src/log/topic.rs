@@ -11,7 +11,7 @@ pub const DYNAMICS: &str = "/palpate/dynamics";
 pub const FOOTER: &str = "/palpate/footer";
 /// One [`ReplayFrame`](super::ReplayFrame) per step of a replay log (`palpate replay --out`).
 pub const REPLAY: &str = "/palpate/replay";
-/// One [`StepRow`](crate::metrics::StepRow) per control step: the contact count and forces
+/// One [`StepRow`](super::StepRow) per control step: the contact count and forces
 /// as plottable fields (Foxglove's Plot panel: `/palpate/stats.contacts`, `.max_force`).
 pub const STATS: &str = "/palpate/stats";
 /// `foxglove.Log`: phase changes, simulator warnings and errors of a run, as they happen.

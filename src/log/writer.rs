@@ -29,9 +29,9 @@ use super::frame::{
 };
 use super::proto;
 use super::schema;
+use super::step_row::StepRow;
+use super::tee::{Tee, TeeSink};
 use super::topic;
-use crate::live::{LivePublisher, LiveTap};
-use crate::metrics::StepRow;
 
 /// Options of [`LogWriter`]. The defaults suit a 1 kHz simulation.
 #[derive(Debug, Clone, PartialEq)]
@@ -63,10 +63,11 @@ pub struct WriterOptions {
     /// caller waits. 0: no thread, everything happens in the caller's thread. A killed
     /// process loses the queued messages along with the open chunk.
     pub queue_len: usize,
-    /// A live server to stream the log to while it is written (see [`crate::live`]): every
+    /// A live server to stream the log to while it is written (see [`crate::live`], whose
+    /// [`LiveTap::tee`](crate::live::LiveTap::tee) makes one; any [`Tee`] will do): every
     /// channel is advertised there too, and every message written to the file is published
     /// with the same bytes, on the writer's thread. Default: none.
-    pub live: Option<LiveTap>,
+    pub live: Option<Tee>,
     /// Channels of the caller's own, JSON-encoded (the robot bridge's raw sensor messages),
     /// written with [`LogWriter::write_extra`] by their index here. Default: none.
     pub extra_channels: Vec<ExtraChannel>,
@@ -171,7 +172,7 @@ struct Sink<W: Write + Seek> {
     mcap: mcap::Writer<W>,
     chunk_size: u64,
     chunk_bytes: u64,
-    live: Option<LivePublisher>,
+    live: Option<Box<dyn TeeSink>>,
 }
 
 /// Bytes a message record adds to a chunk besides its payload: opcode, length, channel id,
@@ -620,7 +621,7 @@ impl<W: Write + Seek + Send + 'static> LogWriter<W> {
             mcap,
             chunk_size: opts.chunk_size.max(1),
             chunk_bytes: 0,
-            live: opts.live.as_ref().map(LiveTap::publisher),
+            live: opts.live.as_ref().map(Tee::sink),
         };
         let ch = register_channels(&mut sink)?;
         let extra = opts
@@ -992,7 +993,8 @@ fn add_channel<W: Write + Seek>(
             schema_name,
             topic::JSON_SCHEMA,
             &data,
-        )?;
+        )
+        .map_err(LogError::Tee)?;
     }
     Ok(Chan { id, seq: 0 })
 }
@@ -1021,7 +1023,8 @@ fn register_channels<W: Write + Seek>(sink: &mut Sink<W>) -> LogResult<Channels>
             .add_channel(schema_id, channel, encoding, &BTreeMap::new())
             .map_err(|e| mcap_error(&sink.path, e))?;
         if let Some(live) = &mut sink.live {
-            live.add_channel(id, channel, encoding, &schema_name, schema_encoding, &data)?;
+            live.add_channel(id, channel, encoding, &schema_name, schema_encoding, &data)
+                .map_err(LogError::Tee)?;
         }
         Ok(Chan { id, seq: 0 })
     };

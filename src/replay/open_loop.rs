@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::{ReplayContext, ReplayError, TorqueDiff};
-use crate::live::Pacer;
+use crate::live::{LiveTap, Pacer};
 use crate::log::{
     Discard, LogError, LogReader, LogSink, LogWriter, ReplayFrame, RunFooter, StepFrame,
     StepInputs, WriterOptions,
@@ -161,7 +161,7 @@ pub fn replay<R: Read>(
     let mut header = ctx.header.clone();
     header.options_toml = ctx.config.to_toml();
     let writer_opts = WriterOptions {
-        live: opts.watch.live.clone(),
+        live: opts.watch.live.as_ref().map(LiveTap::tee),
         ..WriterOptions::default()
     };
     let scene = ctx.sim.scene_bodies();

@@ -8,6 +8,7 @@ use std::time::Instant;
 use super::hardware::{Hardware, SensorFrame, Skin};
 use super::tactile::contacts_from_taxels;
 use super::{Robot, RobotError};
+use crate::live::LiveTap;
 use crate::log::foxglove::LogLevel;
 use crate::log::{ExtraChannel, LogWriter, RunFooter, RunHeader, StepFrame, WriterOptions};
 use crate::metrics::{Summary, SummaryBuilder};
@@ -179,7 +180,7 @@ pub fn run_robot(
         &kin.scene_bodies(),
         WriterOptions {
             compression_level: req.config.log.compression_level,
-            live: watch.live.clone(),
+            live: watch.live.as_ref().map(LiveTap::tee),
             extra_channels: extra,
             ..WriterOptions::default()
         },

@@ -763,7 +763,7 @@ pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunErro
         &sim.scene_bodies(),
         WriterOptions {
             compression_level: req.config.log.compression_level,
-            live: watch.live.clone(),
+            live: watch.live.as_ref().map(LiveTap::tee),
             ..WriterOptions::default()
         },
     )?;
