@@ -10,6 +10,8 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+pub use crate::metrics::gws::random::{random_grasps, random_unit};
+
 use crate::control::{ArmTask, Contact, ControlInput, Controller, Structure};
 use crate::model::{HandKind, LinkPart};
 use crate::scenario::{exp1, RunConfig};
@@ -364,50 +366,6 @@ pub fn cylinder_grasp(contacts: usize) -> Vec<crate::metrics::gws::GraspContact>
                 position: [0.03 * c, 0.03 * s, z],
                 normal: [-c, -s, 0.0],
             }
-        })
-        .collect()
-}
-
-/// A random unit vector, uniform on the sphere (rejection sampling in the unit ball, away
-/// from its centre): the grasp generator of the GWS benchmark and tests.
-pub fn random_unit(rng: &mut impl Rng) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
-        );
-        let n = v.norm();
-        if n > 0.1 && n <= 1.0 {
-            return v / n;
-        }
-    }
-}
-
-/// `count` random grasps of `contacts` contacts each (seeded): contacts uniform on a
-/// sphere of radius 5 cm about the origin, normals towards the centre tilted by a random
-/// vector of length 0.4. The batch of the GWS benchmark.
-pub fn random_grasps(
-    count: usize,
-    contacts: usize,
-    seed: u64,
-) -> Vec<crate::metrics::gws::GraspContacts> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut unit = move || random_unit(&mut rng);
-    (0..count)
-        .map(|_| crate::metrics::gws::GraspContacts {
-            center: [0.0; 3],
-            torque_scale: None,
-            contacts: (0..contacts)
-                .map(|_| {
-                    let d = unit();
-                    let n = -d + unit() * 0.4;
-                    crate::metrics::gws::GraspContact {
-                        position: (d * 0.05).into(),
-                        normal: n.into(),
-                    }
-                })
-                .collect(),
         })
         .collect()
 }

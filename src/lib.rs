@@ -26,6 +26,7 @@ pub mod bag;
 pub mod bench;
 pub mod control;
 pub mod dataset;
+pub mod error_chain;
 pub mod experiment;
 pub mod live;
 pub mod log;

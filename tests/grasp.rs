@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use palpate::experiment::grasp::{grasp_measurements, GraspMeasurement};
 use palpate::experiment::{grasp_table, grid};
 use palpate::log::{read_all, StepFrame};
-use palpate::metrics::grasp::{grasp_measurements, GraspMeasurement};
 use palpate::metrics::gws::GwsOptions;
 use palpate::model::{robot_spec, HandKind, LinkPart, RobotSpec};
 use palpate::replay::{self, ReplayOptions};

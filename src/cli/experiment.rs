@@ -4,12 +4,12 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use palpate::experiment::grasp::grasp_measurements;
 use palpate::experiment::{
     collect_experiment, default_duration, default_seeds, grasp_markdown, grasp_table_swept,
     measurements_csv_swept, point_map, run_experiment, to_csv, to_markdown, ExperimentOptions,
     ExperimentReport, GridRun, GroupRow, RunOutcome, SweepAxis,
 };
-use palpate::metrics::grasp::grasp_measurements;
 use palpate::metrics::gws::{GwsConvention, GwsOptions};
 use palpate::plot::{
     build, link_contact_figure, load_runs, method_name, FigureKind, LinkContactGroup,

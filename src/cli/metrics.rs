@@ -4,7 +4,8 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand, ValueEnum};
-use palpate::metrics::grasp::{grasp_measurements, gws_at};
+use palpate::experiment::grasp::grasp_measurements;
+use palpate::metrics::grasp::gws_at;
 use palpate::metrics::gws::{
     GraspContacts, GraspFile, GwsConvention, GwsEpsilon, GwsError, GwsOptions, GwsResult,
 };
@@ -151,7 +152,7 @@ fn contacts_file(
         CliError(format!(
             "{}: {}",
             file.display(),
-            palpate::scenario::error_chain(&e)
+            palpate::error_chain::error_chain(&e)
         ))
     })?;
     if torque_scale.is_some() {
@@ -172,7 +173,7 @@ fn contacts_file(
             CliError(format!(
                 "{}: {which}{}",
                 file.display(),
-                palpate::scenario::error_chain(&e)
+                palpate::error_chain::error_chain(&e)
             ))
         })?;
         if let Some(note) = value.note() {

@@ -33,7 +33,7 @@ pub struct CliError(pub String);
 impl CliError {
     /// From any error, with its chain of causes joined.
     pub fn from_err(e: &dyn std::error::Error) -> Self {
-        CliError(palpate::scenario::error_chain(e))
+        CliError(palpate::error_chain::error_chain(e))
     }
 }
 

@@ -300,7 +300,7 @@ pub fn index_file(path: &Path, rel: &str) -> DatasetResult<CatalogRow> {
     let mut reader = match LogReader::open(path) {
         Ok(r) => r,
         Err(e) => {
-            row.reason = format!("unreadable: {}", crate::scenario::error_chain(&e));
+            row.reason = format!("unreadable: {}", crate::error_chain::error_chain(&e));
             return Ok(row);
         }
     };
@@ -804,7 +804,7 @@ pub fn export(
         let (table, _, _) = match StepTable::from_log(&log) {
             Ok(t) => t,
             Err(e) => {
-                skipped.push((r.path.clone(), crate::scenario::error_chain(&e)));
+                skipped.push((r.path.clone(), crate::error_chain::error_chain(&e)));
                 continue;
             }
         };

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
-use crate::metrics::grasp::GraspMeasurement;
+use super::grasp::GraspMeasurement;
 use crate::metrics::Running;
 
 /// Mean and population standard deviation of a sample.

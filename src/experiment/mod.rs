@@ -1,5 +1,6 @@
 //! `palpate experiment`: the whole grid of an experiment in parallel, resumable, with a
 //! results table in the paper's Table 3 layout (Exp 1–3) or Table 4 layout (Exp 4).
+pub mod grasp;
 mod grasp_table;
 mod grid;
 mod runner;

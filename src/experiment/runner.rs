@@ -164,7 +164,7 @@ pub fn log_status(path: &Path, req: &RunRequest) -> Result<Summary, String> {
         return Err("missing".into());
     }
     let reader = LogReader::open(path)
-        .map_err(|e| format!("unreadable: {}", crate::scenario::error_chain(&e)))?;
+        .map_err(|e| format!("unreadable: {}", crate::error_chain::error_chain(&e)))?;
     let h = reader.header();
     let differing: Vec<&str> = [
         ("scenario", h.scenario == req.scenario.name()),
@@ -188,7 +188,7 @@ pub fn log_status(path: &Path, req: &RunRequest) -> Result<Summary, String> {
     }
     drop(reader);
     let (summary, damage, completed) = summarize_and_completed(path)
-        .map_err(|e| format!("unreadable: {}", crate::scenario::error_chain(&e)))?;
+        .map_err(|e| format!("unreadable: {}", crate::error_chain::error_chain(&e)))?;
     if let Some(d) = damage {
         return Err(format!("damaged: {d}"));
     }
@@ -293,7 +293,7 @@ pub fn run_experiment(opts: &ExperimentOptions) -> Result<ExperimentReport, Expe
                 Err(_) => match run(&req) {
                     Ok(res) => RunOutcome::Ran(res.summary),
                     Err(e) => {
-                        let msg = crate::scenario::error_chain(&e);
+                        let msg = crate::error_chain::error_chain(&e);
                         bar.println(format!("run failed: {} ({msg})", r.label()));
                         RunOutcome::Failed(msg)
                     }

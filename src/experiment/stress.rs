@@ -16,11 +16,12 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::control::Strategy;
+use crate::error_chain::error_chain;
 use crate::model::mesh_repair::mesh_aabb;
 use crate::model::test_meshes::{blob_mesh, box_mesh, mug_mesh, peanut_mesh, torus_mesh, Lump};
 use crate::model::{HandKind, MeshObjectOptions, TriMesh};
 use crate::object_file::load_mesh_object;
-use crate::scenario::{error_chain, run, Method, RunConfig, RunError, RunRequest, Scenario};
+use crate::scenario::{run, Method, RunConfig, RunError, RunRequest, Scenario};
 use crate::sim::SimError;
 
 /// Contact force above which a run counts in the table's "runs above" column (N): twenty

@@ -1,11 +1,14 @@
 //! Figures computed from logs alone.
 //!
-//! - [`steps`]: the per-step statistics of a run, one row per step ([`StepTable`]);
+//! - [`steps`]: the per-step statistics of a run, one row per step ([`StepTable`]; a row
+//!   is the log's [`StepRow`], the message of its stats channel);
 //! - [`aggregate`]: statistics over steps, per run and per group of runs (mean, std,
 //!   quantiles, histograms, box plots);
 //! - [`dataframe`]: the step table as a polars DataFrame, and Parquet files;
 //! - [`gws`]: Grasp Wrench Space volume and epsilon of a set of contacts;
-//! - [`grasp`]: the GWS of a logged step's contacts about the object's centre of mass;
+//! - [`grasp`]: the GWS of a logged step's contacts about the object's centre of mass
+//!   (the measurements of the Exp 4 grid, which need the scenario, are
+//!   [`crate::experiment::grasp`]);
 //! - [`export`]: the step table as CSV or Parquet (`palpate export`);
 //! - `summary`: the per-run [`Summary`] of `palpate summary`;
 //! - `stats`: streaming moments ([`Running`]).

@@ -206,7 +206,7 @@ pub fn replay_batch(
             ..ReplayOptions::default()
         };
         let report = replay_file(&l.path, config_file, set_options, &ropts)
-            .map_err(|e| crate::scenario::error_chain(&e));
+            .map_err(|e| crate::error_chain::error_chain(&e));
         row(&l.name, crate::shard::shard_of(&l.name, shards), report)
     });
     BatchReport {

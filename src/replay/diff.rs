@@ -291,7 +291,7 @@ fn next<R: std::io::Read>(r: &mut LogReader<R>, damage: &mut Vec<String>) -> Opt
     match r.next_step()? {
         Ok(f) => Some(f),
         Err(e) => {
-            damage.push(crate::scenario::error_chain(&e));
+            damage.push(crate::error_chain::error_chain(&e));
             None
         }
     }

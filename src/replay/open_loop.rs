@@ -207,11 +207,11 @@ pub fn replay<R: Read>(
             // With restarts the reader skipped the damage; what it reports at the end is
             // the loss, every intact step having been replayed.
             Err(e @ LogError::DamagedChunks { .. }) if opts.restart_after_gap => {
-                ctx.warnings.push(crate::scenario::error_chain(&e));
+                ctx.warnings.push(crate::error_chain::error_chain(&e));
                 break;
             }
             Err(e) => {
-                let why = crate::scenario::error_chain(&e);
+                let why = crate::error_chain::error_chain(&e);
                 stopped = Some(match e {
                     LogError::Corrupt { .. } | LogError::DamagedChunks { .. } => format!(
                         "{why}; the replay stops at this gap: the controller's state cannot be carried across lost steps"

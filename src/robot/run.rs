@@ -8,14 +8,15 @@ use std::time::Instant;
 use super::hardware::{Hardware, SensorFrame, Skin};
 use super::tactile::contacts_from_taxels;
 use super::{Robot, RobotError};
+use crate::error_chain::error_chain;
 use crate::live::LiveTap;
 use crate::log::foxglove::LogLevel;
 use crate::log::{ExtraChannel, LogWriter, RunFooter, RunHeader, StepFrame, WriterOptions};
 use crate::metrics::{Summary, SummaryBuilder};
 use crate::safety::{hold_torque, Guard, GuardInput, JointLimits};
 use crate::scenario::{
-    build_policy, error_chain, guard_record, guarded_cycle, setup, step_frame, Cycle, CycleError,
-    Measured, Method, RunConfig, RunEvents, RunRequest, Scenario, Watch,
+    build_policy, guard_record, guarded_cycle, setup, step_frame, Cycle, CycleError, Measured,
+    Method, RunConfig, RunEvents, RunRequest, Scenario, Watch,
 };
 use crate::sim::{Sim, SkinContact, Snapshot};
 

@@ -34,6 +34,25 @@ pub const CONFIGURATIONS: [&str; 5] = [
     "tilt-fingers",
 ];
 
+/// The configuration a measured phase of an Exp 4 log grasps in: Exp 4a's
+/// `exp4.configuration` for its `grasp`, the shift of Exp 4b's `perturb<k>`. `None` for a
+/// phase that is not measured (Exp 4b's first `grasp` is the start of its perturbations,
+/// the same grasp as Exp 4a's nominal one).
+pub fn measured_configuration(
+    scenario: &str,
+    configuration: usize,
+    phase: &str,
+) -> Option<&'static str> {
+    if phase == "grasp" {
+        // Exp 4b's first grasp is only the start of its perturbations.
+        return (scenario == "exp4a")
+            .then(|| CONFIGURATIONS.get(configuration).copied())
+            .flatten();
+    }
+    let k: usize = phase.strip_prefix("perturb")?.parse().ok()?;
+    (k >= 1).then(|| CONFIGURATIONS.get(k).copied()).flatten()
+}
+
 /// The objects of Exp 4.
 pub const OBJECTS: [&str; 3] = ["cylinder", "composite", "drill"];
 

@@ -12,6 +12,8 @@ mod record;
 mod run;
 pub mod verdict;
 
+/// [`crate::error_chain::error_chain`], re-exported where it was first defined.
+pub use crate::error_chain::error_chain;
 pub use config::{
     ConfigError, CupPlacement, Exp1Options, Exp2Options, Exp3Options, LogOptions, RunConfig,
     AUTHORS_REST_FLEXION,
@@ -23,6 +25,6 @@ pub use policy::{CupPolicy, GraspHand, GraspPolicy, HandPolicy, Policy};
 pub use record::{dynamics_frame, guard_record, step_frame, step_frame_into};
 pub(crate) use run::RunEvents;
 pub use run::{
-    build_policy, error_chain, run, run_watched, setup, start_sim, Plan, RunError, RunProfile,
-    RunRequest, RunResult, Scenario, Setup, TaskRecord, Watch,
+    build_policy, run, run_watched, setup, start_sim, Plan, RunError, RunProfile, RunRequest,
+    RunResult, Scenario, Setup, TaskRecord, Watch,
 };

@@ -15,6 +15,7 @@ use crate::control::{
     ArmTask, ControlError, ControlInput, ControlOutput, Controller, DesiredMotion, Enclose,
     EncloseMode, Opposition, Structure, SubChain,
 };
+use crate::error_chain::error_chain;
 use crate::live::{LiveTap, Pacer};
 use crate::log::foxglove::LogLevel;
 use crate::log::{LogError, LogWriter, RunFooter, RunHeader, WriterOptions};
@@ -299,21 +300,6 @@ pub enum RunError {
     /// The run went wrong: the guard latched, or its physics became implausible.
     #[error(transparent)]
     Failed(Box<super::verdict::FailedRun>),
-}
-
-/// An error with its chain of causes on one line.
-pub fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut msg = e.to_string();
-    let mut src = e.source();
-    while let Some(s) = src {
-        let m = s.to_string();
-        if !msg.contains(&m) {
-            msg.push_str(": ");
-            msg.push_str(&m);
-        }
-        src = s.source();
-    }
-    msg
 }
 
 /// The `foxglove.Log` messages of a run: phase changes and new simulator warnings.

@@ -103,6 +103,7 @@ mod hull;
 mod measure;
 #[cfg(test)]
 mod qhull_reference;
+pub mod random;
 mod wrenches;
 
 use serde::{Deserialize, Serialize};
@@ -553,7 +554,7 @@ mod tests {
         (a - b).abs() <= rtol * a.abs().max(b.abs()).max(1e-300)
     }
 
-    use crate::bench::random_unit;
+    use super::random::random_unit;
 
     /// A uniform random unit vector of R^6: six standard normals (Box–Muller),
     /// normalised.
