@@ -11,13 +11,12 @@ use std::path::Path;
 use std::process::Command;
 
 use nalgebra::Vector3;
+use palpate::metrics::gws::random::random_unit as unit;
 use palpate::metrics::gws::{
-    grasp_epsilon, grasp_wrench_space, primitive_wrenches, GraspContact, GwsOptions,
+    grasp_epsilon, grasp_wrench_space, primitive_wrenches, GraspContact, GwsConvention, GwsOptions,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-
-use palpate::bench::random_unit as unit;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -115,6 +114,7 @@ fn two_hundred_grasps_match_scipy_triangulated_hulls() {
             mu,
             edges,
             torque_scale: None,
+            convention: GwsConvention::FerrariCanny,
         };
         let g = grasp(&mut rng, i / 2, contacts);
         let w = primitive_wrenches(&g, [0.0; 3], &opts).expect("valid grasp");
