@@ -7,8 +7,11 @@
 //! - [`model`] writes the MJCF of the arm, the hand variants and the objects, and keeps
 //!   the robot's structure (kinematic chains, limits, desired-contact links) as plain data;
 //! - [`sim`] steps MuJoCo, reads the simulated tactile skin and fills the controller's input;
+//! - [`safety`] is the guard between the controller and every backend;
 //! - [`scenario`] holds the experiments (waypoints, seeds, durations) and the run loop;
-//! - [`log`] writes and reads the MCAP logs (our own JSON channels plus Foxglove schemas);
+//! - [`log`] writes and reads the MCAP logs (our own channels plus Foxglove schemas), with
+//!   [`mcap_scan`], the bounded record scanner under its reader;
+//! - [`live`] streams a run to Foxglove while it is written (a second sink of the log);
 //! - [`metrics`] computes per-run figures from a log alone;
 //! - [`plot`] draws the paper's figures from logs (SVG, PNG);
 //! - [`dataset`] catalogs folders of run logs, queries them with SQL and exports their
@@ -17,8 +20,24 @@
 //! - [`replay`], [`recon`], [`bag`]: replays through the controller, tactile reconstruction,
 //!   ROS bags; [`par`] the order-preserving parallel map they share, [`shard`] the stable
 //!   split of grids and log sets into the parts of a cluster job;
+//! - [`robot`] runs the controller on a robot over ROS 2 (and simulates one on the wire);
 //! - [`slurm`] writes (and submits) the SLURM batch scripts of a sharded experiment;
-//! - [`object_file`] loads a user's mesh file as an object (the decomposition's cache).
+//! - [`object_file`] loads a user's mesh file as an object (the decomposition's cache);
+//! - [`bench`] holds the benchmarks of `palpate bench`; [`progress`] the one progress
+//!   bar; [`error_chain`] prints an error with its causes on one line.
+//!
+//! The modules form layers, each importing only lower ones (`scripts/check-layers.py`
+//! checks it; the architecture chapter of the book lists the graph):
+//!
+//! ```text
+//!  6  replay  robot
+//!  5  bag  bench  dataset  experiment  plot
+//!  4  scenario
+//!  3  metrics  object_file
+//!  2  live  recon  sim
+//!  1  control  log  safety
+//!  0  error_chain  mcap_scan  model  par  progress  shard  slurm
+//! ```
 // `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
