@@ -2,10 +2,11 @@
 # Fetches MuJoCo 3.17.0's runtime library from the `mujoco` wheel on the Python package
 # index, checks its sha256 and unpacks it into .mujoco/lib (git-ignored); installs
 # libclang (Debian `libclang-dev`) when missing, which the `qhull` crate's bindgen needs at
-# build time. Idempotent.
+# build time, and the rustfmt and clippy components that `.ci/run` uses. Idempotent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup-libclang.sh
+./scripts/setup-rust-components.sh
 LIB_DIR=.mujoco/lib
 WHEEL=mujoco-3.17.0-cp311-cp311-manylinux_2_27_x86_64.manylinux_2_28_x86_64.whl
 SHA256=d66928d86a2d1b601bbaa4dc11db50214d17d5301bb8afd84721313b67ff0874
