@@ -23,7 +23,7 @@
 //! - [`robot`] runs the controller on a robot over ROS 2 (and simulates one on the wire);
 //! - [`slurm`] writes (and submits) the SLURM batch scripts of a sharded experiment;
 //! - [`object_file`] loads a user's mesh file as an object (the decomposition's cache);
-//! - [`bench`] holds the benchmarks of `palpate bench`; [`progress`] the one progress
+//! - [`bench`](mod@bench) holds the benchmarks of `palpate bench`; [`progress`] the one progress
 //!   bar; [`error_chain`] prints an error with its causes on one line.
 //!
 //! The modules form layers, each importing only lower ones (`scripts/check-layers.py`

@@ -14,8 +14,9 @@
 //! | `avg_force`           | `Option<f64>` | mean normal force of the step's contacts (N)             |
 //! | `undesired_force_max` | `Option<f64>` | largest normal force of the step's undesired contacts (N)|
 //!
-//! Desired and undesired are told apart by [`ContactRecord::desired`], which the recorder
-//! sets from C∩D, so `desired_contacts + undesired_contacts == contacts`.
+//! Desired and undesired are told apart by
+//! [`ContactRecord::desired`](crate::log::ContactRecord::desired), which the recorder sets
+//! from C∩D, so `desired_contacts + undesired_contacts == contacts`.
 //!
 //! **Steps without contact** have `None` forces (`None` for `undesired_force_max` when the
 //! step has no undesired contact), never 0 and never NaN: a force of 0 N would bias the
