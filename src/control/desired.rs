@@ -1,6 +1,7 @@
 //! Desired contact points not yet in contact (j ∈ D\C): their integrated references
-//! (Eq. 17), the exploration velocity v^j (Eq. 18 with footnote 9; other laws in
-//! [`super::DesiredMotion`]) and the impedance torque τ_d (Eqs. 15–16).
+//! (Eq. 17), moved by the velocity v^j of [`super::DesiredMotion`] (Eq. 18 with
+//! footnote 9, [`super::exploration_velocity`], or a grasp's opposition), and the impedance
+//! torque τ_d (Eqs. 15–16).
 use nalgebra::{DVector, Vector3};
 
 use super::{Contact, ContactOptions, DesiredMotion, PointKinematics};
@@ -27,43 +28,6 @@ pub struct DesiredPoint {
     pub reference: Vector3<f64>,
     /// v^j (m/s); zero when no contact guides it.
     pub velocity: Vector3<f64>,
-}
-
-/// v^j of Eq. 18: towards the closest contact i*, mixing its normal with the direction to
-/// it. The normal points into the environment, so both terms move p^j towards the surface.
-/// With `validity`, contacts whose surface faces away from p^j are skipped (footnote 9:
-/// with our sign, valid when nᵢ·(p_cⁱ − p^j) > 0). With `balanced`, the direction is
-/// 0.5 n + 0.5 unit(p_c − p) (the authors' code) instead of n + (p_c − p) (the paper's
-/// text). `None` when no contact is usable.
-pub fn exploration_velocity(
-    p: &Vector3<f64>,
-    contacts: &[Contact],
-    speed: f64,
-    validity: bool,
-    balanced: bool,
-) -> Option<Vector3<f64>> {
-    let closest = contacts
-        .iter()
-        .filter(|c| !validity || c.normal.dot(&(c.pos - p)) > 0.0)
-        .min_by(|a, b| {
-            let da = (a.pos - p).norm_squared();
-            let db = (b.pos - p).norm_squared();
-            da.total_cmp(&db).then(a.link.cmp(&b.link))
-        })?;
-    let to = closest.pos - p;
-    let w = if balanced {
-        let d = to.norm();
-        let unit = if d > 1e-12 { to / d } else { Vector3::zeros() };
-        (closest.normal + unit) * 0.5
-    } else {
-        closest.normal + to
-    };
-    let norm = w.norm();
-    if norm > 1e-12 {
-        Some(w * (speed / norm))
-    } else {
-        None
-    }
 }
 
 /// What [`desired_torque_into`] reads of one step.

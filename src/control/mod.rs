@@ -33,7 +33,7 @@ pub use arm_pose::{arm_pose_torque, joint_pd, ArmPoseOptions};
 pub use contact_buffer::ContactBuffer;
 pub use controller::{ArmTask, ControlOutput, Controller, ControllerState};
 pub use coverage::{CoverageStrategyOptions, Strategy};
-pub use desired::{exploration_velocity, DesiredPoint, DesiredReference};
+pub use desired::{DesiredPoint, DesiredReference};
 pub use enclose::{Enclose, EncloseMode, EncloseOptions};
 pub use error::ControlError;
 pub use exploration::{
@@ -42,7 +42,7 @@ pub use exploration::{
 };
 pub use hold::HeldContacts;
 pub use input::{Contact, ControlInput, EndEffector, PointKinematics};
-pub use motion::{DesiredMotion, Opposition};
+pub use motion::{exploration_velocity, DesiredMotion, Opposition};
 pub use options::{ContactOptions, ControllerOptions, ExplorationOptions, LimitLevel};
 pub use sets::ContactSets;
 pub use structure::Structure;

@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use super::sweep::{point_tag, points, SweepAxis, SweepPoint};
+use crate::metrics::Summary;
 use crate::model::HandKind;
 use crate::scenario::{Method, Scenario};
 use crate::shard::{shard_of, Shard};
@@ -186,4 +187,15 @@ fn base_grid(scenario: Scenario, seeds: u64) -> Vec<GridRun> {
         }
     }
     runs
+}
+
+/// How one run of the grid ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunOutcome {
+    /// Simulated now.
+    Ran(Summary),
+    /// Its log already existed for the same configuration.
+    Skipped(Summary),
+    /// It failed; the message says why.
+    Failed(String),
 }

@@ -12,10 +12,10 @@ pub use grasp_table::{
     grasp_markdown, grasp_table, grasp_table_swept, measurements_csv, measurements_csv_swept,
     GraspRow, MeanStd,
 };
-pub use grid::{default_duration, default_seeds, grid, grid_with_sweep, GridRun};
+pub use grid::{default_duration, default_seeds, grid, grid_with_sweep, GridRun, RunOutcome};
 pub use runner::{
     collect_experiment, is_failed_run, log_status, run_experiment, ExperimentError,
-    ExperimentOptions, ExperimentReport, RunOutcome,
+    ExperimentOptions, ExperimentReport,
 };
 pub use sweep::{
     apply_point, check_sweep, name_safe, point_map, point_tag, points, SweepAxis, SweepError,

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use indicatif::ProgressBar;
 
 use super::{apply_point, check_sweep, grid_with_sweep, results_table, GridRun, GroupRow};
-use super::{SweepAxis, SweepError};
+use super::{RunOutcome, SweepAxis, SweepError};
 use crate::log::LogReader;
 use crate::metrics::Summary;
 use crate::scenario::{run, RunConfig, RunRequest, Scenario};
@@ -96,17 +96,6 @@ impl ExperimentOptions {
         check_sweep(self.scenario, &self.config, &self.sweep, &[])?;
         Ok(())
     }
-}
-
-/// How one run of the grid ended.
-#[derive(Debug, Clone, PartialEq)]
-pub enum RunOutcome {
-    /// Simulated now.
-    Ran(Summary),
-    /// Its log already existed for the same configuration.
-    Skipped(Summary),
-    /// It failed; the message says why.
-    Failed(String),
 }
 
 /// The result of an experiment.

@@ -4,11 +4,19 @@
 //!
 //! Faces are counter-clockwise seen from outside, so the normal `(b − a) × (c − a)` points
 //! out of the solid.
-use super::primitive::SurfacePoint;
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// A point on a surface with its outward unit normal.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SurfacePoint {
+    /// Position.
+    pub pos: [f64; 3],
+    /// Outward unit normal.
+    pub normal: [f64; 3],
+}
 
 /// An indexed triangle mesh.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

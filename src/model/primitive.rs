@@ -6,6 +6,8 @@
 //! Conventions: positions in metres in the frame of the body that owns the primitive;
 //! quaternions are MuJoCo's `(w, x, y, z)`; capsules and cylinders are given by the two
 //! end points of their axis segment (MuJoCo's `fromto`).
+/// [`SurfacePoint`] is defined with the meshes it is sampled from (and re-exported here).
+pub use super::mesh::SurfacePoint;
 use super::mesh::TriMesh;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::Rng;
@@ -52,15 +54,6 @@ pub enum Primitive {
         /// Radius.
         radius: f64,
     },
-}
-
-/// A point on a surface with its outward unit normal.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct SurfacePoint {
-    /// Position.
-    pub pos: [f64; 3],
-    /// Outward unit normal.
-    pub normal: [f64; 3],
 }
 
 fn v(a: [f64; 3]) -> V3 {

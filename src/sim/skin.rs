@@ -6,6 +6,8 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use super::contact::{RawContact, SkinContact};
+
 /// Which tactile sensor the simulation models.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -39,32 +41,6 @@ impl Default for SkinOptions {
             tekscan: super::TekscanOptions::default(),
         }
     }
-}
-
-/// One raw contact between a robot link and the environment.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RawContact {
-    /// Robot link index.
-    pub link: usize,
-    /// Contact point (m).
-    pub pos: Vector3<f64>,
-    /// Unit normal from the link into the environment.
-    pub normal: Vector3<f64>,
-    /// Normal force (N), ≥ 0.
-    pub force: f64,
-}
-
-/// One link's skin reading.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SkinContact {
-    /// Robot link index.
-    pub link: usize,
-    /// Force-weighted mean contact position (m).
-    pub pos: Vector3<f64>,
-    /// Force-weighted mean normal, normalised, from the link into the environment.
-    pub normal: Vector3<f64>,
-    /// Summed normal force (N).
-    pub force: f64,
 }
 
 /// Merges raw contacts into one reading per link, sorted by link, dropping links whose
