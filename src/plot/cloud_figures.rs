@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use super::error::{PlotError, PlotResult};
-use super::figures::{Figure, Panel};
+use super::figure::{Figure, Panel};
 use super::scatter::ScatterChart;
 use super::timeline::{TimeSeries, TimelineChart};
 use crate::log::LogError;

@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 
 use super::boxplot::{BoxGroup, BoxPlotChart};
 use super::error::{PlotError, PlotResult};
-use super::figures::{method_name, Figure, Panel};
+use super::figure::{method_name, Figure, Panel};
 use crate::metrics::{BoxStats, RunSteps};
 use crate::scenario::exp4::measured_configuration;
 use crate::scenario::exp4::CONFIGURATIONS;

@@ -2,7 +2,7 @@
 //! of steps every hand link (and every arm link that touched) is in contact, grouped by
 //! finger, one bar per controller (and hand): which parts of the hand touch.
 use super::bars::{Band, BarChart};
-use super::figures::{Figure, Panel};
+use super::figure::{Figure, Panel};
 use crate::metrics::LinkContact;
 
 /// One group of runs: the panel it goes to (the object), its series (controller and hand)

@@ -7,8 +7,10 @@
 //! [`figures::load_runs`].
 //!
 //! Files, one concept each:
+//! - [`figure`](mod@figure): [`Figure`] and its [`Panel`]s, rendered to SVG or PNG, the one
+//!   type every figure builder produces;
 //! - [`figures`]: the paper's figures (fig5, fig9, fig13) and a run's timeline, with the
-//!   checks of their inputs, and rendering to a file;
+//!   checks of their inputs, and [`make_figure`], from logs to a file;
 //! - [`cloud_figures`]: the tactile cloud's figures (coverage over time, fig11, fig4),
 //!   built from [`crate::recon`] (the only figures not built from the step table);
 //! - [`fig18`](mod@fig18): Exp 4's contacts per object configuration and controller, from
@@ -26,6 +28,7 @@ pub mod boxplot;
 pub mod cloud_figures;
 pub mod error;
 pub mod fig18;
+pub mod figure;
 pub mod figures;
 pub mod link_contact;
 pub mod scatter;
@@ -35,10 +38,8 @@ pub mod timeline;
 pub use bars::{Band, BarChart};
 pub use boxplot::{BoxGroup, BoxPlotChart, ReferenceLine};
 pub use error::{DrawError, PlotError, PlotResult};
-pub use figures::{
-    build, fig13, fig5, fig9, load_runs, make_figure, method_name, timeline, Figure, FigureKind,
-    ImageFormat, Panel,
-};
+pub use figure::{method_name, Figure, ImageFormat, Panel};
+pub use figures::{build, fig13, fig5, fig9, load_runs, make_figure, timeline, FigureKind};
 pub use link_contact::{link_contact_figure, LinkContactGroup};
 pub use scatter::ScatterChart;
 pub use timeline::{TimeSeries, TimelineChart};
