@@ -48,6 +48,7 @@ pub mod ros1ser;
 pub mod ros2;
 pub mod ros2_mcap;
 pub mod ros2_sqlite;
+mod storage;
 pub mod tactile;
 pub mod types;
 pub mod value;

@@ -20,7 +20,7 @@ use serde::Deserialize;
 use super::error::{BagError, BagResult};
 use super::ros2_mcap::{McapFile, McapMessages};
 use super::ros2_sqlite::{SqliteFile, SqliteMessages};
-use super::{Connection, Format, RawMessage, Summary};
+use super::{Format, RawMessage, Summary};
 
 #[derive(Debug, Deserialize)]
 struct MetadataFile {
@@ -90,18 +90,6 @@ struct StorageFile {
 #[derive(Debug)]
 pub(crate) struct Ros2Bag {
     files: Vec<StorageFile>,
-}
-
-/// What one storage file gives at opening: its connections by local id, and (when asked
-/// for or free) per-id counts and the time range.
-#[derive(Debug, Default)]
-pub(crate) struct FileSummary {
-    pub connections: Vec<(i64, Connection)>,
-    /// Local id → message count; `None` when not computed.
-    pub counts: Option<BTreeMap<i64, u64>>,
-    pub start_ns: Option<u64>,
-    pub end_ns: Option<u64>,
-    pub damage: Option<String>,
 }
 
 fn read_metadata(path: &Path) -> BagResult<Metadata> {

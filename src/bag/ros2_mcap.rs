@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 
 use super::error::{BagError, BagResult};
 use super::msgdef::Dialect;
-use super::ros2::FileSummary;
+use super::storage::FileSummary;
 use super::Connection;
 use crate::mcap_scan::{
     op, parse_channel, parse_schema, Fields, Record, ScanError, ScanOptions, Scanner, SchemaRecord,

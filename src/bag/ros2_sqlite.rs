@@ -18,7 +18,7 @@ use rusqlite::{Connection as Db, OpenFlags};
 
 use super::error::{BagError, BagResult};
 use super::msgdef::Dialect;
-use super::ros2::FileSummary;
+use super::storage::FileSummary;
 use super::Connection;
 
 /// Rows handed over at once (a batch also ends at [`BATCH_BYTES`] of data).
