@@ -12,7 +12,7 @@ use std::sync::Mutex;
 
 use palpate::bag::{Leaf, TopicSchema};
 
-use super::bag_export::{Rows, Table};
+use super::bag_table::{Rows, Table};
 use super::float_text;
 use super::CliError;
 

@@ -19,7 +19,7 @@ use polars::prelude::{
     PolarsNumericType, PolarsResult, Series, StringChunkedBuilder, UInt64Type,
 };
 
-use super::bag_export::{Rows, Table};
+use super::bag_table::{Rows, Table};
 use super::CliError;
 
 /// A column of numbers: its values, and which are null once one is (a column without

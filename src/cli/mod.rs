@@ -4,6 +4,7 @@ mod bag;
 mod bag_csv;
 mod bag_export;
 mod bag_parquet;
+mod bag_table;
 mod bench;
 mod dataset;
 mod experiment;
