@@ -7,8 +7,8 @@
 //! have no length. Up to 3 bytes of final padding may follow the message, as Python
 //! `rosbags` allows; more is an error. Other encapsulations (parameter lists, XCDR2) are
 //! reported as unsupported.
-use super::decoder::Layout;
 use super::error::DecodeError;
+use super::layout::Layout;
 use super::value::Value;
 use super::walk::Visit;
 use super::wire::Wire;

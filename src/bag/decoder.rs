@@ -10,80 +10,16 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use super::error::{BagError, BagResult, DecodeError};
-use super::msgdef::{normalize_type_name, ArrayKind, BaseType, Definitions, Dialect, Primitive};
+pub use super::layout::Encoding;
+use super::layout::{FieldLayout, Kind, Layout};
+use super::msgdef::{normalize_type_name, BaseType, Definitions, Dialect};
 use super::types::builtin;
 use super::value::{StructType, Value};
 use super::walk::Visit;
 use super::{cdr, ros1ser};
 
-/// How a message's bytes are laid out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Encoding {
-    /// ROS 1 serialization: little-endian, packed, `uint32` lengths.
-    Ros1,
-    /// OMG CDR (XCDR1) with its 4-byte encapsulation header, little or big endian: ROS 2.
-    Cdr,
-}
-
-/// The element type of a resolved field.
-#[derive(Debug)]
-pub(crate) enum Kind {
-    Prim(Primitive),
-    String,
-    Time,
-    Duration,
-    Struct(Arc<Layout>),
-}
-
-/// A resolved field.
-#[derive(Debug)]
-pub(crate) struct FieldLayout {
-    pub kind: Kind,
-    pub array: ArrayKind,
-}
-
-/// A resolved message type.
-#[derive(Debug)]
-pub(crate) struct Layout {
-    pub ty: Arc<StructType>,
-    pub fields: Vec<FieldLayout>,
-    /// Smallest size of a value of this type in ROS 1 serialization.
-    pub min_ros1: usize,
-    /// Smallest size in CDR, alignment padding not counted (an empty struct takes one byte).
-    pub min_cdr: usize,
-}
-
-impl Kind {
-    fn min_size(&self, encoding: Encoding) -> usize {
-        match (self, encoding) {
-            (Kind::Prim(p), _) => p.size(),
-            (Kind::String, Encoding::Ros1) => 4,
-            // Length and the NUL.
-            (Kind::String, Encoding::Cdr) => 4,
-            (Kind::Time | Kind::Duration, _) => 8,
-            (Kind::Struct(l), Encoding::Ros1) => l.min_ros1,
-            (Kind::Struct(l), Encoding::Cdr) => l.min_cdr,
-        }
-    }
-}
-
-impl FieldLayout {
-    fn min_size(&self, encoding: Encoding) -> usize {
-        match self.array {
-            ArrayKind::Scalar => self.kind.min_size(encoding),
-            ArrayKind::Fixed(n) => n.saturating_mul(self.kind.min_size(encoding)),
-            ArrayKind::Bounded(_) | ArrayKind::Unbounded => 4,
-        }
-    }
-}
-
 /// Deepest nesting of message types accepted (the decoders recurse once per level).
 pub const MAX_DEPTH: usize = 100;
-
-/// Most elements accepted in one array whose elements may take no bytes (arrays of empty
-/// ROS 1 messages), which the remaining bytes cannot bound.
-pub(crate) const MAX_ZERO_SIZE_ELEMENTS: usize = 1 << 16;
 
 /// A compiled message type: decodes the bytes of its messages into [`Value`]s.
 #[derive(Debug, Clone)]
@@ -247,16 +183,6 @@ impl Compiler<'_> {
         self.done.insert(name.to_string(), layout.clone());
         Ok(layout)
     }
-}
-
-/// Prepends a field name (or array index) to the path of an error coming out of it.
-pub(crate) fn in_field(mut e: DecodeError, name: &str) -> DecodeError {
-    e.field = if e.field == "-" {
-        name.to_string()
-    } else {
-        format!("{name}.{}", e.field)
-    };
-    e
 }
 
 #[cfg(test)]

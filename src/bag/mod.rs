@@ -42,6 +42,7 @@ pub mod flatten;
 // which includes this module by path, builds without it.
 #[cfg(not(palpate_fuzz))]
 pub mod import;
+mod layout;
 pub mod msgdef;
 pub mod ros1;
 pub mod ros1ser;

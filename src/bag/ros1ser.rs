@@ -1,8 +1,8 @@
 //! Decoder of ROS 1 serialized messages: little-endian, packed (no alignment), strings and
 //! unbounded arrays prefixed by a `uint32` length, fixed arrays without one, `time` and
 //! `duration` as two 32-bit fields. A message must use its bytes exactly.
-use super::decoder::Layout;
 use super::error::DecodeError;
+use super::layout::Layout;
 use super::value::Value;
 use super::walk::Visit;
 use super::wire::Wire;

@@ -10,9 +10,9 @@
 //! It reads the bytes with the decoder's cursor and checks, so a message it walks is one
 //! the decoder decodes, and a message it refuses gives the decoder's error (offset and
 //! field path).
-use super::decoder::{in_field, FieldLayout, Kind, Layout};
 use super::error::DecodeError;
 use super::flatten::Leaf;
+use super::layout::{in_field, FieldLayout, Kind, Layout};
 use super::msgdef::{ArrayKind, Primitive};
 use super::wire::Wire;
 

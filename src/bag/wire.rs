@@ -10,9 +10,9 @@
 //! when it has any; CDR strings count and end with a NUL; an empty CDR struct takes one
 //! byte; and CDR may be big-endian. Every length read from the data is checked against the
 //! bytes left before anything is allocated for it.
-use super::decoder::{in_field, FieldLayout, Kind, Layout, MAX_ZERO_SIZE_ELEMENTS};
 use super::error::DecodeError;
 use super::flatten::Leaf;
+use super::layout::{in_field, FieldLayout, Kind, Layout, MAX_ZERO_SIZE_ELEMENTS};
 use super::msgdef::{ArrayKind, Primitive};
 use super::value::{Duration, Struct, Time, Value};
 
