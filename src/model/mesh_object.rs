@@ -10,6 +10,8 @@
 //! Loading the file (reading, hashing, caching the decomposition) is `palpate::object_file`'s;
 //! nothing here does I/O.
 use super::convex_decomposition::{DecompositionOptions, DecompositionReport};
+/// [`MeshObjectError`] lives with [`super::ModelError`], which wraps it.
+pub use super::error::MeshObjectError;
 use super::hull::ConvexHull;
 use super::mesh::TriMesh;
 use super::mesh_repair::{mesh_aabb, MeshLimits, RepairReport};
@@ -87,22 +89,6 @@ pub struct EmbeddedMesh {
     pub report: DecompositionReport,
     /// What the check repaired and found.
     pub repair: RepairReport,
-}
-
-/// Why a `[object_mesh]` table cannot give an object.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum MeshObjectError {
-    /// An option out of range.
-    #[error("invalid object_mesh: {0}")]
-    Invalid(String),
-    /// The file was never loaded into the table.
-    #[error(
-        "object_mesh '{file}' is not loaded (load it with palpate::object_file::load_mesh_object)"
-    )]
-    NotLoaded {
-        /// The file.
-        file: String,
-    },
 }
 
 impl MeshObjectOptions {

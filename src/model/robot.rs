@@ -1,42 +1,12 @@
 //! The robot's structure as plain data: joints in MuJoCo's dof order, the sensorised links,
 //! and which joints lie on each link's kinematic chain. This is what the controller needs
-//! to know about the robot besides the state-dependent kinematics and dynamics.
-use super::arm::{arm_tree, N_ARM};
-use super::body::BodyDef;
-use super::hand::hand_tree;
+//! to know about the robot besides the state-dependent kinematics and dynamics. The
+//! structure of a given hand is built from the body tree by [`super::robot_spec`]
+//! (`assembly.rs`).
+use super::error::ModelError;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
-
-/// Errors of the model subsystem.
-#[derive(Debug, thiserror::Error)]
-pub enum ModelError {
-    /// A hand name that is not one of `allegro`, `hand1`, `hand2`.
-    #[error("unknown hand '{0}' (expected one of: allegro, hand1, hand2)")]
-    UnknownHand(String),
-    /// An object name that is not built in.
-    #[error("unknown object '{name}' (expected one of: {known})")]
-    UnknownObject {
-        /// The name asked for.
-        name: String,
-        /// The built-in names, comma separated.
-        known: String,
-    },
-    /// MuJoCo refused the generated or given MJCF.
-    #[error("MuJoCo could not load the model: {0}")]
-    Load(String),
-    /// The MJCF lacks a body, joint or site the robot spec names.
-    #[error("model has no {kind} named '{name}'")]
-    Missing {
-        /// `joint`, `actuator`, `body` or `site`.
-        kind: &'static str,
-        /// The missing name.
-        name: String,
-    },
-    /// A user mesh object that cannot be built.
-    #[error(transparent)]
-    MeshObject(#[from] super::mesh_object::MeshObjectError),
-}
 
 /// The hand variants of the paper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, PartialOrd, Ord, Hash)]
@@ -194,49 +164,5 @@ impl RobotSpec {
         (0..self.links.len())
             .filter(|&i| self.links[i].desired)
             .collect()
-    }
-}
-
-/// The full robot's body tree: the arm with the hand on its flange.
-pub(crate) fn robot_tree(hand: HandKind) -> BodyDef {
-    arm_tree(hand_tree(hand))
-}
-
-/// The structure of the robot with the given hand, derived from the same body tree as the
-/// MJCF: joints in MuJoCo's order (7 arm joints, then per finger j0..j3, thumb last), links
-/// = 7 arm links, the palm, then every finger link (finger by finger, proximal to distal).
-pub fn robot_spec(hand: HandKind) -> RobotSpec {
-    let tree = robot_tree(hand);
-    let joints = tree
-        .joints()
-        .into_iter()
-        .map(|j| JointSpec {
-            name: j.name.clone(),
-            lower: j.lower,
-            upper: j.upper,
-            limited: true,
-            effort: j.effort,
-            rest: j.rest,
-            initial: j.initial,
-        })
-        .collect();
-    let mut links = Vec::new();
-    tree.walk(&mut |b, chain| {
-        if let Some(part) = b.part {
-            links.push(LinkSpec {
-                name: b.name.clone(),
-                part,
-                chain: chain.to_vec(),
-                center_site: b.center_site(),
-                desired: b.desired,
-            });
-        }
-    });
-    RobotSpec {
-        hand,
-        joints,
-        links,
-        ee_site: "ee".to_string(),
-        n_arm: N_ARM,
     }
 }

@@ -18,10 +18,10 @@
 //!   its geoms named `object_geom<k>` (a user mesh object's convex hulls are `mesh` geoms on
 //!   the `mesh` assets `object_hull<k>`); for grasping it may instead be a free body
 //!   ([`ObjectMount::Free`]) that the driver holds with a spring.
+use super::assembly::{robot_spec, robot_tree};
 use super::body::BodyDef;
 use super::mjcf::{ind, v3, v4};
 use super::object::{builtin_object, ObjectSpec};
-use super::robot::{robot_spec, robot_tree};
 use super::{HandKind, ModelError, RobotSpec};
 use mujoco_rs::prelude::{MjModel, MjModelError, MjtObjBase};
 use std::fmt::Write;
