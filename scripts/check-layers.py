@@ -16,10 +16,11 @@ Prints the layers, a topological order: layer 0 imports no other module, layer n
 only modules of lower layers, at least one of layer n - 1. Exits 1, naming every edge of
 each cycle and the files that make it, when the modules do not form a DAG.
 
-Also looks for cycles among the files of each folder, the binary's `cli/` included (a file `a.rs` that names a sibling
-`b` through `super::b`, `crate::folder::b` or an item that `mod.rs` re-exports from `b`;
-`mod.rs` itself, the folder's root, is not a node). Those are reported but do not fail the
-check; the issue that set up this check (issue 30) lists them as work still to do.
+Also looks for cycles among the files of each folder, the binary's `cli/` included (a file
+`a.rs` that names a sibling `b` through `super::b`, `crate::folder::b` or an item that
+`mod.rs` re-exports from `b`; `mod.rs` itself, the folder's root, is not a node). Such a
+cycle fails the check too, except in the folders of `KNOWN_FOLDER_CYCLES`, where it is a
+warning: the cycles issue 30 left for later work.
 
 `--edges A B` lists the files that make the edge A -> B (library code, then test code).
 Python standard library only.
@@ -32,6 +33,11 @@ import sys
 from collections import defaultdict
 
 BINARY = {"main.rs", "cli"}
+
+# Folders whose files still import each other (issue 30): log/{proto,proto_inputs} is left
+# for the log's one `.proto` schema, scenario/{..., run} for the split of `run.rs`. A
+# cycle there is a warning; a cycle in any other folder fails the check.
+KNOWN_FOLDER_CYCLES = {"log", "scenario"}
 
 
 # --- lexing -----------------------------------------------------------------------------
@@ -419,11 +425,16 @@ def main():
             g[a].add(b)
         for c in sccs({x for e in edges for x in e}, g):
             if len(c) > 1:
-                folder_cycles.append((folder, c, cycle_edges(c, edges)))
+                folder_cycles.append((folder, c, {e: edges[e] for e in cycle_edges(c, edges)}))
     if folder_cycles:
-        print("\nwarning: import cycles among the files of a folder (not failing the check):")
         for folder, c, es in folder_cycles:
-            print(f"  src/{folder}: {', '.join(c)}: " + ", ".join(f"{a} -> {b}" for a, b in es))
+            known = folder in KNOWN_FOLDER_CYCLES
+            failed = failed or not known
+            kind = "warning (known, issue 30)" if known else "error"
+            print(f"\n{kind}: import cycle among the files of src/{folder}: {', '.join(c)}:")
+            for a, b in es:
+                files = ", ".join(os.path.relpath(f, args.root) for f in sorted(es[(a, b)]))
+                print(f"  {a} -> {b}  ({files})")
     elif not args.quiet:
         print("\nNo import cycle among the files of any folder.")
 

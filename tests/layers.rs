@@ -1,6 +1,7 @@
 //! The library's layering: `scripts/check-layers.py` on `src/` finds no import cycle among
-//! the top-level modules (a lower module importing a higher one), and on a made-up crate
-//! it does find the cycle, names its edges and ignores test code. Needs `python3`; without
+//! the top-level modules (a lower module importing a higher one) nor among the files of a
+//! folder (but the known ones), and on a made-up crate it does find the cycles, names their
+//! edges and ignores test code. Needs `python3`; without
 //! it the tests say so and pass (the check itself is Python standard library only).
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -112,5 +113,26 @@ fn a_cycle_is_found_and_named_and_test_code_is_left_out() {
     assert!(stdout.contains(" 0: low\n"), "{stdout}");
     assert!(stdout.contains(" 1: high\n"), "{stdout}");
     assert!(stdout.contains(" 2: top\n"), "{stdout}");
+
+    // Two files of one folder that import each other (through mod.rs's re-export) fail it.
+    std::fs::write(
+        root.join("src/low/mod.rs"),
+        "mod a;\nmod b;\npub use a::A;\npub use b::B;\n",
+    )
+    .unwrap();
+    std::fs::write(root.join("src/low/a.rs"), "pub struct A(super::B);\n").unwrap();
+    std::fs::write(
+        root.join("src/low/b.rs"),
+        "pub struct B(Box<super::a::A>);\n",
+    )
+    .unwrap();
+    let out = check_layers(&["--root", root.to_str().unwrap()]).unwrap();
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(
+        stdout.contains("error: import cycle among the files of src/low: a, b:"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("a -> b  (src/low/a.rs)"), "{stdout}");
     let _ = std::fs::remove_dir_all(&root);
 }
