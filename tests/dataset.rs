@@ -299,7 +299,13 @@ fn bag_export_of_every_topic_is_the_value_trees_table() {
     let (dir, _) = fixtures();
     let tmp = tempfile::tempdir().unwrap();
     let mut compared = 0;
-    for name in ["ros1_none.bag", "ros1_lz4.bag", "ros2_sqlite", "ros2_mcap"] {
+    for name in [
+        "ros1_none.bag",
+        "ros1_lz4.bag",
+        "ros1_bz2.bag",
+        "ros2_sqlite",
+        "ros2_mcap",
+    ] {
         let path = dir.join(name);
         for t in bag::open(&path).unwrap().info().topics {
             let (schema, rows) = reference_table(&path, &t.name);
@@ -338,6 +344,21 @@ fn bag_export_of_every_topic_is_the_value_trees_table() {
                 let what = format!("{name} {} in row groups of {row_group}", t.name);
                 let got = std::fs::read_to_string(export("csv")).unwrap();
                 assert!(got == csv, "{what}: CSV\n{got}\n---- expected ----\n{csv}");
+                // The two other ways of the second pass: the bag read twice side by side
+                // (a budget of 0), and messages too many to keep read again after the
+                // first pass (a budget of 1 byte).
+                for keep in ["0", "1"] {
+                    let out = tmp.path().join("keep.csv");
+                    ok(&Command::new(env!("CARGO_BIN_EXE_palpate"))
+                        .env("PALPATE_EXPORT_KEEP_BYTES", keep)
+                        .args(["bag", "export", path.to_str().unwrap(), "--topic", &t.name])
+                        .args(["--format", "csv", "--out", out.to_str().unwrap()])
+                        .args(["--row-group", row_group])
+                        .output()
+                        .expect("the palpate binary runs"));
+                    let kept = std::fs::read_to_string(&out).unwrap();
+                    assert!(kept == csv, "{what}, keep budget {keep}: CSV differs");
+                }
                 let df = ParquetReader::new(File::open(export("parquet")).unwrap())
                     .finish()
                     .unwrap();

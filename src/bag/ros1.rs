@@ -14,7 +14,8 @@
 //! time range come from there without touching the chunks. A bag without index (a recorder
 //! killed before closing it) or with a damaged one is scanned once instead, chunk by chunk.
 //! Messages are then read by walking the chunks in file order, one decompressed chunk in
-//! memory at a time; chunks without a wanted connection are skipped undecompressed. Every
+//! memory at a time (bz2 chunks, slow to decompress, are decompressed a few ahead on worker
+//! threads: [`prefetch`]); chunks without a wanted connection are skipped undecompressed. Every
 //! length read from the file is checked against the bytes left in the file (or chunk) before
 //! anything is allocated, and a decompressed chunk may not exceed its declared size nor
 //! [`MAX_CHUNK_BYTES`].
@@ -26,6 +27,9 @@ use std::path::{Path, PathBuf};
 use super::error::{BagError, BagResult};
 use super::msgdef::Dialect;
 use super::{Connection, Summary};
+
+mod prefetch;
+use prefetch::Prefetch;
 
 /// The file magic.
 pub const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
@@ -314,6 +318,13 @@ struct Scanner {
     in_chunk: bool,
     /// Chunks not to decompress (none of their connections is wanted).
     skip: BTreeSet<u64>,
+    /// The positions of the chunks to read, in file order, when the index lists them
+    /// (empty for a scan without index): what [`Prefetch`] may decompress ahead.
+    chunks: Vec<u64>,
+    /// bz2 chunks being decompressed ahead, from the first bz2 chunk on.
+    prefetch: Option<Prefetch>,
+    /// Whether a prefetch was started (it is started once, and not again after it ends).
+    prefetched: bool,
     /// The index position of a bag whose file ends before it: reaching the end is then
     /// truncation.
     missing_index: Option<u64>,
@@ -326,6 +337,7 @@ impl Scanner {
         start: u64,
         end: u64,
         skip: BTreeSet<u64>,
+        chunks: Vec<u64>,
         missing_index: Option<u64>,
     ) -> BagResult<Self> {
         let mut file = FileCursor::open(path)?;
@@ -340,6 +352,9 @@ impl Scanner {
             chunk_pos: 0,
             in_chunk: false,
             skip,
+            chunks,
+            prefetch: None,
+            prefetched: false,
             missing_index,
             done: false,
         })
@@ -468,6 +483,27 @@ impl Scanner {
                         at,
                         format!("chunk of {dlen} bytes ({size} uncompressed), above the limit of {MAX_CHUNK_BYTES}"),
                     ));
+                }
+                if let Some(prefetch) = &mut self.prefetch {
+                    match prefetch.take(at, size) {
+                        Some(data) => {
+                            self.file.skip(dlen, "chunk data")?;
+                            self.chunk = data;
+                            self.chunk_at = at;
+                            self.chunk_pos = 0;
+                            self.in_chunk = true;
+                            return Ok(None);
+                        }
+                        None => self.prefetch = None,
+                    }
+                } else if compression == "bz2" && !self.prefetched {
+                    // The chunks after this one, on the workers, while this one is read here.
+                    self.prefetched = true;
+                    let later: Vec<u64> = self.chunks.iter().copied().filter(|&p| p > at).collect();
+                    if !later.is_empty() {
+                        self.prefetch =
+                            Some(Prefetch::start(&self.file.path, later, prefetch::workers()));
+                    }
                 }
                 self.file.read_into(dlen, &mut self.record, "chunk data")?;
                 if compression == "none" {
@@ -744,7 +780,14 @@ impl Ros1Bag {
         len: u64,
         missing_index: Option<u64>,
     ) -> BagResult<(Self, Summary)> {
-        let mut scanner = Scanner::new(path, data_start, len, BTreeSet::new(), missing_index)?;
+        let mut scanner = Scanner::new(
+            path,
+            data_start,
+            len,
+            BTreeSet::new(),
+            Vec::new(),
+            missing_index,
+        )?;
         let mut conn_index = BTreeMap::new();
         let mut connections = Vec::new();
         let mut counts: Vec<u64> = Vec::new();
@@ -802,6 +845,12 @@ impl Ros1Bag {
                 }
             }
         }
+        let chunks: Vec<u64> = self
+            .chunk_conns
+            .keys()
+            .copied()
+            .filter(|p| !skip.contains(p))
+            .collect();
         Ok(Ros1Messages {
             bag: self,
             scanner: Scanner::new(
@@ -809,6 +858,7 @@ impl Ros1Bag {
                 self.data_start,
                 self.data_end,
                 skip,
+                chunks,
                 self.missing_index,
             )?,
             wanted,

@@ -12,7 +12,8 @@
 //! [`palpate::bag::Value`] is built per message.
 //!
 //! The second pass runs on every core, in batches of messages: a thread reads the bag (from
-//! the start of the first pass, a few megabytes ahead), this one finds each message's shape, workers turn batches into rows and encode them (CSV text,
+//! the start of the first pass, a few megabytes ahead; a bag of at most [`KEEP_BYTES`] is
+//! not read again, the first pass keeps its messages), this one finds each message's shape, workers turn batches into rows and encode them (CSV text,
 //! Parquet row groups encoded by polars), and a writer writes them to the file in the bag's
 //! order (compressing Parquet pages), whatever the number of workers, so the file is the
 //! same on any machine. A bounded number of batches are in flight.
@@ -216,6 +217,38 @@ fn read_ahead(path: &Path, topic: &str, tx: &mpsc::SyncSender<Chunk>) {
     let _ = tx.send(Ok(chunk));
 }
 
+/// Bags of at most this many bytes (the file, or a ROS 2 bag's folder entry): the first
+/// pass keeps the topic's messages, up to this many bytes of their data, for the second,
+/// which then reads nothing again (a bz2 bag's chunks, slow to decompress, are decompressed
+/// once). Past it the kept messages are dropped and the second pass reads the bag again.
+/// Larger bags are read twice from the start, the second read running ahead beside the
+/// first pass, so the memory stays flat in the bag's size.
+/// The environment variable `PALPATE_EXPORT_KEEP_BYTES` overrides the budget of kept data
+/// (not the file size that decides whether to keep): 0 reads every bag twice side by side.
+const KEEP_BYTES: u64 = 64 << 20;
+
+/// The budget of kept message data: [`KEEP_BYTES`], or the value of
+/// `PALPATE_EXPORT_KEEP_BYTES` when it is a number.
+fn keep_bytes() -> u64 {
+    std::env::var("PALPATE_EXPORT_KEEP_BYTES")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(KEEP_BYTES)
+}
+
+/// The messages of a channel of chunks, in order, an error last.
+fn from_chunks(
+    read: &mpsc::Receiver<Chunk>,
+) -> impl Iterator<Item = Result<Message, CliError>> + '_ {
+    read.iter().flat_map(|chunk| {
+        let (messages, error) = match chunk {
+            Ok(messages) => (messages, None),
+            Err(e) => (Vec::new(), Some(e)),
+        };
+        messages.into_iter().map(Ok).chain(error.map(Err))
+    })
+}
+
 /// What the first pass finds.
 struct Scan {
     /// The columns.
@@ -224,12 +257,18 @@ struct Scan {
     count: u64,
     /// Per connection, the one shape of all its messages, if they have one.
     shapes: Vec<Option<Vec<usize>>>,
+    /// Every message, when asked for and their data is within the budget.
+    kept: Option<Vec<Message>>,
 }
 
 /// First pass: the topic's columns, its number of messages and the shapes of each
 /// connection's messages. Only a message of a shape not met before is decoded and
 /// flattened, for its names.
-fn scan(b: &Bag, topic: &str) -> Result<Scan, CliError> {
+/// `keep`: keep the messages, up to this many bytes of their data.
+fn scan(b: &Bag, topic: &str, keep: Option<u64>) -> Result<Scan, CliError> {
+    let mut kept = keep.map(|_| Vec::new());
+    let keep = keep.unwrap_or(0);
+    let mut kept_bytes = 0u64;
     let mut schema = TopicSchema::new();
     let mut shapes = Shapes::new();
     let mut count = 0;
@@ -249,6 +288,14 @@ fn scan(b: &Bag, topic: &str) -> Result<Scan, CliError> {
             Ok(())
         })?;
         count += 1;
+        if let Some(k) = &mut kept {
+            kept_bytes += m.data.len() as u64;
+            if kept_bytes > keep {
+                kept = None;
+            } else {
+                k.push(m);
+            }
+        }
         Ok(())
     })?;
     for (f, several) in first.iter_mut().zip(several) {
@@ -260,6 +307,7 @@ fn scan(b: &Bag, topic: &str) -> Result<Scan, CliError> {
         schema,
         count,
         shapes: first,
+        kept,
     })
 }
 
@@ -307,7 +355,7 @@ fn add_rows<R: Rows>(
 /// columns, by `workers` workers.
 fn fill<T: Table>(
     b: &Bag,
-    read: &mpsc::Receiver<Chunk>,
+    messages: impl Iterator<Item = Result<Message, CliError>>,
     scan: &Scan,
     table: &T,
     workers: usize,
@@ -361,14 +409,7 @@ fn fill<T: Table>(
         // Messages in the current batch, and the batches begun before it.
         let (mut in_batch, mut batches) = (0usize, 0usize);
         let mut stopped = false;
-        let chunks = read.iter().flat_map(|chunk| {
-            let (messages, error) = match chunk {
-                Ok(messages) => (messages, None),
-                Err(e) => (Vec::new(), Some(e)),
-            };
-            messages.into_iter().map(Ok).chain(error.map(Err))
-        });
-        let read = for_messages(b, chunks, &scan.shapes, |m, shape| {
+        let read = for_messages(b, messages, &scan.shapes, |m, shape| {
             let route = routes.get(m.connection, shape, || {
                 let v = b.decode(&m).map_err(|e| bag_err(&e))?;
                 let at: Vec<Option<usize>> = bag::flatten(&v)
@@ -440,22 +481,40 @@ pub(super) fn export(
         }
     };
     let b = bag::open(path).map_err(|e| bag_err(&e))?;
+    let keep = keep_bytes();
+    let small = keep > 0 && std::fs::metadata(path).is_ok_and(|m| m.len() <= KEEP_BYTES);
     let scan = std::thread::scope(|s| {
-        // The second pass's reading starts with the first pass, on a core it leaves idle.
         let (tx, rx) = mpsc::sync_channel(CHUNKS_AHEAD);
-        s.spawn(move || read_ahead(path, topic, &tx));
-        let scan = scan(&b, topic)?;
+        let mut tx = Some(tx);
+        if !small {
+            // The second pass's reading starts with the first pass, on a core it leaves idle.
+            let tx = tx.take().expect("not taken yet");
+            s.spawn(move || read_ahead(path, topic, &tx));
+        }
+        let mut scan = scan(&b, topic, small.then_some(keep))?;
+        let kept = scan.kept.take();
+        if kept.is_none() {
+            if let Some(tx) = tx.take() {
+                // A small bag whose messages were too many to keep: read it again.
+                s.spawn(move || read_ahead(path, topic, &tx));
+            }
+        }
+        drop(tx);
         let file = std::fs::File::create(out)
             .map_err(|e| CliError(format!("cannot create {}: {e}", out.display())))?;
         // Batches of CSV lines are larger: they go to the file without a copy.
         let mut w = std::io::BufWriter::with_capacity(64 << 10, file);
         let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_WORKERS));
+        let messages: Box<dyn Iterator<Item = Result<Message, CliError>>> = match kept {
+            Some(kept) => Box::new(kept.into_iter().map(Ok)),
+            None => Box::new(from_chunks(&rx)),
+        };
         if parquet {
             let table = ParquetTable::new(&mut w, &scan.schema, topic, out, row_group)?;
-            fill(&b, &rx, &scan, &table, workers)?;
+            fill(&b, messages, &scan, &table, workers)?;
         } else {
             let table = CsvTable::new(&mut w, &scan.schema, out, row_group.min(CSV_BATCH))?;
-            fill(&b, &rx, &scan, &table, workers)?;
+            fill(&b, messages, &scan, &table, workers)?;
         }
         w.flush()
             .map_err(|e| CliError(format!("writing {}: {e}", out.display())))?;
