@@ -121,6 +121,10 @@ pub fn eleven_contact_input() -> Result<(Structure, ArmTask, ControlInput), Stri
 }
 
 /// [`eleven_contact_input`] with the set-up and the simulation it was computed in.
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: kinematics of every link"
+)]
 fn eleven_contacts() -> Result<(crate::scenario::Setup, Sim, ControlInput), String> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let (setup, mut sim) = exp1_at_start(&mut rng)?;
@@ -421,6 +425,10 @@ fn mean_median(mut times: Vec<f64>) -> (f64, f64) {
 
 /// Times [`crate::metrics::gws::grasp_wrench_space`] and
 /// [`crate::metrics::gws::grasp_epsilon`] on [`cylinder_grasp`].
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: at least one evaluation"
+)]
 pub fn gws_timing(contacts: usize, iterations: usize) -> Result<GwsTiming, String> {
     use crate::metrics::gws::{grasp_epsilon, grasp_wrench_space, GwsOptions};
     let grasp = cylinder_grasp(contacts);

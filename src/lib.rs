@@ -21,6 +21,13 @@
 //! - [`object_file`] loads a user's mesh file as an object (the decomposition's cache).
 // `!(x > 0.0)` rejects NaN as well as non-positive values; clippy prefers partial_cmp.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+// No panic on input-derived data: library code propagates errors instead of unwrapping.
+// The few `expect`s left state an invariant of palpate's own making, each behind an
+// `#[expect(clippy::expect_used, reason = ...)]` that names it (tests may unwrap:
+// clippy.toml). Indexing is not linted (`clippy::indexing_slicing` would flag every
+// bounds-checked slice of the numeric code); the fuzz targets replayed by `cargo test`
+// cover the readers instead.
+#![warn(clippy::unwrap_used, clippy::expect_used)]
 
 pub mod bag;
 pub mod bench;

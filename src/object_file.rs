@@ -85,6 +85,10 @@ pub struct LoadedMeshObject {
 
 impl LoadedMeshObject {
     /// The decomposition's error report.
+    #[expect(
+        clippy::expect_used,
+        reason = "an invariant, not input: a loaded object is embedded"
+    )]
     pub fn report(&self) -> &DecompositionReport {
         &self
             .options
@@ -190,6 +194,10 @@ fn cache_key(file_hash: &str, opts: &MeshObjectOptions) -> String {
 
 /// Loads the object of `opts` (its `file` at its `scale`): returns the options with the
 /// object embedded. Options that already embed an object are returned as they are.
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: hulls serialise"
+)]
 pub fn load_mesh_object(opts: &MeshObjectOptions) -> Result<LoadedMeshObject, ObjectFileError> {
     opts.validate().map_err(ObjectFileError::Invalid)?;
     if opts.embedded.is_some() {

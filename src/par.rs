@@ -10,6 +10,10 @@ pub fn default_jobs() -> usize {
 }
 
 /// `f` applied to every item on up to `jobs` threads, results in the items' order.
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: every slot filled once the scope has joined"
+)]
 pub fn map_ordered<T, R, F>(items: &[T], jobs: usize, f: F) -> Vec<R>
 where
     T: Sync,

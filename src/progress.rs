@@ -4,6 +4,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 /// A bar of `len` `unit`s (`steps`, `cycles`, `runs`) labelled `message`, or a hidden one
 /// when `show` is false.
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: valid template"
+)]
 pub fn bar(show: bool, len: u64, unit: &str, message: impl Into<String>) -> ProgressBar {
     if !show {
         return ProgressBar::hidden();

@@ -4,7 +4,8 @@
 //! grasps of 4–16 contacts, 8 and 16 edges, among them near-coplanar contact sets,
 //! axis-aligned box grasps (exactly coplanar wrenches) and clustered contacts (nearly
 //! repeated wrenches), which are where merged facets go wrong: ε and volume within 1e-6
-//! relative, and every ε the exact support of the facet normal reported with it.
+//! relative, and every ε the exact support of the facet normal reported with it; the Simox ε
+//! (from the centroid of the hull's vertices) within 1e-6 of the same from Qhull's vertices.
 //!
 //! The seed can be changed with `GWS_REFERENCE_SEED` (default 2016).
 use std::path::Path;
@@ -12,7 +13,7 @@ use std::process::Command;
 
 use nalgebra::Vector3;
 use palpate::metrics::gws::{
-    grasp_epsilon, grasp_wrench_space, primitive_wrenches, GraspContact, GwsOptions,
+    grasp_epsilon, grasp_wrench_space, primitive_wrenches, GraspContact, GwsConvention, GwsOptions,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -114,7 +115,7 @@ fn two_hundred_grasps_match_scipy_triangulated_hulls() {
         let opts = GwsOptions {
             mu,
             edges,
-            torque_scale: None,
+            ..GwsOptions::default()
         };
         let g = grasp(&mut rng, i / 2, contacts);
         let w = primitive_wrenches(&g, [0.0; 3], &opts).expect("valid grasp");
@@ -156,7 +157,20 @@ fn two_hundred_grasps_match_scipy_triangulated_hulls() {
                 assert!((dot6(&u, &u) - 1.0).abs() < 1e-12);
                 assert_eq!(support(w, &u), r.epsilon);
             }
-            Some((i, r))
+            let simox = grasp_wrench_space(
+                g,
+                [0.0; 3],
+                &GwsOptions {
+                    convention: GwsConvention::Simox,
+                    ..opts.clone()
+                },
+            )
+            .expect("the simox ε when the volume worked");
+            assert_eq!(
+                (simox.volume, simox.force_closure),
+                (r.volume, r.force_closure)
+            );
+            Some((i, r, simox.epsilon))
         })
         .collect();
     let ours_time = started.elapsed().as_secs_f64();
@@ -168,7 +182,8 @@ fn two_hundred_grasps_match_scipy_triangulated_hulls() {
     assert_eq!(reference.len(), cases.len());
 
     let (mut closures, mut compared, mut worst_eps, mut worst_volume) = (0, 0, 0.0f64, 0.0f64);
-    for (i, r) in &ours {
+    let mut worst_centroid = 0.0f64;
+    for (i, r, centroid_eps) in &ours {
         let (i, reference) = (*i, &reference[*i]);
         let what = format!(
             "grasp {i} (kind {}, {} wrenches): {r:?} vs {reference}",
@@ -184,6 +199,12 @@ fn two_hundred_grasps_match_scipy_triangulated_hulls() {
         let volume = reference["volume"].as_f64().unwrap();
         assert!(relative(r.volume, volume) <= 1e-6, "{what}");
         worst_volume = worst_volume.max(relative(r.volume, volume));
+        let centroid = reference["centroid_epsilon"].as_f64().unwrap();
+        assert!(
+            relative(*centroid_eps, centroid) <= 1e-6,
+            "{what}: simox ε {centroid_eps} vs {centroid}"
+        );
+        worst_centroid = worst_centroid.max(relative(*centroid_eps, centroid));
         assert_eq!(
             r.force_closure,
             reference["closure"].as_bool().unwrap(),
@@ -198,7 +219,8 @@ fn two_hundred_grasps_match_scipy_triangulated_hulls() {
     }
     eprintln!(
         "{compared} full-rank grasps compared ({closures} in force closure): worst relative \
-         difference epsilon {worst_eps:.1e}, volume {worst_volume:.1e}; palpate {ours_time:.1} s"
+         difference epsilon {worst_eps:.1e}, volume {worst_volume:.1e}, simox epsilon \
+         {worst_centroid:.1e}; palpate {ours_time:.1} s"
     );
     assert!(compared >= 150 && closures >= 50, "{compared} {closures}");
 }

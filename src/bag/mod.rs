@@ -308,7 +308,7 @@ impl Bag {
             }
         };
         let inner = match &self.backend {
-            Backend::Ros1(b) => MessagesInner::Ros1(b.messages(wanted)?),
+            Backend::Ros1(b) => MessagesInner::Ros1(Box::new(b.messages(wanted)?)),
             Backend::Ros2(b) => MessagesInner::Ros2(b.messages(wanted)?),
         };
         Ok(Messages { bag: self, inner })
@@ -393,7 +393,7 @@ fn compile(c: &Connection) -> Result<Decoder, NoDecoder> {
 }
 
 enum MessagesInner<'b> {
-    Ros1(ros1::Ros1Messages<'b>),
+    Ros1(Box<ros1::Ros1Messages<'b>>),
     Ros2(ros2::Ros2Messages<'b>),
 }
 

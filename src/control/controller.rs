@@ -415,6 +415,10 @@ impl Controller {
     /// One control step into `out`, reusing its storage (any earlier output of any
     /// controller will do, or [`ControlOutput::default`]). On error `out` holds partial
     /// results.
+    #[expect(
+        clippy::expect_used,
+        reason = "an invariant, not input: contact of a set link"
+    )]
     pub fn step_into(
         &mut self,
         input: &ControlInput,

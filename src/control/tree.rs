@@ -206,6 +206,7 @@ impl TreeChol {
 
     /// Joint k's row of U: its ancestors' entries, root first, then the diagonal.
     #[inline(always)]
+    #[expect(clippy::expect_used, reason = "an invariant, not input: row length")]
     fn row_of(&self, k: usize) -> &[f64] {
         let p = &self.pattern;
         flat(&self.val[self.row[k]..self.row[k + 1]])
@@ -304,6 +305,7 @@ impl TreeChol {
     }
 
     /// Smallest squared pivot U[k][k]².
+    #[expect(clippy::expect_used, reason = "an invariant, not input: diagonal")]
     pub fn min_pivot(&self) -> f64 {
         (0..self.dim())
             .map(|k| self.row_of(k).last().expect("diagonal").powi(2))
@@ -501,6 +503,10 @@ fn update_portable(val: &[Chunk], flat: &[f64], desc: &[(usize, usize)], row: &m
 /// `at` is one of its entries.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: row of C chunks"
+)]
 unsafe fn update_avx2<const C: usize>(
     val: &[Chunk],
     flat: &[f64],

@@ -432,6 +432,10 @@ fn one_run(opts: &StressOptions, logs: &Path, job: &Job) -> StressRun {
 
 /// Writes and loads every mesh, runs the sweep and writes `stress.md` and `stress.json`
 /// into the output folder.
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: the report serialises"
+)]
 pub fn run_stress(opts: &StressOptions) -> Result<StressReport, StressError> {
     if opts.seeds == 0 {
         return Err(StressError::Invalid("--seeds must be at least 1".into()));

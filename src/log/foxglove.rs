@@ -51,6 +51,10 @@ impl LogLevel {
 }
 
 /// The schema of an SDK message type: its name and its encoded `FileDescriptorSet`.
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: the SDK's messages have schemas"
+)]
 pub fn schema_of<T: Encode>() -> (String, Vec<u8>) {
     let s = T::get_schema().expect("the SDK's messages have schemas");
     (s.name, s.data.into_owned())

@@ -106,6 +106,10 @@ pub fn write_csv<W: Write + ?Sized>(table: &StepTable, w: &mut W) -> io::Result<
 }
 
 /// `table` as a CSV string.
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: writing to a Vec cannot fail; the CSV is built from UTF-8 strings"
+)]
 pub fn csv_string(table: &StepTable) -> String {
     let mut buf = Vec::new();
     write_csv(table, &mut buf).expect("writing to a Vec cannot fail");

@@ -173,6 +173,7 @@ fn joint(name: String, axis: [f64; 3], (lower, upper): (f64, f64), rest: f64) ->
 /// Builds one finger as a chain of 4 bodies; `links[k]` = (pos, quat, joint axis, limits,
 /// rest, geoms). The last body gets the tip site at `tip` along its z.
 #[allow(clippy::type_complexity)]
+#[expect(clippy::expect_used, reason = "an invariant, not input: four links")]
 fn chain(
     finger: &str,
     index: usize,

@@ -109,6 +109,10 @@ impl TorqueDiff {
 
     /// Adds one step. `logged` and `replayed` have one entry per joint (extra entries of
     /// the longer one are ignored; the replay checks the sizes).
+    #[expect(
+        clippy::expect_used,
+        reason = "an invariant, not input: inserted above when missing"
+    )]
     pub fn push(&mut self, step: u64, t: f64, phase: &str, logged: &[f64], replayed: &[f64]) {
         self.steps += 1;
         let mut any = false;

@@ -325,6 +325,7 @@ impl Ros2Robot {
     }
 
     /// Lockstep: exactly the next message of every topic.
+    #[expect(clippy::expect_used, reason = "an invariant, not input: checked")]
     fn next_lockstep(&mut self) -> Result<(), RobotError> {
         let deadline = Instant::now() + Duration::from_secs_f64(self.opts.lockstep_timeout);
         let first = self.cycle_stamp.is_none();
@@ -434,6 +435,10 @@ impl Ros2Robot {
     }
 
     /// The frame of the current latest messages.
+    #[expect(
+        clippy::expect_used,
+        reason = "an invariant, not input: every device has a state before the first frame"
+    )]
     fn frame(&mut self, now: Instant) -> Result<SensorFrame, RobotError> {
         let n = self.robot.spec.joints.len();
         let mut q = vec![f64::NAN; n];

@@ -154,6 +154,10 @@ impl RobotFile {
     }
 
     /// The robot file as TOML.
+    #[expect(
+        clippy::expect_used,
+        reason = "an invariant, not input: a robot file serialises"
+    )]
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a robot file serialises")
     }

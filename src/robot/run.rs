@@ -89,6 +89,10 @@ fn contacts_of(frame: &SensorFrame, robot: &Robot, kin: &Sim) -> Vec<SkinContact
 }
 
 /// Runs `req` on `hw`, writing the log; the robot is left with a gravity-only hold.
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: robot spec serialises"
+)]
 pub fn run_robot(
     req: &RobotRunRequest,
     hw: &mut dyn Hardware,

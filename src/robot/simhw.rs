@@ -230,6 +230,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// Runs the simulated robot until its duration, the bridge's silence (lockstep) or an error.
+#[expect(clippy::expect_used, reason = "an invariant, not input: not empty")]
 pub fn simhw(req: &SimHwRequest) -> Result<SimHwReport, RobotError> {
     let opts = &req.opts;
     if opts.lockstep && !opts.faults.is_empty() {

@@ -683,6 +683,10 @@ impl RunConfig {
     }
 
     /// The TOML text of this configuration.
+    #[expect(
+        clippy::expect_used,
+        reason = "an invariant, not input: config serialises to TOML"
+    )]
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("config serialises to TOML")
     }

@@ -133,6 +133,10 @@ pub struct TaskRecord {
 
 impl TaskRecord {
     /// As JSON text.
+    #[expect(
+        clippy::expect_used,
+        reason = "an invariant, not input: task record serialises"
+    )]
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).expect("task record serialises")
     }
@@ -700,6 +704,10 @@ pub fn run(req: &RunRequest) -> Result<RunResult, RunError> {
 }
 
 /// [`run`], streamed live and paced as `watch` says.
+#[expect(
+    clippy::expect_used,
+    reason = "an invariant, not input: robot spec serialises"
+)]
 pub fn run_watched(req: &RunRequest, watch: &Watch) -> Result<RunResult, RunError> {
     if !(req.duration > 0.0) || !req.duration.is_finite() {
         return Err(RunError::Invalid(format!(

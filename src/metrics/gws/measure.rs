@@ -75,6 +75,7 @@ pub(crate) enum MeasureFailure {
 }
 
 /// Measures the hull of `points` (see the module docs).
+#[expect(clippy::expect_used, reason = "an invariant, not input: set above")]
 pub(crate) fn measure(
     points: &[Point],
     quantities: Quantities,
