@@ -61,6 +61,18 @@ fn an_unknown_scenario_is_a_one_line_error() {
     );
 }
 
+/// A log needs a file: /dev/null (no file positions) is a clear error, not a panic inside
+/// the MCAP writer.
+#[test]
+fn a_log_to_a_device_is_a_one_line_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = palpate(
+        dir.path(),
+        &["run", "exp1", "--duration", "0.01", "--out", "/dev/null"],
+    );
+    assert_one_line_error(&out, &["/dev/null", "not a regular file"]);
+}
+
 #[test]
 fn an_unknown_hand_is_a_one_line_error() {
     let dir = tempfile::tempdir().unwrap();

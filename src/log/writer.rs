@@ -587,6 +587,18 @@ impl LogWriter<BufWriter<File>> {
             path: path.to_path_buf(),
             source,
         })?;
+        // MCAP's chunk and summary offsets are file positions: a device or a pipe (say
+        // /dev/null) reports none, which would send the writer's offsets negative.
+        let regular = file.metadata().map(|m| m.is_file()).unwrap_or(false);
+        if !regular {
+            return Err(LogError::Create {
+                path: path.to_path_buf(),
+                source: io::Error::other(
+                    "not a regular file (an MCAP log records file offsets, so it must be \
+                     written to a file)",
+                ),
+            });
+        }
         let w = BufWriter::with_capacity(opts.buffer_size.max(4096), file);
         Self::new(w, path, header, scene, opts)
     }
