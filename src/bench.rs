@@ -1,7 +1,8 @@
 //! Benchmarks that print their figures (`palpate bench`, `cargo bench`): the GWS of a
 //! 12-contact grasp (alone and in a batch of 1000), the controller step for the 23-DOF robot
-//! with 11 contacts (time and heap allocations), the bare simulation's real-time factor, and
-//! the real-time factor of Exp 1 with logging.
+//! with 11 contacts (time and heap allocations), the bare simulation's real-time factor, the
+//! real-time factor of Exp 1 with logging, and `palpate recon`'s work on a log by phase
+//! ([`recon_timing`]).
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
@@ -495,5 +496,73 @@ pub fn gws_batch_timing(grasps: usize, contacts: usize) -> Result<GwsBatchTiming
         all_ms: all / batch.len().max(1) as f64,
         epsilon_ms: eps / batch.len().max(1) as f64,
         closures,
+    })
+}
+
+/// Why the recon benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ReconBenchError {
+    /// The log gave no cloud.
+    #[error(transparent)]
+    Log(#[from] crate::recon::LogCloudError),
+    /// The log's object has no ground truth, or it could not be had.
+    #[error("{0}")]
+    Truth(String),
+    /// The reconstruction or the evaluation failed.
+    #[error(transparent)]
+    Recon(#[from] crate::recon::ReconError),
+}
+
+/// Timing of `palpate recon`'s work on one log, by phase (s), with its report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReconTiming {
+    /// Reading the log into the tactile cloud (object frame).
+    pub read_s: f64,
+    /// Reconstructing the surface (`recon::reconstruct`).
+    pub reconstruct_s: f64,
+    /// Comparing with the ground truth (`recon::evaluate`: coverage, its milestones and the
+    /// mesh distances).
+    pub evaluate_s: f64,
+    /// The figures, as `palpate recon --json` prints them.
+    pub report: crate::recon::ReconReport,
+}
+
+/// Times what `palpate recon LOG` does with its defaults (depth 7, trimmed surface, 5 mm
+/// coverage distance, the truth of the log's built-in or embedded object), without writing
+/// the mesh: reading the cloud, reconstructing, and evaluating against the truth.
+pub fn recon_timing(log: &std::path::Path) -> Result<ReconTiming, ReconBenchError> {
+    use crate::recon::{
+        cloud_from_log, evaluate, recon_options_for_contacts, reconstruct, truth_for,
+        CoverageOptions, DistanceOptions,
+    };
+    let t0 = Instant::now();
+    let c = cloud_from_log(log)?;
+    let truth = truth_for(&c.header, c.frame, None)
+        .map_err(|e| ReconBenchError::Truth(e.to_string()))?
+        .ok_or_else(|| {
+            ReconBenchError::Truth(format!(
+                "the log's object {:?} has no ground truth",
+                c.header.object
+            ))
+        })?;
+    let read_s = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let rec = reconstruct(&c.cloud, &recon_options_for_contacts())?;
+    let reconstruct_s = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let report = evaluate(
+        &c.cloud,
+        &rec.mesh,
+        c.frame,
+        Some(&truth),
+        c.header.duration,
+        &CoverageOptions::default(),
+        &DistanceOptions::default(),
+    )?;
+    Ok(ReconTiming {
+        read_s,
+        reconstruct_s,
+        evaluate_s: t0.elapsed().as_secs_f64(),
+        report,
     })
 }

@@ -352,7 +352,10 @@ fn help_works_for_every_subcommand() {
             &["--duration", "--hand", "--config", "--out", "--json"],
         ),
         (&["summary", "--help"], &["--json"]),
-        (&["bench", "--help"], &["--steps", "--sim-seconds"]),
+        (
+            &["bench", "--help"],
+            &["--steps", "--sim-seconds", "--replay", "--recon"],
+        ),
     ];
     for (args, names) in cases {
         let out = palpate(dir.path(), args);

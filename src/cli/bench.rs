@@ -1,6 +1,6 @@
 //! `palpate bench`: prints the GWS time of a 12-contact grasp (alone and per grasp in a
-//! batch of 1000), the controller step time, Exp 1's real-time factor and the open-loop
-//! replay speed.
+//! batch of 1000), the controller step time, Exp 1's real-time factor, the time of
+//! `palpate recon`'s work on its log and the open-loop replay speed.
 use palpate::model::HandKind;
 use palpate::scenario::{run, RunConfig, RunRequest, Scenario};
 
@@ -154,15 +154,47 @@ fn write_gws_grasps(dir: &std::path::Path) -> Result<(), CliError> {
     std::fs::write(dir.join("wrenches.json"), text).map_err(io)
 }
 
+/// The line of `palpate recon`'s work on `log`, timed by phase; with the peak memory when
+/// `memory` (meaningful when the recon is all the process did).
+fn recon_line(log: &std::path::Path, memory: bool) -> Result<String, CliError> {
+    let started = std::time::Instant::now();
+    let t = palpate::bench::recon_timing(log).map_err(|e| CliError::from_err(&e))?;
+    let wall = started.elapsed().as_secs_f64();
+    let r = &t.report;
+    let mm = |v: Option<f64>| v.map_or_else(|| "n/a".to_string(), |x| format!("{x:.2}"));
+    let mut line = format!(
+        "recon of {} ({} tactile points -> {} faces): {wall:.2} s = read {:.2} s + reconstruct {:.2} s + coverage and distances {:.2} s (coverage {}, Chamfer {} mm, Hausdorff {} mm)",
+        log.display(),
+        r.points,
+        r.faces,
+        t.read_s,
+        t.reconstruct_s,
+        t.evaluate_s,
+        r.coverage.map_or_else(|| "n/a".to_string(), |c| format!("{c:.4}")),
+        mm(r.chamfer_mm),
+        mm(r.hausdorff_mm),
+    );
+    if memory {
+        if let Some(kb) = peak_rss_kb() {
+            line.push_str(&format!("; peak memory {:.1} MB", kb as f64 / 1e3));
+        }
+    }
+    Ok(line)
+}
+
 pub fn bench(
     steps: usize,
     sim_seconds: f64,
     replay: Option<&std::path::Path>,
+    recon: Option<&std::path::Path>,
     gws_only: bool,
     gws_grasps: Option<&std::path::Path>,
 ) -> Result<(), CliError> {
     if let Some(log) = replay {
         return super::print_line(&ReplayRun::of(log)?.line(log, "", true));
+    }
+    if let Some(log) = recon {
+        return super::print_line(&recon_line(log, true)?);
     }
     if let Some(dir) = gws_grasps {
         write_gws_grasps(dir)?;
@@ -244,6 +276,7 @@ pub fn bench(
             summary.steps,
             started.elapsed().as_secs_f64()
         ))?;
+        super::print_line(&recon_line(&out, false)?)?;
         replay_against_bound(&out, steps.min(5000))?;
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -134,7 +134,7 @@ enum Command {
         json: bool,
     },
     /// Benchmarks: GWS of a 12-contact grasp, controller step time, simulation real-time
-    /// factor, replay speed.
+    /// factor, replay speed, recon time.
     Bench {
         /// Controller steps to time.
         #[arg(long, default_value_t = 20000)]
@@ -143,8 +143,12 @@ enum Command {
         #[arg(long, default_value_t = 5.0)]
         sim_seconds: f64,
         /// Only time the open-loop replay of this log, and report the peak memory.
-        #[arg(long, value_name = "LOG")]
+        #[arg(long, value_name = "LOG", conflicts_with = "recon")]
         replay: Option<PathBuf>,
+        /// Only time `palpate recon`'s work on this log (read the cloud, reconstruct,
+        /// evaluate against the object's ground truth), and report the peak memory.
+        #[arg(long, value_name = "LOG")]
+        recon: Option<PathBuf>,
         /// Only the GWS figures (single grasp and batch).
         #[arg(long)]
         gws_only: bool,
@@ -260,12 +264,14 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             steps,
             sim_seconds,
             replay,
+            recon,
             gws_only,
             write_gws_grasps,
         } => bench::bench(
             steps,
             sim_seconds,
             replay.as_deref(),
+            recon.as_deref(),
             gws_only,
             write_gws_grasps.as_deref(),
         ),

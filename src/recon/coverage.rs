@@ -4,6 +4,7 @@
 //! [`CoverageTracker`].
 use super::error::{check_positive, ReconError};
 use super::knn::PointIndex;
+use super::proximity::ProximityTree;
 use super::sample::sample_surface;
 use crate::model::mesh::TriMesh;
 use serde::{Deserialize, Serialize};
@@ -65,21 +66,23 @@ pub fn coverage(
 ) -> Result<f64, ReconError> {
     let samples = opts.samples_of(ground_truth)?;
     check_finite(points)?;
-    let index = PointIndex::new(points);
-    let covered = samples
-        .iter()
-        .filter(|s| matches!(index.nearest(s), Some((_, d)) if d <= opts.distance))
-        .count();
-    Ok(covered as f64 / samples.len() as f64)
+    let tree = ProximityTree::new(points, None)?;
+    Ok(covered_fraction(&tree, &samples, opts.distance))
 }
 
-/// For each sample, the earliest time of a point within `distance` of it (`+∞` if none).
-pub fn first_covered_times(
-    samples: &[[f64; 3]],
-    points: &[[f64; 3]],
-    times: &[f64],
-    distance: f64,
-) -> Result<Vec<f64>, ReconError> {
+/// The fraction of `samples` within `distance` of a point of `tree`: exactly the test of
+/// the nearest point's distance, `√s ≤ d` (as `PointIndex::nearest` gives it), without
+/// finding that point.
+fn covered_fraction(tree: &ProximityTree, samples: &[[f64; 3]], distance: f64) -> f64 {
+    let covered = samples
+        .iter()
+        .filter(|s| tree.any(s, |s2| s2.max(0.0).sqrt() <= distance))
+        .count();
+    covered as f64 / samples.len() as f64
+}
+
+/// Errors for `times` that do not fit `points` (checked after the points).
+fn check_times(points: &[[f64; 3]], times: &[f64]) -> Result<(), ReconError> {
     if times.len() != points.len() {
         return Err(ReconError::InvalidInput(format!(
             "{} times for {} points",
@@ -91,17 +94,44 @@ pub fn first_covered_times(
     if let Some(i) = times.iter().position(|t| t.is_nan()) {
         return Err(ReconError::InvalidInput(format!("time {i} is NaN")));
     }
-    let index = PointIndex::new(points);
-    Ok(samples
+    Ok(())
+}
+
+/// For each sample, the earliest time of a point within `distance` of it (`+∞` if none).
+pub fn first_covered_times(
+    samples: &[[f64; 3]],
+    points: &[[f64; 3]],
+    times: &[f64],
+    distance: f64,
+) -> Result<Vec<f64>, ReconError> {
+    check_times(points, times)?;
+    let tree = ProximityTree::new(points, Some(times))?;
+    Ok(first_times(&tree, samples, distance))
+}
+
+/// For each of `samples`, the earliest time of a point of `tree` within `distance`:
+/// exactly the test of a radius query, `s ≤ d²` (as `PointIndex::within_unsorted` makes
+/// it; nothing is within a negative or NaN distance), without listing the points.
+fn first_times(tree: &ProximityTree, samples: &[[f64; 3]], distance: f64) -> Vec<f64> {
+    if !(distance >= 0.0) {
+        return vec![f64::INFINITY; samples.len()];
+    }
+    let d2 = distance * distance;
+    samples
         .iter()
-        .map(|s| {
-            index
-                .within_unsorted(s, distance)
-                .iter()
-                .map(|&(i, _)| times[i])
-                .fold(f64::INFINITY, f64::min)
-        })
-        .collect())
+        .map(|s| tree.earliest(s, |s2| s2 <= d2))
+        .collect()
+}
+
+/// The coverage by the points felt by each of `query_times`, from the samples'
+/// first-covered times `first` (sorted in place).
+fn fractions_by(first: &mut [f64], query_times: &[f64]) -> Vec<f64> {
+    first.sort_by(f64::total_cmp);
+    let n = first.len() as f64;
+    query_times
+        .iter()
+        .map(|&t| first.partition_point(|&x| x <= t) as f64 / n)
+        .collect()
 }
 
 /// Coverage (as in [`coverage`]) by the points recorded at or before each of
@@ -117,12 +147,35 @@ pub fn coverage_over_time(
 ) -> Result<Vec<f64>, ReconError> {
     let samples = opts.samples_of(ground_truth)?;
     let mut first = first_covered_times(&samples, points, times, opts.distance)?;
-    first.sort_by(f64::total_cmp);
-    let n = samples.len() as f64;
-    Ok(query_times
-        .iter()
-        .map(|&t| first.partition_point(|&x| x <= t) as f64 / n)
-        .collect())
+    Ok(fractions_by(&mut first, query_times))
+}
+
+/// [`coverage`] and, with `times`, [`CoverageMilestones::compute`] of a run that lasted
+/// `run_end` seconds (the default milestones without times), from one set of surface
+/// samples and one tree over the points: the same figures as the two calls, at the cost of
+/// one.
+pub fn coverage_and_milestones(
+    ground_truth: &TriMesh,
+    points: &[[f64; 3]],
+    times: Option<&[f64]>,
+    run_end: f64,
+    opts: &CoverageOptions,
+) -> Result<(f64, CoverageMilestones), ReconError> {
+    let samples = opts.samples_of(ground_truth)?;
+    check_finite(points)?;
+    if let Some(t) = times {
+        check_times(points, t)?;
+    }
+    let tree = ProximityTree::new(points, times)?;
+    let full = covered_fraction(&tree, &samples, opts.distance);
+    let milestones = match times {
+        None => CoverageMilestones::default(),
+        Some(_) => {
+            let mut first = first_times(&tree, &samples, opts.distance);
+            CoverageMilestones::at(&fractions_by(&mut first, &COVERAGE_MILESTONES), run_end)
+        }
+    };
+    Ok((full, milestones))
 }
 
 /// The times at which runs report their coverage (s): the `coverage_10s`, `coverage_25s`
@@ -152,13 +205,19 @@ impl CoverageMilestones {
         opts: &CoverageOptions,
     ) -> Result<Self, ReconError> {
         let v = coverage_over_time(ground_truth, points, times, &COVERAGE_MILESTONES, opts)?;
+        Ok(CoverageMilestones::at(&v, run_end))
+    }
+
+    /// The milestones from the coverage `v` at each of [`COVERAGE_MILESTONES`], for a run
+    /// that lasted `run_end` seconds.
+    fn at(v: &[f64], run_end: f64) -> Self {
         // A little slack: a 50 s run's last step is at 50 s minus one time step.
-        let at = |k: usize| (COVERAGE_MILESTONES[k] <= run_end + 0.01).then_some(v[k]);
-        Ok(CoverageMilestones {
+        let at = |k: usize| (COVERAGE_MILESTONES[k] <= run_end + 0.01).then(|| v[k]);
+        CoverageMilestones {
             coverage_10s: at(0),
             coverage_25s: at(1),
             coverage_50s: at(2),
-        })
+        }
     }
 
     /// The values in the order of [`COVERAGE_MILESTONES`].
@@ -281,6 +340,115 @@ mod tests {
         assert!((c2 - 0.52).abs() <= 0.015, "{c2}");
         assert!((c2 - 0.5).abs() <= 0.05);
         assert_eq!(coverage(&gt, &[], &o).unwrap_or(-1.0), 0.0);
+    }
+
+    /// Coverage by a nearest-neighbour query per sample (the direct computation).
+    fn direct_coverage(samples: &[[f64; 3]], points: &[[f64; 3]], d: f64) -> f64 {
+        let index = PointIndex::new(points);
+        let covered = samples
+            .iter()
+            .filter(|s| matches!(index.nearest(s), Some((_, x)) if x <= d))
+            .count();
+        covered as f64 / samples.len() as f64
+    }
+
+    /// First-covered times by a radius query per sample (the direct computation).
+    fn direct_first_times(
+        samples: &[[f64; 3]],
+        points: &[[f64; 3]],
+        times: &[f64],
+        d: f64,
+    ) -> Vec<f64> {
+        let index = PointIndex::new(points);
+        samples
+            .iter()
+            .map(|s| {
+                index
+                    .within_unsorted(s, d)
+                    .iter()
+                    .map(|&(i, _)| times[i])
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_cloud_of_duplicates_gives_the_figures_of_the_direct_computation() {
+        use rand::{Rng, SeedableRng};
+        let gt = uv_sphere(0.05, 20, 40);
+        let o = CoverageOptions {
+            samples: 4000,
+            ..CoverageOptions::default()
+        };
+        let d = o.distance;
+        let samples = sample_surface(&gt, o.samples, o.seed)
+            .unwrap_or_default()
+            .points;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut pts = Vec::new();
+        // Spots felt thousands of times (as a tactile cloud), some exact duplicates.
+        for k in 0..6 {
+            let c = samples[97 * k];
+            let spread = [1e-7, 1e-5, 3e-4, 2e-3][k % 4];
+            for _ in 0..3000 {
+                pts.push(c.map(|x| x + spread * rng.gen_range(-1.0..1.0)));
+            }
+            pts.extend(std::iter::repeat_n(c, 500));
+        }
+        // Points at the coverage distance of a sample, where rounding decides.
+        let mut at_boundary = Vec::new();
+        for k in 0..200 {
+            let s = samples[13 * k + 1];
+            let u: [f64; 3] = [rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), 0.5];
+            let n = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+            let p = [0, 1, 2].map(|a| s[a] + d * u[a] / n);
+            at_boundary.push(
+                super::super::proximity::squared_distance(&p, &s)
+                    .sqrt()
+                    .total_cmp(&d),
+            );
+            pts.extend(std::iter::repeat_n(p, 50));
+        }
+        // Both sides of the boundary occur: a test that gets it wrong fails.
+        use std::cmp::Ordering::*;
+        assert!(at_boundary.contains(&Greater), "{at_boundary:?}");
+        assert!(at_boundary.iter().any(|o| *o != Greater), "{at_boundary:?}");
+        let times: Vec<f64> = (0..pts.len()).map(|_| rng.gen_range(0.0..60.0)).collect();
+
+        let want = direct_coverage(&samples, &pts, d);
+        assert!(want > 0.01 && want < 0.5, "{want}");
+        assert_eq!(coverage(&gt, &pts, &o).unwrap_or(-1.0), want);
+        let first = direct_first_times(&samples, &pts, &times, d);
+        assert_eq!(
+            first_covered_times(&samples, &pts, &times, d).unwrap_or_default(),
+            first
+        );
+        let q = [5.0, 10.0, 25.0, 50.0, 60.0];
+        let by_time = fractions_by(&mut first.clone(), &q);
+        // (The radius test `s ≤ d²` and the nearest-distance test `√s ≤ d` may disagree on
+        // the points placed at the boundary: the full coverage only nearly matches.)
+        assert!(by_time[0] < by_time[3], "{by_time:?}");
+        assert!((by_time[4] - want).abs() <= 0.01, "{by_time:?} {want}");
+        assert_eq!(
+            coverage_over_time(&gt, &pts, &times, &q, &o).unwrap_or_default(),
+            by_time
+        );
+        // The shared evaluation gives the figures of the two separate ones.
+        let (c, m) = coverage_and_milestones(&gt, &pts, Some(&times), 60.0, &o)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c, want);
+        assert_eq!(
+            m.values(),
+            [Some(by_time[1]), Some(by_time[2]), Some(by_time[3])]
+        );
+        assert_eq!(
+            Some(m),
+            CoverageMilestones::compute(&gt, &pts, &times, 60.0, &o).ok()
+        );
+        let (c, m) =
+            coverage_and_milestones(&gt, &pts, None, 60.0, &o).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((c, m), (want, CoverageMilestones::default()));
+        assert!(coverage_and_milestones(&gt, &pts, Some(&times[1..]), 60.0, &o).is_err());
     }
 
     #[test]

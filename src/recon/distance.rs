@@ -8,6 +8,14 @@
 //! distance the larger of the two directed maxima. A mesh enters as its surface: exactly
 //! when it is the target of a distance, through area-uniform samples
 //! ([`super::sample::sample_surface`]) when it is the source.
+//!
+//! Why not parry's triangle mesh (`parry3d_f64::shape::TriMesh`, its BVH and
+//! `project_local_point`, which `model::convex_decomposition` uses): measured on the
+//! evaluation of `palpate recon` of a 50 s Exp 1 log (20 000 samples each way between a
+//! 3 171-face reconstruction and the 43 965-face truth), parry gives the same distances to
+//! the last bit but took 139–162 ms for the 40 000 queries against this
+//! hierarchy's 95–114 ms (its build was faster, 14–22 against 26–28 ms): 1.3× for the whole
+//! distance evaluation (issue 30, three alternated rounds in one process).
 use super::error::ReconError;
 use super::knn::PointIndex;
 use super::sample::sample_surface;

@@ -15,7 +15,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::cloud::PointCloud;
-use super::coverage::{coverage, CoverageMilestones, CoverageOptions};
+use super::coverage::{coverage_and_milestones, CoverageMilestones, CoverageOptions};
 use super::distance::{mesh_distance, DistanceOptions};
 use super::error::ReconError;
 use super::io::read_mesh_file;
@@ -208,11 +208,10 @@ pub fn evaluate(
         milestones: CoverageMilestones::default(),
     };
     if let Some(t) = truth {
-        r.coverage = Some(coverage(&t.mesh, &cloud.points, cov)?);
-        if let Some(times) = &cloud.times {
-            r.milestones =
-                CoverageMilestones::compute(&t.mesh, &cloud.points, times, run_end, cov)?;
-        }
+        let (full, milestones) =
+            coverage_and_milestones(&t.mesh, &cloud.points, cloud.times.as_deref(), run_end, cov)?;
+        r.coverage = Some(full);
+        r.milestones = milestones;
         let d = mesh_distance(mesh, &t.mesh, dist)?;
         r.chamfer_mm = Some(d.chamfer * 1e3);
         r.hausdorff_mm = Some(d.hausdorff * 1e3);

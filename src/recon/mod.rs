@@ -13,7 +13,8 @@
 //!
 //! Metrics: [`mod@coverage`] (fraction of a ground-truth surface within a distance of the
 //! tactile points, also over time), [`distance`] (point-to-mesh, Chamfer, Hausdorff),
-//! built on [`sample`] (area-uniform surface samples) and [`knn`] (k-d tree).
+//! built on [`sample`] (area-uniform surface samples), [`knn`] (k-d tree) and [`proximity`]
+//! (exact within-distance tests over clouds of near-duplicates).
 //!
 //! From logs: [`log_cloud`] streams a run's contacts into a cloud in the object's frame;
 //! [`evaluate`](mod@evaluate) finds the ground truth and compares.
@@ -34,6 +35,7 @@ pub mod normals;
 pub mod outlier;
 pub mod pipeline;
 pub mod poisson;
+pub mod proximity;
 pub mod sample;
 pub mod scene;
 pub mod topology;
@@ -42,8 +44,8 @@ pub mod voxel;
 
 pub use cloud::PointCloud;
 pub use coverage::{
-    coverage, coverage_over_time, CoverageMilestones, CoverageOptions, CoverageTracker,
-    COVERAGE_MILESTONES,
+    coverage, coverage_and_milestones, coverage_over_time, CoverageMilestones, CoverageOptions,
+    CoverageTracker, COVERAGE_MILESTONES,
 };
 pub use distance::{
     mesh_distance, point_set_distance, points_mesh_distance, points_to_mesh_distances,
