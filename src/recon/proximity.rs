@@ -1,6 +1,6 @@
 //! [`ProximityTree`]: "is any point within `d` of `q`?" and "what is the earliest time of
 //! a point within `d` of `q`?", answered exactly over a static set of points that may hold
-//! many near-duplicates, the questions of the [coverage](super::coverage) measures.
+//! many near-duplicates, the questions of the [coverage](mod@super::coverage) measures.
 //!
 //! A tactile cloud is mostly near-duplicates: thousands of steps feel the same spot, so a
 //! 50 s Exp 1 log gives some 320 000 points, none bitwise equal, in about a thousand
