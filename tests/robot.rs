@@ -314,6 +314,47 @@ fn every_fault_drives_the_bridge_to_hold_with_its_reason() {
     }
 }
 
+/// A latched fault fails the run: with a joint-speed limit no motion can keep
+/// (`safety.max_velocity` = 1e-4 rad/s), the guard latches over-velocity in the first
+/// cycles of a lockstep run; the bridge runs to the end holding, prints its summary and
+/// exits non-zero naming the fault.
+#[test]
+fn a_latched_fault_fails_the_robot_run() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let dom = domain(4);
+    let log = dir.path().join("latched.mcap");
+    let sim = simhw(&dom, &["--lockstep", "--duration", "0.4"]);
+    let br = bridge(
+        &dom,
+        &log,
+        &[
+            "--robot",
+            BUILTIN_ALLEGRO_KUKA,
+            "--lockstep",
+            "--duration",
+            "0.3",
+            "--set",
+            "safety.max_velocity=0.0001",
+        ],
+    );
+    let out = wait(br, Duration::from_secs(120), "bridge");
+    let _ = wait(sim, Duration::from_secs(60), "simhw");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a latched run exited 0: {err}");
+    assert!(
+        err.contains("latched") && err.contains("over_velocity"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    // The summary still came out, and the log is readable to its end.
+    let report: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("the JSON summary is printed");
+    assert_eq!(report["robot"]["fault"][0], "over_velocity", "{report}");
+    let (_, steps, _) = read_all_steps(&log).unwrap();
+    assert!(!steps.is_empty());
+}
+
 #[test]
 fn a_killed_bridge_trips_the_robot_watchdog() {
     let _g = serial();

@@ -127,6 +127,16 @@ pub fn run_on_robot(
         ))?;
         super::print_line(&format!("log written to {}", out.display()))?;
     }
+    if !result.fault.is_empty() {
+        // A latched guard held the robot from then on: what the log measured after it is
+        // the hold, not the controller. The run failed, loudly (the log is complete).
+        return Err(CliError(format!(
+            "the run failed: the safety guard latched a fault ({}) and held the robot from \
+             then on; {} has every step",
+            result.fault.join(", "),
+            out.display()
+        )));
+    }
     Ok(())
 }
 
