@@ -918,7 +918,8 @@ mod tests {
 
     use super::*;
 
-    fn field(name: &str, value: &[u8]) -> Vec<u8> {
+    /// One `name=value` header field, length-prefixed (also for [`super::prefetch`]'s tests).
+    pub(super) fn field(name: &str, value: &[u8]) -> Vec<u8> {
         let mut f = ((name.len() + 1 + value.len()) as u32)
             .to_le_bytes()
             .to_vec();

@@ -122,17 +122,8 @@ fn fetch(f: &mut FileCursor, pos: u64, header: &mut Vec<u8>, raw: &mut Vec<u8>) 
 mod tests {
     use std::io::Write;
 
+    use super::super::tests::field;
     use super::*;
-
-    fn field(name: &str, value: &[u8]) -> Vec<u8> {
-        let mut f = ((name.len() + 1 + value.len()) as u32)
-            .to_le_bytes()
-            .to_vec();
-        f.extend(name.as_bytes());
-        f.push(b'=');
-        f.extend(value);
-        f
-    }
 
     /// A file of chunk records (bz2, one "none", one with damaged data); returns the
     /// file, each chunk's position, declared size and content.
