@@ -50,6 +50,38 @@ fn the_library_modules_form_a_dag() {
             .and_then(|n| n.trim().parse::<usize>().ok())
             .unwrap_or_else(|| panic!("no layer for {m} in:\n{stdout}"))
     };
+    // The drawings of the architecture chapter and of lib.rs are the script's layers.
+    let listed: Vec<String> = stdout
+        .lines()
+        .take_while(|l| !l.is_empty())
+        .filter_map(|l| l.split_once(':'))
+        .filter(|(n, _)| n.trim().parse::<usize>().is_ok())
+        .map(|(n, ms)| {
+            format!(
+                "{} {}",
+                n.trim(),
+                ms.split_whitespace().collect::<Vec<_>>().join(" ")
+            )
+        })
+        .collect();
+    assert!(!listed.is_empty(), "no layers in:\n{stdout}");
+    for (file, prefix) in [("book/src/architecture.md", ""), ("src/lib.rs", "//!")] {
+        let text =
+            std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(file)).unwrap();
+        let mut drawn: Vec<String> = text
+            .lines()
+            .map(|l| l.strip_prefix(prefix).unwrap_or(l).trim())
+            .skip_while(|l| !l.starts_with("```text"))
+            .skip(1)
+            .take_while(|l| !l.starts_with("```"))
+            .map(|l| l.split_whitespace().collect::<Vec<_>>().join(" "))
+            .collect();
+        drawn.reverse();
+        assert_eq!(
+            drawn, listed,
+            "{file}'s layer drawing is not scripts/check-layers.py's"
+        );
+    }
     assert_eq!(layer("model"), 0);
     assert!(layer("log") < layer("live"));
     assert!(layer("log") < layer("metrics"));
