@@ -3,7 +3,7 @@
 //!
 //! | figure     | runs                         | panels                                                     |
 //! |------------|------------------------------|------------------------------------------------------------|
-//! | `coverage` | any number, built-in objects | coverage (5 mm) over time, one line per run and the mean of each group (scenario, object, controller, hand, exploration strategy) |
+//! | `coverage` | any number, built-in objects | coverage (5 mm) over time: per group of runs that differ only by seed (scenario, object, controller, hand, exploration strategy), its mean in the group's colour and its runs faint behind it; the legend names the groups by what differs between them |
 //! | `fig11`    | exactly one                  | the cloud from the top (x–y), the front (x–z) and the side (y–z), coloured by height z |
 //! | `fig4`     | exactly one                  | the growing cloud at ¼, ½, ¾ and all of the run, front view (x–z), coloured by y |
 //!
@@ -97,41 +97,67 @@ pub fn coverage_figure(clouds: &[LogCloud]) -> PlotResult<Figure> {
             })?;
         runs.push(cov);
     }
-    let mut series: Vec<TimeSeries> = Vec::new();
-    let mut groups: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    // Groups of runs that differ only by seed. A group is named by what differs between
+    // groups (the experiment, object, controller, hand or strategy), and drawn as its
+    // mean in its own colour with its runs faint behind it in the same colour; the
+    // legend lists the groups only.
     let strategies: Vec<&str> = clouds.iter().map(strategy_of).collect();
-    for (i, c) in clouds.iter().enumerate() {
-        let h = &c.header;
-        groups
-            .entry(format!(
-                "{} {} {} {} {}",
-                h.scenario, h.object, h.controller, h.hand, strategies[i]
-            ))
-            .or_default()
-            .push(i);
+    let keys: Vec<[String; 5]> = clouds
+        .iter()
+        .zip(&strategies)
+        .map(|(c, s)| {
+            let h = &c.header;
+            [
+                h.scenario.clone(),
+                h.object.clone(),
+                h.controller.clone(),
+                h.hand.clone(),
+                format!("{s} strategy"),
+            ]
+        })
+        .collect();
+    let mut groups: BTreeMap<&[String; 5], Vec<usize>> = BTreeMap::new();
+    for (i, k) in keys.iter().enumerate() {
+        groups.entry(k).or_default().push(i);
     }
-    if clouds.len() > 1 {
-        for (name, members) in &groups {
-            let mean = (0..t.len())
-                .map(|k| {
-                    Some(members.iter().map(|&i| runs[i][k]).sum::<f64>() / members.len() as f64)
-                })
-                .collect();
-            series.push(TimeSeries {
-                name: format!("mean of {} runs: {name}", members.len()),
-                values: mean,
-            });
+    let varying: Vec<usize> = (0..5)
+        .filter(|&f| keys.iter().any(|k| k[f] != keys[0][f]))
+        .collect();
+    let mut series: Vec<TimeSeries> = Vec::new();
+    for (colour, (key, members)) in groups.iter().enumerate() {
+        let what: Vec<&str> = varying.iter().map(|&f| key[f].as_str()).collect();
+        let seeds: Vec<String> = members
+            .iter()
+            .map(|&i| clouds[i].header.seed.to_string())
+            .collect();
+        let runs_of = match members.len() {
+            1 => format!("seed {}", seeds[0]),
+            2..=4 => format!("mean of seeds {}", seeds.join(", ")),
+            n => format!("mean of {n} seeds"),
+        };
+        let name = if what.is_empty() {
+            runs_of
+        } else {
+            format!("{} ({runs_of})", what.join(", "))
+        };
+        if members.len() > 1 {
+            for &i in members {
+                series.push(TimeSeries {
+                    name: String::new(),
+                    values: runs[i].iter().map(|&v| Some(v)).collect(),
+                    colour: Some(colour),
+                    faint: true,
+                });
+            }
         }
-    }
-    let mixed = strategies.iter().any(|s| *s != strategies[0]);
-    for ((c, cov), strategy) in clouds.iter().zip(&runs).zip(&strategies) {
+        let mean = (0..t.len())
+            .map(|k| Some(members.iter().map(|&i| runs[i][k]).sum::<f64>() / members.len() as f64))
+            .collect();
         series.push(TimeSeries {
-            name: if mixed {
-                format!("{strategy} seed {}", c.header.seed)
-            } else {
-                format!("seed {}", c.header.seed)
-            },
-            values: cov.iter().map(|&v| Some(v)).collect(),
+            name,
+            values: mean,
+            colour: Some(colour),
+            faint: false,
         });
     }
     Ok(Figure {
@@ -148,6 +174,7 @@ pub fn coverage_figure(clouds: &[LogCloud]) -> PlotResult<Figure> {
             series,
             reference: None,
             counts: false,
+            legend_left: true,
         })],
     })
 }

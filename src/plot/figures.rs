@@ -495,42 +495,26 @@ pub fn timeline(runs: &[RunSteps]) -> PlotResult<Figure> {
         y_desc: "contacts".to_string(),
         t: t.t.clone(),
         series: vec![
-            TimeSeries {
-                name: "all".to_string(),
-                values: counts(&t.contacts),
-            },
-            TimeSeries {
-                name: "desired (C∩D)".to_string(),
-                values: counts(&t.desired_contacts),
-            },
-            TimeSeries {
-                name: "undesired (C\\D)".to_string(),
-                values: counts(&t.undesired_contacts),
-            },
+            TimeSeries::new("all", counts(&t.contacts)),
+            TimeSeries::new("desired (C∩D)", counts(&t.desired_contacts)),
+            TimeSeries::new("undesired (C\\D)", counts(&t.undesired_contacts)),
         ],
         reference: None,
         counts: true,
+        legend_left: false,
     };
     let forces = TimelineChart {
         title: "Contact forces".to_string(),
         y_desc: "contact force (N)".to_string(),
         t: t.t.clone(),
         series: vec![
-            TimeSeries {
-                name: "maximum".to_string(),
-                values: t.max_force.clone(),
-            },
-            TimeSeries {
-                name: "average".to_string(),
-                values: t.avg_force.clone(),
-            },
-            TimeSeries {
-                name: "maximum undesired".to_string(),
-                values: t.undesired_force_max.clone(),
-            },
+            TimeSeries::new("maximum", t.max_force.clone()),
+            TimeSeries::new("average", t.avg_force.clone()),
+            TimeSeries::new("maximum undesired", t.undesired_force_max.clone()),
         ],
         reference: reference(desired_force(runs)),
         counts: false,
+        legend_left: false,
     };
     Ok(Figure {
         size: (1500, 1000),

@@ -20,13 +20,17 @@ pub const AXIS_DESC_SIZE: u32 = 21;
 pub const LABEL_SIZE: u32 = 18;
 
 /// Series colours (Tableau 10), in order.
-pub const PALETTE: [RGBColor; 6] = [
+pub const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
     RGBColor(214, 39, 40),
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
 ];
 
 /// Colour of reference lines (the desired contact force).

@@ -20,11 +20,31 @@ pub const MAX_BUCKETS: usize = 1500;
 /// One line of a [`TimelineChart`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeSeries {
-    /// Legend name.
+    /// Legend name; an empty name keeps the line out of the legend.
     pub name: String,
     /// Value at each time of [`TimelineChart::t`] (`None`: undefined, the line breaks).
     pub values: Vec<Option<f64>>,
+    /// Palette index of its colour ([`style::color`]); `None`: its position in
+    /// [`TimelineChart::series`].
+    pub colour: Option<usize>,
+    /// A faint line (one run behind its group's mean, drawn in the mean's colour).
+    pub faint: bool,
 }
+
+impl TimeSeries {
+    /// A line named `name`, coloured by its position.
+    pub fn new(name: impl Into<String>, values: Vec<Option<f64>>) -> Self {
+        TimeSeries {
+            name: name.into(),
+            values,
+            colour: None,
+            faint: false,
+        }
+    }
+}
+
+/// Opacity of a [`TimeSeries::faint`] line.
+const FAINT: f64 = 0.3;
 
 /// A panel of series over time (see the [module documentation](self)).
 #[derive(Debug, Clone, PartialEq)]
@@ -41,6 +61,9 @@ pub struct TimelineChart {
     pub reference: Option<ReferenceLine>,
     /// Whether the values are counts (integer ticks).
     pub counts: bool,
+    /// The legend's corner: upper left (for curves that rise, such as coverage), else
+    /// upper right.
+    pub legend_left: bool,
 }
 
 /// The points to draw for `(t, value)` samples: stretches of defined values, each thinned
@@ -192,8 +215,17 @@ impl TimelineChart {
             .draw()
             .map_err(DrawError::from_err)?;
 
-        for (j, s) in self.series.iter().enumerate() {
-            let colour = style::color(j);
+        // Faint lines first, so that the means they stand behind are drawn over them.
+        let mut order: Vec<usize> = (0..self.series.len()).collect();
+        order.sort_by_key(|&j| !self.series[j].faint);
+        for j in order {
+            let s = &self.series[j];
+            let full = style::color(s.colour.unwrap_or(j));
+            let colour = if s.faint {
+                full.mix(FAINT)
+            } else {
+                full.into()
+            };
             // One pixel wide: plotters joins thick polylines with mitres, which spike out of
             // the panel where a chattering signal turns back sharply.
             let line = ShapeStyle::from(colour).stroke_width(1);
@@ -213,9 +245,11 @@ impl TimelineChart {
                         .map(|points| PathElement::new(points, line)),
                 )
                 .map_err(DrawError::from_err)?;
-            anno.label(s.name.as_str()).legend(move |(x, y)| {
-                Rectangle::new([(x, y - 2), (x + 18, y + 2)], colour.filled())
-            });
+            if !s.name.is_empty() {
+                anno.label(s.name.as_str()).legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 2), (x + 18, y + 2)], full.filled())
+                });
+            }
         }
         if let Some(r) = &self.reference {
             let line = ShapeStyle::from(style::REFERENCE).stroke_width(2);
@@ -234,12 +268,69 @@ impl TimelineChart {
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(if self.legend_left {
+                SeriesLabelPosition::UpperLeft
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .label_font((FONT, style::LABEL_SIZE))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.4))
             .draw()
             .map_err(DrawError::from_err)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::figure::{Figure, Panel};
+    use super::*;
+
+    /// A faint line takes its group's colour at [`FAINT`] opacity and stays out of the
+    /// legend; the named line is in the legend, in the full colour.
+    #[test]
+    fn faint_unnamed_lines_share_their_groups_colour_outside_the_legend() {
+        let t: Vec<f64> = (0..10).map(f64::from).collect();
+        let ramp = |k: f64| t.iter().map(|&x| Some(k * x)).collect::<Vec<_>>();
+        let chart = TimelineChart {
+            title: "t".into(),
+            y_desc: "y".into(),
+            t: t.clone(),
+            series: vec![
+                TimeSeries {
+                    name: String::new(),
+                    values: ramp(1.0),
+                    colour: Some(2),
+                    faint: true,
+                },
+                TimeSeries {
+                    name: "the mean".into(),
+                    values: ramp(2.0),
+                    colour: Some(2),
+                    faint: false,
+                },
+            ],
+            reference: None,
+            counts: false,
+            legend_left: true,
+        };
+        let svg = Figure {
+            size: (400, 300),
+            rows: 1,
+            cols: 1,
+            panels: vec![Panel::Timeline(chart)],
+        }
+        .to_svg()
+        .unwrap();
+        assert_eq!(svg.matches("the mean").count(), 1, "one legend entry");
+        let c = style::color(2);
+        let hex = format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+        assert!(svg.contains(&hex), "the group's colour {hex}");
+        // The SVG backend writes a line's alpha as its `opacity`.
+        let faint = format!("opacity=\"{FAINT}\" stroke=\"{hex}\"");
+        let full = format!("opacity=\"1\" stroke=\"{hex}\"");
+        assert_eq!(svg.matches(faint.as_str()).count(), 1, "one faint line");
+        assert!(svg.contains(&full), "the mean in the full colour");
     }
 }
