@@ -474,16 +474,8 @@ impl Scanner {
                     self.file.skip(dlen, "chunk data")?;
                     return Ok(None);
                 }
-                let compression = fields
-                    .string("compression")
-                    .map_err(|e| self.file.corrupt(at, e))?;
-                let size = u64::from(fields.u32("size").map_err(|e| self.file.corrupt(at, e))?);
-                if dlen > MAX_CHUNK_BYTES || size > MAX_CHUNK_BYTES {
-                    return Err(self.file.corrupt(
-                        at,
-                        format!("chunk of {dlen} bytes ({size} uncompressed), above the limit of {MAX_CHUNK_BYTES}"),
-                    ));
-                }
+                let (compression, size) =
+                    chunk_header(&fields, dlen).map_err(|e| self.file.corrupt(at, e))?;
                 if let Some(prefetch) = &mut self.prefetch {
                     match prefetch.take(at, size) {
                         Some(data) => {
@@ -560,6 +552,19 @@ impl Scanner {
             }
         }
     }
+}
+
+/// A chunk record's `compression` and declared uncompressed `size`, with both sizes (and
+/// its data length `dlen`) checked against [`MAX_CHUNK_BYTES`].
+fn chunk_header(fields: &Fields<'_>, dlen: u64) -> Result<(String, u64), String> {
+    let compression = fields.string("compression")?;
+    let size = u64::from(fields.u32("size")?);
+    if dlen > MAX_CHUNK_BYTES || size > MAX_CHUNK_BYTES {
+        return Err(format!(
+            "chunk of {dlen} bytes ({size} uncompressed), above the limit of {MAX_CHUNK_BYTES}"
+        ));
+    }
+    Ok((compression, size))
 }
 
 enum Decompress {

@@ -596,14 +596,11 @@ impl Controller {
             &mut ws.projection,
             &mut out.tau_null,
         );
-        ws.tau_contact.clear();
-        let sum = out
-            .tau_c
-            .as_slice()
-            .iter()
-            .zip(out.tau_null.as_slice())
-            .map(|(c, p)| c + p);
-        ws.tau_contact.extend(sum);
+        set_sum(
+            &mut ws.tau_contact,
+            out.tau_c.as_slice(),
+            out.tau_null.as_slice(),
+        );
 
         // Joint-limit avoidance on the joints near a limit that the contact level would
         // accelerate further towards it (or that move towards it). The acceleration
@@ -687,14 +684,11 @@ impl Controller {
                 out.tau0.as_mut_slice(),
                 out.tau_null.as_mut_slice(),
             );
-            ws.tau_contact.clear();
-            let sum = out
-                .tau_c
-                .as_slice()
-                .iter()
-                .zip(out.tau_null.as_slice())
-                .map(|(c, p)| c + p);
-            ws.tau_contact.extend(sum);
+            set_sum(
+                &mut ws.tau_contact,
+                out.tau_c.as_slice(),
+                out.tau_null.as_slice(),
+            );
         }
         // τ = τ_c + N_τ0 τ_0 + b + g (with the top-priority level, τ_task + b + g).
         if !top_priority {
@@ -722,6 +716,12 @@ impl Controller {
         out.phase = state.exploration.phase;
         Ok(())
     }
+}
+
+/// `dst = a + b` element by element (τ_c + N_τ0 τ_0), in `dst`'s allocation.
+fn set_sum(dst: &mut Vec<f64>, a: &[f64], b: &[f64]) {
+    dst.clear();
+    dst.extend(a.iter().zip(b).map(|(x, y)| x + y));
 }
 
 #[cfg(test)]

@@ -10,16 +10,17 @@
 //! [`MAX_CHUNK_BYTES`](super::MAX_CHUNK_BYTES)).
 //!
 //! The workers only ever produce a chunk exactly as the reader would have: the same
-//! record header checks, the same [`decompress`](super::decompress) with its declared-size
-//! cap. On anything else (a worker's error, a chunk at a position the reader does not
-//! reach next) the prefetch ends and the reader goes on alone, reading and decompressing
-//! the chunk itself, so damage is reported by the one code path that reports it without
-//! prefetching, at the same place and in the same words.
+//! record header checks ([`chunk_header`](super::chunk_header)), the same
+//! [`decompress`](super::decompress) with its declared-size cap. On anything else (a
+//! worker's error, a chunk at a position the reader does not reach next) the prefetch ends
+//! and the reader goes on alone, reading and decompressing the chunk itself, so damage is
+//! reported by the one code path that reports it without prefetching, at the same place
+//! and in the same words.
 use std::collections::VecDeque;
 use std::path::Path;
 use std::sync::mpsc::{sync_channel, Receiver};
 
-use super::{decompress, Fields, FileCursor, MAX_CHUNK_BYTES, OP_CHUNK};
+use super::{chunk_header, decompress, Fields, FileCursor, OP_CHUNK};
 
 /// Most worker threads (the reader itself is one more).
 const MAX_WORKERS: usize = 4;
@@ -104,11 +105,7 @@ fn fetch(f: &mut FileCursor, pos: u64, header: &mut Vec<u8>, raw: &mut Vec<u8>) 
     if fields.op().ok()? != OP_CHUNK {
         return None;
     }
-    let compression = fields.string("compression").ok()?;
-    let size = u64::from(fields.u32("size").ok()?);
-    if dlen > MAX_CHUNK_BYTES || size > MAX_CHUNK_BYTES {
-        return None;
-    }
+    let (compression, size) = chunk_header(&fields, dlen).ok()?;
     f.read_into(dlen, raw, "chunk data").ok()?;
     if compression == "none" {
         return Some(std::mem::take(raw));

@@ -50,7 +50,7 @@ pub(crate) struct ClosestFacet {
 }
 
 /// Index and value of `max_i u·w_i`.
-fn support(points: &[Point], u: &Point) -> (usize, f64) {
+pub(crate) fn support(points: &[Point], u: &Point) -> (usize, f64) {
     let mut best = (0, f64::NEG_INFINITY);
     for (i, w) in points.iter().enumerate() {
         let d = dot(u, w);

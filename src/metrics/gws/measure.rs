@@ -8,7 +8,7 @@ use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::epsilon::{closest_facet, ClosestFacet};
+use super::epsilon::{closest_facet, support, ClosestFacet};
 use super::hull::{dot, scale_of, Hull, HullError, Point, Tolerances, DIM};
 
 /// Singular values of the centred wrench matrix below this fraction of the largest
@@ -188,11 +188,7 @@ pub(crate) fn centroid_offset(hull: &Hull, exact: &[Point]) -> (f64, Point) {
     let mut best = (f64::INFINITY, [0.0; DIM]);
     for id in hull.live_facets() {
         let u = hull.facet(id).normal;
-        let h = exact
-            .iter()
-            .map(|w| dot(&u, w))
-            .fold(f64::NEG_INFINITY, f64::max);
-        let d = h - dot(&u, &centroid);
+        let d = support(exact, &u).1 - dot(&u, &centroid);
         if d < best.0 {
             best = (d, u);
         }
